@@ -1,0 +1,40 @@
+"""The myodm tabletop scene built with ``mujoco.MjSpec``: MyoHand, arm mount, table, one object.
+
+Nothing is written to disk: the tabletop model is read from the installed myosuite package and
+extended in memory.
+"""
+
+from __future__ import annotations
+
+import mujoco
+
+from exoglove.sim.assets import tabletop_xml
+from exoglove.sim.objects import add_object
+
+#: The arm mount's joints (position actuators kp 175 / 150), first in qpos.
+ARM_JOINTS = ("ARTx", "ARTy", "ARTz", "ARRx", "ARRy", "ARRz")
+#: Arm mount + hand degrees of freedom: 6 + 23.
+HAND_QPOS_DIM = 29
+#: The MyoHand body whose origin is the wrist keypoint.
+WRIST_BODY = "lunate"
+#: Fingertip sites, thumb to little finger.
+FINGERTIP_SITES = ("THtip", "IFtip", "MFtip", "RFtip", "LFtip")
+#: Camera close to the object spawn point, added for renders (myodm's cameras are far away).
+OBJECT_CAMERA = "object_cam"
+
+
+def build_scene_spec(object_name: str | None) -> mujoco.MjSpec:
+    """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``)."""
+    spec = mujoco.MjSpec.from_file(str(tabletop_xml()))
+    spec.modelname = f"exoglove {object_name or 'hand only'}"
+    if object_name is not None:
+        add_object(spec, object_name)
+    spec.worldbody.add_camera(
+        name=OBJECT_CAMERA, pos=[0.55, -0.45, 0.35], xyaxes=[0.63, 0.77, 0.0, -0.3, 0.25, 0.92]
+    )
+    return spec
+
+
+def build_scene(object_name: str | None) -> mujoco.MjModel:
+    """Compile the scene for ``object_name``: 35 qpos (29 without object), 45 actuators, 39 muscles."""
+    return build_scene_spec(object_name).compile()
