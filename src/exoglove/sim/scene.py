@@ -6,6 +6,8 @@ extended in memory.
 
 from __future__ import annotations
 
+import functools
+
 import mujoco
 
 from exoglove.sim.assets import tabletop_xml
@@ -38,3 +40,9 @@ def build_scene_spec(object_name: str | None) -> mujoco.MjSpec:
 def build_scene(object_name: str | None) -> mujoco.MjModel:
     """Compile the scene for ``object_name``: 35 qpos (29 without object), 45 actuators, 39 muscles."""
     return build_scene_spec(object_name).compile()
+
+
+@functools.cache
+def shared_scene(object_name: str | None) -> mujoco.MjModel:
+    """A compiled scene shared by read-only users (geometry queries, kinematics): never modify it."""
+    return build_scene(object_name)

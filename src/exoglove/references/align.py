@@ -1,0 +1,53 @@
+"""Bring a demonstration recorded in a table frame into the scene.
+
+The object's first pose is moved onto the scene's spawn point and lowered (or raised) until it rests
+on the table top; the same translation moves the hand keypoints and every later object pose, so the
+hand–object relation of the recording is kept exactly. Orientation is left as recorded.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from exoglove.references.motion import Demonstration
+from exoglove.sim.objects import SPAWN_XY_M, object_centre_offset_m
+from exoglove.sim.scene import shared_scene
+from exoglove.sim.table import object_clearance_m
+
+
+def body_origin_from_centre(object_name: str, centre_m: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
+    """(T, 3) object body origins for poses given at the object's bounding-box centre (DexYCB)."""
+    offset = object_centre_offset_m(shared_scene(object_name), object_name)
+    rotation = Rotation.from_quat(np.asarray(quat_wxyz)[:, [1, 2, 3, 0]])
+    return np.asarray(centre_m) - rotation.apply(offset)
+
+
+def scene_translation_m(object_name: str, pos_m: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
+    """Translation that puts the object pose (``pos_m``, ``quat_wxyz``) at the spawn point, resting."""
+    model = shared_scene(object_name)
+    shift = np.array([SPAWN_XY_M[0] - pos_m[0], SPAWN_XY_M[1] - pos_m[1], 0.0])
+    shift[2] = -object_clearance_m(model, object_name, pos_m + shift, quat_wxyz)
+    return shift
+
+
+def align_to_scene(demo: Demonstration) -> Demonstration:
+    """Translate ``demo`` (object poses at the body origin) so its first object pose rests at spawn."""
+    shift = scene_translation_m(demo.object_name, demo.object_pos_m[0], demo.object_quat_wxyz[0])
+    provenance = {**demo.provenance, "scene_translation_m": [round(float(v), 6) for v in shift]}
+    return Demonstration(
+        name=demo.name, object_name=demo.object_name, time_s=demo.time_s,
+        keypoint_names=demo.keypoint_names, keypoints_m=demo.keypoints_m + shift,
+        object_pos_m=demo.object_pos_m + shift, object_quat_wxyz=demo.object_quat_wxyz,
+        pregrasp_frame=demo.pregrasp_frame, provenance=provenance,
+    )
+
+
+#: An object counts as moved (grasp begun) once it is this far from its first position.
+MOTION_ONSET_M = 0.005
+
+
+def pregrasp_from_object_motion(object_pos_m: np.ndarray) -> int:
+    """Estimated pregrasp frame: the last frame before the object moves :data:`MOTION_ONSET_M`."""
+    moved = np.linalg.norm(object_pos_m - object_pos_m[0], axis=1) > MOTION_ONSET_M
+    return max(int(np.argmax(moved)) - 1, 0) if moved.any() else len(object_pos_m) - 1
