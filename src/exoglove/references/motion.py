@@ -87,9 +87,12 @@ class ReferenceMotion(Demonstration):
 
     @classmethod
     def from_demonstration(cls, demo: Demonstration, hand_qpos, retarget_error_m) -> "ReferenceMotion":
-        fields = {f.name: getattr(demo, f.name) for f in dataclasses.fields(Demonstration)}
-        return cls(**fields, hand_qpos=np.asarray(hand_qpos, np.float64),
+        return cls(**_fields_of(demo), hand_qpos=np.asarray(hand_qpos, np.float64),
                    retarget_error_m=np.asarray(retarget_error_m, np.float64))
+
+    def demonstration(self) -> Demonstration:
+        """The recorded part of the reference, without the retargeted hand."""
+        return Demonstration(**_fields_of(self))
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the reference as npz; the file appears complete or not at all."""
@@ -126,6 +129,18 @@ class ReferenceMotion(Demonstration):
         except (OSError, ValueError) as error:
             raise ReferenceFormatError(f"{path}: not a readable npz file ({error})") from None
         return _from_arrays(arrays, source=str(path))
+
+
+def _fields_of(demo: Demonstration) -> dict:
+    return {f.name: getattr(demo, f.name) for f in dataclasses.fields(Demonstration)}
+
+
+def is_reference_file(path: Path) -> bool:
+    """Whether ``path`` is an npz in this package's reference format (judged by its keys)."""
+    if Path(path).suffix != ".npz" or not Path(path).is_file():
+        return False
+    with np.load(path, allow_pickle=False) as npz:
+        return "format_version" in npz.files and "hand_qpos" in npz.files
 
 
 _ARRAY_KEYS = {

@@ -1,0 +1,87 @@
+"""Import any supported recording: detect its format, retarget, save as a reference npz."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from exoglove.references.importers.dexycb import is_dexycb_sequence, load_dexycb
+from exoglove.references.importers.myodex import is_myodex_file, load_myodex
+from exoglove.references.importers.vividex import is_vividex_file, load_vividex
+from exoglove.references.keypoints import TRACKED_KEYPOINTS
+from exoglove.references.motion import ReferenceFormatError, ReferenceMotion, is_reference_file
+from exoglove.references.retarget import RetargetConfig, Retargeter
+
+FORMATS = ("dexycb-trajectory (ViViDex npz)", "dexycb-raw (sequence folder)", "myodex (npz)",
+           "exoglove reference (npz, retargeted again)")
+
+
+@dataclasses.dataclass(frozen=True)
+class ImportResult:
+    """One imported reference and how well the MyoHand follows it."""
+
+    reference: ReferenceMotion
+    source_format: str
+    path: Path
+
+    def summary(self) -> dict:
+        """The JSON line printed by ``exoglove reference import --json``."""
+        error = self.reference.retarget_error_m
+        return {
+            "name": self.reference.name,
+            "object": self.reference.object_name,
+            "frames": self.reference.frames,
+            "fps": round(self.reference.fps, 6),
+            "source": self.source_format,
+            "retarget_error_m": {
+                "median": float(np.median(error)),
+                "p95": float(np.percentile(error, 95)),
+                "per_keypoint": {name: float(np.median(error[:, k]))
+                                 for k, name in enumerate(TRACKED_KEYPOINTS)},
+            },
+            "path": str(self.path),
+        }
+
+
+def expand_sources(sources: list[str | Path]) -> list[Path]:
+    """Files and sequence folders to import: folders of recordings are expanded, sorted."""
+    out = []
+    for source in map(Path, sources):
+        if not source.exists():
+            raise ReferenceFormatError(f"{source}: no such file or folder")
+        if source.is_dir() and not is_dexycb_sequence(source):
+            found = sorted(source.glob("*.npz")) + sorted(p for p in source.iterdir() if is_dexycb_sequence(p))
+            if not found:
+                raise ReferenceFormatError(f"{source}: holds no recordings ({'; '.join(FORMATS)})")
+            out += found
+        else:
+            out.append(source)
+    return out
+
+
+def _load(source: Path, retargeter: Retargeter) -> tuple[ReferenceMotion, str]:
+    if is_dexycb_sequence(source):
+        return retargeter.retarget(load_dexycb(source)), "dexycb-raw"
+    if is_vividex_file(source):
+        return retargeter.retarget(load_vividex(source)), "dexycb-trajectory"
+    if is_myodex_file(source):
+        return load_myodex(source), "myodex"
+    if is_reference_file(source):
+        return retargeter.retarget(ReferenceMotion.load(source).demonstration()), "exoglove-reference"
+    raise ReferenceFormatError(f"{source}: format not recognised; supported: {'; '.join(FORMATS)}")
+
+
+def import_references(sources: list[str | Path], out_dir: str | Path, progress: bool = True,
+                      config: RetargetConfig = RetargetConfig()) -> list[ImportResult]:
+    """Import every recording in ``sources`` into ``out_dir/<name>.npz``."""
+    paths = expand_sources(sources)
+    retargeter = Retargeter(config)
+    results = []
+    for source in tqdm(paths, desc="import", unit="motion", disable=not progress):
+        reference, source_format = _load(source, retargeter)
+        path = reference.save(Path(out_dir) / f"{reference.name}.npz")
+        results.append(ImportResult(reference, source_format, path))
+    return results

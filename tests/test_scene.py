@@ -1,0 +1,54 @@
+import mujoco
+import numpy as np
+import pytest
+
+from exoglove.sim.objects import OBJECT_JOINTS, PAPER_OBJECTS, UnknownObjectError, catalogue, object_qpos
+from exoglove.sim.scene import ARM_JOINTS, FINGERTIP_SITES, WRIST_BODY, build_scene, shared_scene
+from exoglove.sim.table import object_clearance_m
+
+YCB_MASS_KG = {"002_master_chef_can": 0.414, "004_sugar_box": 0.514, "005_tomato_soup_can": 0.349,
+               "006_mustard_bottle": 0.431, "007_tuna_fish_can": 0.171, "008_pudding_box": 0.187}
+
+
+def test_catalogue_holds_the_paper_objects():
+    assert set(PAPER_OBJECTS) <= set(catalogue())
+
+
+@pytest.mark.parametrize("name", catalogue())
+def test_scene_compiles_like_myodm(name):
+    model = shared_scene(name)
+    assert (model.nq, model.nv, model.nu, model.na, model.ntendon) == (35, 35, 45, 39, 39)
+    joints = [model.joint(i).name for i in range(model.njnt)]
+    assert tuple(joints[:6]) == ARM_JOINTS and tuple(joints[-6:]) == OBJECT_JOINTS
+    assert sum(model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE) == 39
+    model.body(WRIST_BODY), [model.site(s) for s in FINGERTIP_SITES]
+    # resting on the table top at the spawn point, neither floating nor penetrating
+    assert abs(object_clearance_m(model, name, np.zeros(3), [1, 0, 0, 0])) < 2e-3
+
+
+@pytest.mark.parametrize("name", sorted(YCB_MASS_KG))
+def test_object_mass_is_the_ycb_mass(name):
+    model = shared_scene(name)
+    body = model.body(name).id
+    assert model.body_subtreemass[body] == pytest.approx(YCB_MASS_KG[name], abs=2e-3)
+
+
+def test_object_joints_move_the_object_as_myodm():
+    model = shared_scene("004_sugar_box")
+    data = mujoco.MjData(model)
+    quat = np.array([np.cos(0.3), np.sin(0.3) / np.sqrt(2), 0.0, np.sin(0.3) / np.sqrt(2)])
+    start = model.jnt_qposadr[model.joint("OBJTx").id]
+    data.qpos[start:start + 6] = object_qpos(np.array([0.1, -0.2, 0.3]), quat)
+    mujoco.mj_kinematics(model, data)
+    body = model.body("004_sugar_box").id
+    np.testing.assert_allclose(data.xpos[body], [0.1, -0.2, 0.3], atol=1e-12)
+    assert abs(abs(np.dot(data.xquat[body], quat)) - 1) < 1e-12
+
+
+def test_unknown_object_lists_the_valid_ones():
+    with pytest.raises(UnknownObjectError, match="'999_rubber_duck'.*valid objects are: 002_master_chef_can"):
+        build_scene("999_rubber_duck")
+
+
+def test_hand_only_scene_has_29_dofs():
+    assert build_scene(None).nq == 29
