@@ -23,11 +23,20 @@ def body_origin_from_centre(object_name: str, centre_m: np.ndarray, quat_wxyz: n
     return np.asarray(centre_m) - rotation.apply(offset)
 
 
+_GAP_M = 1e-6
+
+
 def scene_translation_m(object_name: str, pos_m: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
     """Translation that puts the object pose (``pos_m``, ``quat_wxyz``) at the spawn point, resting."""
     model = shared_scene(object_name)
     shift = np.array([SPAWN_XY_M[0] - pos_m[0], SPAWN_XY_M[1] - pos_m[1], 0.0])
-    shift[2] = -object_clearance_m(model, object_name, pos_m + shift, quat_wxyz)
+    # Separation distances are exact, penetration depths of curved shapes are not: lift the object
+    # clear of the table, then lower it by the measured gap, leaving 1 micrometre.
+    for _ in range(10):
+        clearance = object_clearance_m(model, object_name, pos_m + shift, quat_wxyz)
+        if 0 <= clearance - _GAP_M < 1e-7:
+            break
+        shift[2] += -clearance + 0.01 if clearance < 0 else -(clearance - _GAP_M)
     return shift
 
 
