@@ -1,0 +1,52 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from exoglove.references.motion import ReferenceMotion
+
+SUMMARY_FIELDS = {"name", "object", "frames", "fps", "source", "retarget_error_m", "path"}
+
+
+def exoglove(*args, check=True):
+    return subprocess.run([sys.executable, "-m", "exoglove.cli", *map(str, args)],
+                          capture_output=True, text=True, check=check)
+
+
+def test_import_json_lines(paper_sequences, tmp_path):
+    out = exoglove("reference", "import", *paper_sequences[4:6], "--out", tmp_path, "--json").stdout
+    lines = [json.loads(line) for line in out.splitlines()]
+    assert len(lines) == 2 and all(set(line) == SUMMARY_FIELDS for line in lines)
+    first = lines[0]
+    assert first["object"] == "005_tomato_soup_can" and first["fps"] == 30.0
+    assert first["source"] == "dexycb-trajectory" and first["frames"] == 69
+    assert set(first["retarget_error_m"]) == {"median", "p95", "per_keypoint"}
+    assert first["retarget_error_m"]["median"] <= 0.015
+    reference = ReferenceMotion.load(first["path"])
+    assert np.median(reference.retarget_error_m) == pytest.approx(first["retarget_error_m"]["median"])
+
+
+def test_synth_then_show_then_reimport(tmp_path):
+    path = tmp_path / "tuna.npz"
+    exoglove("reference", "synth", "007_tuna_fish_can", "--grasp", "precision", "--out", path)
+    reference = ReferenceMotion.load(path)
+    assert reference.provenance["synthetic"] and reference.object_name == "007_tuna_fish_can"
+    exoglove("reference", "show", path, "--png", tmp_path / "tuna.png")
+    png = (tmp_path / "tuna.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
+    [line] = exoglove("reference", "import", path, "--out", tmp_path / "again", "--json").stdout.splitlines()
+    again = ReferenceMotion.load(json.loads(line)["path"])
+    np.testing.assert_array_equal(again.keypoints_m, reference.keypoints_m)
+    np.testing.assert_array_equal(again.hand_qpos, reference.hand_qpos)  # same IK, same start: same hand
+
+
+def test_user_errors_are_one_line_with_exit_status_2(tmp_path):
+    result = exoglove("reference", "synth", "banana", "--out", tmp_path / "x.npz", check=False)
+    assert result.returncode == 2
+    assert "unknown object 'banana'; valid objects are: 002_master_chef_can" in result.stderr
+    (tmp_path / "bad.npz").write_text("x")
+    result = exoglove("reference", "show", tmp_path / "bad.npz", "--png", tmp_path / "o.png", check=False)
+    assert result.returncode == 2 and "bad.npz: not a readable npz file" in result.stderr
+    assert not (tmp_path / "x.npz").exists() and not (tmp_path / "o.png").exists()
