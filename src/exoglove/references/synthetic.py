@@ -28,6 +28,8 @@ PHASES_S = (1.0, 0.5, 1.0, 0.5)
 # Wrist, thumb, index, middle, ring, little tip relative to the object centre (metres), subject-01
 # tomato soup can (radius 3.3 cm, half-height 5 cm), hand coming from -y.
 _TEMPLATE_RADIUS_M, _TEMPLATE_HALF_HEIGHT_M, _PAD_M = 0.033, 0.05, 0.005
+#: Keypoints of the script never go lower than this above the table top (metres).
+_FINGERTIP_ABOVE_TABLE_M = 0.008
 _START = np.array([[0.195, -0.468, 0.056], [0.185, -0.339, 0.03], [0.22, -0.301, 0.012],
                    [0.228, -0.32, -0.013], [0.229, -0.334, -0.022], [0.218, -0.354, -0.041]])
 _OPEN = np.array([[0.027, -0.156, 0.038], [-0.028, -0.044, -0.001], [0.053, 0.025, -0.005],
@@ -88,9 +90,11 @@ def synthesize_demonstration(object_name: str, grasp: Grasp = "power") -> Demons
     centre = object_centre_offset_m(model, object_name)
     object_pos = np.zeros((len(time_s), 3))
     object_pos[:, 2] = lift
+    keypoints = relative + (object_pos + centre)[:, None, :]
+    keypoints[..., 2] = np.maximum(keypoints[..., 2], _FINGERTIP_ABOVE_TABLE_M)
     demo = Demonstration(
         name=f"{object_name}-synthetic-{grasp}", object_name=object_name, time_s=time_s,
-        keypoint_names=TRACKED_KEYPOINTS, keypoints_m=relative + (object_pos + centre)[:, None, :],
+        keypoint_names=TRACKED_KEYPOINTS, keypoints_m=keypoints,
         object_pos_m=object_pos, object_quat_wxyz=np.tile([1.0, 0.0, 0.0, 0.0], (len(time_s), 1)),
         pregrasp_frame=int(round(ends[0] * FPS)),
         provenance={"dataset": "synthetic", "subject": "none", "sequence": f"scripted {grasp} grasp",

@@ -32,7 +32,7 @@ def build_scene_spec(object_name: str | None) -> mujoco.MjSpec:
     if object_name is not None:
         add_object(spec, object_name)
     spec.worldbody.add_camera(
-        name=OBJECT_CAMERA, pos=[0.55, -0.45, 0.35], xyaxes=[0.63, 0.77, 0.0, -0.3, 0.25, 0.92]
+        name=OBJECT_CAMERA, pos=[0.32, -0.32, 0.22], xyaxes=[0.632, 0.775, 0.0, -0.31, 0.253, 0.916]
     )
     return spec
 

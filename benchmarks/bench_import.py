@@ -1,0 +1,71 @@
+"""Time `reference import` on the subject-01 sequences of the paper's six objects.
+
+Reports the scene compile time (once per object, cached), the retargeting time, and, side by side on
+the same demonstrations, warm-started IK (the default) against IK restarted from the rest pose every
+frame, as a ratio. Usage: python benchmarks/bench_import.py [DATA_DIR] > result.json
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from exoglove.references.importers.vividex import load_vividex
+from exoglove.references.retarget import RetargetConfig, Retargeter
+from exoglove.sim.objects import PAPER_OBJECTS
+from exoglove.sim.scene import shared_scene
+
+
+def cold_retarget(retargeter: Retargeter, demo) -> np.ndarray:
+    """Every frame solved from the rest pose with the first-frame iteration budget."""
+    errors = []
+    for t in range(demo.frames):
+        retargeter.configuration.update(retargeter.model.qpos0.copy())
+        retargeter._solve_frame(demo.tracked_keypoints_m()[t], retargeter.config.first_frame_iterations)
+        errors.append(np.linalg.norm(retargeter._points() - demo.tracked_keypoints_m()[t], axis=1))
+    return np.array(errors)
+
+
+def main(data_dir: Path) -> dict:
+    files = sorted(p for p in data_dir.glob("ycb-*.npz") if p.name.split("-")[1] in PAPER_OBJECTS)
+    start = time.perf_counter()
+    for name in PAPER_OBJECTS:
+        shared_scene(name)
+    compile_s = time.perf_counter() - start
+    demos = [load_vividex(p) for p in files]
+    retargeter = Retargeter(RetargetConfig())
+    start = time.perf_counter()
+    warm = [retargeter.retarget(d).retarget_error_m for d in demos]
+    warm_s = time.perf_counter() - start
+    start = time.perf_counter()
+    cold = [cold_retarget(retargeter, d) for d in demos]
+    cold_s = time.perf_counter() - start
+    frames = sum(d.frames for d in demos)
+    per_object = {}
+    for demo, error in zip(demos, warm):
+        entry = per_object.setdefault(demo.object_name, [])
+        entry.append(error.ravel())
+    return {
+        "machine": f"{platform.processor() or platform.machine()}, {platform.system()}, python {platform.python_version()}",
+        "sequences": len(demos), "frames": frames,
+        "scene_compile_s_six_objects": round(compile_s, 2),
+        "retarget_warm_s": round(warm_s, 2), "retarget_warm_ms_per_frame": round(1e3 * warm_s / frames, 2),
+        "retarget_cold_s": round(cold_s, 2), "cold_over_warm_time": round(cold_s / warm_s, 2),
+        "error_m": {
+            "warm": {"median": float(np.median(np.concatenate(warm))), "p95": float(np.percentile(np.concatenate(warm), 95))},
+            "cold": {"median": float(np.median(np.concatenate(cold))), "p95": float(np.percentile(np.concatenate(cold), 95))},
+        },
+        "per_object_error_m": {name: {"median": round(float(np.median(np.concatenate(e))), 5),
+                                      "p95": round(float(np.percentile(np.concatenate(e), 95)), 5)}
+                               for name, e in per_object.items()},
+    }
+
+
+if __name__ == "__main__":
+    data = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[2] / "shared/data/dexycb-subject01"
+    print(json.dumps(main(data), indent=1))
