@@ -16,7 +16,7 @@ import numpy as np
 
 from exoglove.references.keypoints import TRACKED_KEYPOINTS
 from exoglove.references.motion import Demonstration, ReferenceMotion
-from exoglove.sim.scene import FINGERTIP_SITES, WRIST_BODY, build_scene
+from exoglove.sim.scene import FINGERTIP_SITES, WRIST_BODY, build_scene, shared_scene
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,7 +57,7 @@ def tracked_points_m(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 
 def forward_keypoints_m(hand_qpos: np.ndarray) -> np.ndarray:
     """(T, 6, 3) wrist and fingertip positions of the MyoHand at each row of ``hand_qpos`` (T, 29)."""
-    model = build_scene(None)
+    model = shared_scene(None)
     data = mujoco.MjData(model)
     out = np.empty((len(hand_qpos), len(TRACKED_KEYPOINTS), 3))
     for t, qpos in enumerate(hand_qpos):
