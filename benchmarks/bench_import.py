@@ -24,10 +24,9 @@ from exoglove.sim.scene import shared_scene
 def cold_retarget(retargeter: Retargeter, demo) -> np.ndarray:
     """Every frame solved from the rest pose with the first-frame iteration budget."""
     errors = []
-    for t in range(demo.frames):
+    for targets in demo.tracked_keypoints_m():
         retargeter.configuration.update(retargeter.model.qpos0.copy())
-        retargeter._solve_frame(demo.tracked_keypoints_m()[t], retargeter.config.first_frame_iterations)
-        errors.append(np.linalg.norm(retargeter._points() - demo.tracked_keypoints_m()[t], axis=1))
+        errors.append(retargeter.solve_frame(targets, retargeter.config.first_frame_iterations))
     return np.array(errors)
 
 

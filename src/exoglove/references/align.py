@@ -7,6 +7,8 @@ hand–object relation of the recording is kept exactly. Orientation is left as 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -44,13 +46,8 @@ def align_to_scene(demo: Demonstration) -> Demonstration:
     """Translate ``demo`` (object poses at the body origin) so its first object pose rests at spawn."""
     shift = scene_translation_m(demo.object_name, demo.object_pos_m[0], demo.object_quat_wxyz[0])
     provenance = {**demo.provenance, "scene_translation_m": [round(float(v), 6) for v in shift]}
-    return Demonstration(
-        name=demo.name, object_name=demo.object_name, time_s=demo.time_s,
-        keypoint_names=demo.keypoint_names, keypoints_m=demo.keypoints_m + shift,
-        object_pos_m=demo.object_pos_m + shift, object_quat_wxyz=demo.object_quat_wxyz,
-        pregrasp_frame=demo.pregrasp_frame, provenance=provenance,
-    )
-
+    return dataclasses.replace(demo, keypoints_m=demo.keypoints_m + shift,
+                               object_pos_m=demo.object_pos_m + shift, provenance=provenance)
 
 #: An object counts as moved (grasp begun) once it is this far from its first position.
 MOTION_ONSET_M = 0.005

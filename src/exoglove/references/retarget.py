@@ -82,7 +82,8 @@ class Retargeter:
         self.all_tasks = [*self.tasks, posture]
         self.limits = [mink.ConfigurationLimit(self.model)]
 
-    def _solve_frame(self, targets_m: np.ndarray, iterations: int) -> None:
+    def solve_frame(self, targets_m: np.ndarray, iterations: int) -> np.ndarray:
+        """Move the hand toward the (6, 3) targets from its current pose; return the (6,) errors."""
         for task, target in zip(self.tasks, targets_m):
             task.set_target(mink.SE3.from_translation(target))
         previous = self._points()
@@ -94,6 +95,7 @@ class Retargeter:
             if np.max(np.linalg.norm(points - previous, axis=1)) < self.config.tolerance_m:
                 break
             previous = points
+        return np.linalg.norm(self._points() - targets_m, axis=1)
 
     def _points(self) -> np.ndarray:
         return tracked_points_m(self.model, self.configuration.data)
@@ -106,9 +108,8 @@ class Retargeter:
         error = np.empty((demo.frames, len(TRACKED_KEYPOINTS)))
         for t in range(demo.frames):
             iterations = self.config.first_frame_iterations if t == 0 else self.config.iterations
-            self._solve_frame(targets[t], iterations)
+            error[t] = self.solve_frame(targets[t], iterations)
             qpos[t] = self.configuration.q
-            error[t] = np.linalg.norm(self._points() - targets[t], axis=1)
         return ReferenceMotion.from_demonstration(demo, qpos, error)
 
 
