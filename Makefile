@@ -8,6 +8,8 @@ export PYOPENGL_PLATFORM ?= osmesa
 $(BIN)/exoglove: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
+	# torch first and pinned: pip then takes the CPU wheel instead of a multi-GB CUDA build
+	$(BIN)/pip install --quiet torch==2.13.0
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $@
 

@@ -112,6 +112,37 @@ class DataVerify:
 
 
 @dataclasses.dataclass(frozen=True)
+class BenchEnv:
+    """Measure env steps/s side by side: raw mj_step, exoglove's env, MyoSuite's TrackEnv, the vec env."""
+
+    steps: int = 600
+    """Control steps per measurement."""
+    rounds: int = 3
+    """Interleaved rounds; the median is reported."""
+    n_envs: int = 16
+    """Environments in the vectorised measurement."""
+    json: bool = False
+    """Print the result as one JSON object."""
+
+    def run(self) -> None:
+        from exoglove.envs.speed import benchmark_env
+
+        result = benchmark_env(self.steps, self.rounds, self.n_envs)
+        if self.json:
+            print(json.dumps(result))
+        else:
+            for key, value in result.items():
+                print(f"{key}: {value:.3f}" if isinstance(value, float) else f"{key}: {value}")
+
+
+@dataclasses.dataclass(frozen=True)
+class BenchCommands:
+    """Benchmarks."""
+
+    command: Annotated[BenchEnv, tyro.conf.subcommand("env")]
+
+
+@dataclasses.dataclass(frozen=True)
 class ReferenceCommands:
     """Reference motions: import, synthesise, show."""
 
@@ -135,6 +166,7 @@ class DataCommands:
 Command = Union[
     Annotated[ReferenceCommands, tyro.conf.subcommand("reference")],
     Annotated[DataCommands, tyro.conf.subcommand("data")],
+    Annotated[BenchCommands, tyro.conf.subcommand("bench")],
 ]
 
 

@@ -1,0 +1,97 @@
+"""The paper's reward terms, as pure functions of positions and orientations (metres, radians).
+
+``R_obj = λ1·exp(−α1‖x_p − x̂_p‖ − β·|∠x_o − ∠x̂_o|)`` rewards the object's centre of mass and
+orientation for following the reference; ``R_demo = −λ2·α2·Σ_k w_k‖x_k − q_k(t)‖`` penalises the
+distance of the wrist and the five fingertips from the human keypoints, the thumb tip weighted up.
+MyoDex's TrackEnv adds a wrist-to-object term and a lift bonus; they are here as named terms too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+#: How the rotation error is measured. ``geodesic``: the smallest angle between the two orientations,
+#: in [0, π]. ``myosuite``: MyoSuite 2.12.2's ``2·atan2(‖v‖, w)`` of ``q ⊗ q̂*`` with the current
+#: quaternion taken with w ≥ 0 and the reference quaternion as given; it is 2π − θ instead of θ when
+#: the two quaternions lie in opposite hemispheres, which MyoDex's own references often do. MyoSuite
+#: also takes the current orientation of the object's principal axes of inertia (``ximat``), not of
+#: its body frame; the environment passes that frame with this convention.
+RotationError = Literal["geodesic", "myosuite"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RewardConfig:
+    """Constants of the reward terms (MyoDex's TrackEnv values where it has them)."""
+
+    object_weight: float = 1.0
+    """λ1, weight of R_obj."""
+    object_position_scale: float = 50.0
+    """α1 (1/m): MyoDex's ``obj_err_scale``."""
+    object_rotation_scale: float = 50.0 * 0.1 / np.pi
+    """β (1/rad): MyoDex weighs the rotation error by 0.1/π inside the same exp(−50·…)."""
+    rotation_error: RotationError = "geodesic"
+    """How the orientation error is measured; ``myosuite`` reproduces MyoSuite's quaternion convention."""
+    demo_weight: float = 1.0
+    """λ2, weight of R_demo."""
+    demo_scale: float = 5.0
+    """α2 (1/m): penalty per metre of keypoint error."""
+    thumb_tip_weight: float = 2.0
+    """w of the thumb tip in R_demo (wrist and other fingertips weigh 1)."""
+    wrist_object_weight: float = 0.0
+    """Weight of MyoDex's wrist-to-object term exp(−scale·‖wrist − object‖) (MyoDex: 1)."""
+    wrist_object_scale: float = 40.0
+    """MyoDex's ``base_err_scale`` (1/m)."""
+    lift_bonus_weight: float = 1.0
+    """Reward when the object and its reference are both ``lift_height_m`` above the resting height."""
+    lift_height_m: float = 0.02
+    """MyoDex's ``lift_bonus_thresh``."""
+    termination_weight: float = -2.0
+    """Added once on the step an episode terminates (MyoDex's ``penalty`` weight)."""
+
+
+def rotation_error_rad(quat_wxyz: np.ndarray, target_quat_wxyz: np.ndarray,
+                       convention: RotationError = "geodesic") -> float:
+    """Angle between the object's orientation and its reference (radians), see :data:`RotationError`.
+
+    Both quaternions are unit quaternions.
+    """
+    if convention == "geodesic":
+        return 2.0 * math.acos(min(1.0, abs(float(quat_wxyz @ target_quat_wxyz))))
+    current = quat_wxyz if quat_wxyz[0] >= 0 else -quat_wxyz
+    target_conjugate, diff = np.empty(4), np.empty(4)
+    mujoco.mju_negQuat(target_conjugate, np.asarray(target_quat_wxyz, dtype=np.float64))
+    mujoco.mju_mulQuat(diff, np.asarray(current, dtype=np.float64), target_conjugate)
+    return 2.0 * math.atan2(math.sqrt(diff[1:] @ diff[1:]), diff[0])
+
+
+def object_reward(position_error_m: float, rotation_error: float, config: RewardConfig) -> float:
+    """R_obj: λ1·exp(−α1·position error − β·rotation error)."""
+    exponent = config.object_position_scale * position_error_m + config.object_rotation_scale * rotation_error
+    return config.object_weight * math.exp(-exponent)
+
+
+def keypoint_weights(config: RewardConfig) -> np.ndarray:
+    """Per-keypoint weights of R_demo, in :data:`exoglove.references.keypoints.TRACKED_KEYPOINTS` order."""
+    return np.array([1.0, config.thumb_tip_weight, 1.0, 1.0, 1.0, 1.0])
+
+
+def demo_reward(keypoint_errors_m: np.ndarray, config: RewardConfig) -> float:
+    """R_demo: −λ2·α2·Σ_k w_k·error_k over the wrist and the five fingertips."""
+    weighted = float(keypoint_weights(config) @ keypoint_errors_m)
+    return -config.demo_weight * config.demo_scale * weighted
+
+
+def wrist_object_reward(wrist_object_distance_m: float, config: RewardConfig) -> float:
+    """MyoDex's pre-grasp term: exp(−scale·‖object − wrist‖), weighted."""
+    return config.wrist_object_weight * math.exp(-config.wrist_object_scale * wrist_object_distance_m)
+
+
+def lift_bonus(object_z_m: float, target_z_m: float, lift_z_m: float, config: RewardConfig) -> float:
+    """MyoDex's lift bonus: paid when object and reference are both at or above ``lift_z_m``."""
+    lifted = object_z_m >= lift_z_m and target_z_m >= lift_z_m
+    return config.lift_bonus_weight * float(lifted)

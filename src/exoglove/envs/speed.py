@@ -1,0 +1,117 @@
+"""Side-by-side speed of the tracking environment, raw MuJoCo and MyoSuite's TrackEnv on one task.
+
+The task is MyoSuite's ``MyoHandCylindermediumLift-v0`` (MyoDex reference, object_sim cylinder): the
+only kind of scene MyoSuite's TrackEnv can load. All three run on the same compiled model, the same
+seeded random actions and 75-step episodes with terminations off; measurements are interleaved in
+rounds and the median is reported, because these machines are noisy.
+"""
+
+from __future__ import annotations
+
+import functools
+import platform
+import statistics
+import time
+
+import mujoco
+import numpy as np
+
+from exoglove.envs.tracking import TrackingEnv, myodex_config
+from exoglove.envs.vector import BatchedTrackingVecEnv, available_cores
+from exoglove.references.importers.myodex import load_myodex
+from exoglove.sim.assets import myodex_motions_dir
+
+MYOSUITE_TASK = "MyoHandCylindermediumLift-v0"
+MYODEX_MOTION = "MyoHand_cylindermedium_lift.npz"
+EPISODE_STEPS = 75
+
+
+def _myosuite_env():
+    from myosuite.utils import gym as myosuite_gym
+
+    return myosuite_gym.make(MYOSUITE_TASK, Termimate_obj_fail=False).unwrapped
+
+
+def _our_env(model: mujoco.MjModel) -> TrackingEnv:
+    config = myodex_config(episode_steps=EPISODE_STEPS, terminate_object_error_m=None,
+                           terminate_wrist_object_m=None)
+    return TrackingEnv(load_myodex(myodex_motions_dir() / MYODEX_MOTION), config, model=model)
+
+
+def _time_env(env, actions: np.ndarray) -> float:
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for step, action in enumerate(actions, 1):
+        env.step(action)
+        if step % EPISODE_STEPS == 0:
+            env.reset()
+    return len(actions) / (time.perf_counter() - start)
+
+
+def _time_raw(env: TrackingEnv, actions: np.ndarray) -> float:
+    """``mj_step`` × frame_skip alone, from the same initial states with the same controls."""
+    controls = []
+    for action in actions:
+        env.apply_action(action)
+        controls.append(env.data.ctrl.copy())
+    env.reset(seed=0)
+    initial_qpos = env.data.qpos.copy()
+    model, data = env.model, mujoco.MjData(env.model)
+    start = time.perf_counter()
+    for step, ctrl in enumerate(controls):
+        if step % EPISODE_STEPS == 0:
+            mujoco.mj_resetData(model, data)
+            data.qpos[:] = initial_qpos
+            mujoco.mj_forward(model, data)
+        data.ctrl[:] = ctrl
+        mujoco.mj_step(model, data, nstep=env.config.frame_skip)
+    return len(controls) / (time.perf_counter() - start)
+
+
+def _time_vec(model: mujoco.MjModel, n_envs: int, n_threads: int, steps: int, seed: int) -> float:
+    vec = BatchedTrackingVecEnv([functools.partial(_our_env, model)] * n_envs, n_threads=n_threads)
+    vec.seed(seed)
+    vec.reset()
+    actions = np.random.default_rng(seed).uniform(-1, 1, (steps, n_envs, model.nu)).astype(np.float32)
+    start = time.perf_counter()
+    for action in actions:
+        vec.step(action)
+    rate = steps * n_envs / (time.perf_counter() - start)
+    vec.close()
+    return rate
+
+
+def benchmark_env(steps: int = 600, rounds: int = 3, n_envs: int = 16, seed: int = 0) -> dict:
+    """Measure env steps per second; returns the ``exoglove bench env --json`` object."""
+    myosuite = _myosuite_env()
+    model = myosuite.mj_model
+    ours = _our_env(model)
+    cores = available_cores()
+    actions = np.random.default_rng(seed).uniform(-1, 1, (steps, model.nu)).astype(np.float32)
+    samples: dict[str, list[float]] = {k: [] for k in ("raw", "env", "myosuite", "vec", "vec_1")}
+    for _ in range(rounds):
+        samples["raw"].append(_time_raw(ours, actions))
+        samples["env"].append(_time_env(ours, actions))
+        samples["myosuite"].append(_time_env(myosuite, actions.astype(np.float64)))
+        vec_steps = max(steps // n_envs, 20)
+        samples["vec"].append(_time_vec(model, n_envs, cores, vec_steps, seed))
+        samples["vec_1"].append(_time_vec(model, n_envs, 1, vec_steps, seed))
+    median = {k: statistics.median(v) for k, v in samples.items()}
+    return {
+        "raw_env_steps_per_s": median["raw"],
+        "env_steps_per_s": median["env"],
+        "myosuite_steps_per_s": median["myosuite"],
+        "vec_env_steps_per_s": median["vec"],
+        "cores": cores,
+        "vec_env_one_thread_steps_per_s": median["vec_1"],
+        "env_cost_over_raw": median["raw"] / median["env"],
+        "env_over_myosuite": median["env"] / median["myosuite"],
+        "vec_over_one_thread": median["vec"] / median["vec_1"],
+        "vec_over_env": median["vec"] / median["env"],
+        "task": MYOSUITE_TASK,
+        "n_envs": n_envs,
+        "steps_per_round": steps,
+        "rounds": rounds,
+        "machine": f"{platform.processor() or platform.machine()}, {cores} cores, {platform.system()}",
+        "mujoco": mujoco.__version__,
+    }

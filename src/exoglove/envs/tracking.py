@@ -1,0 +1,404 @@
+"""``TrackingEnv``: the MyoHand follows a reference motion on the tabletop scene (the paper's task).
+
+One control step is ``frame_skip`` (10) physics steps of 2 ms, as in MyoDex. The observation is the
+paper's: arm-mount and hand joint positions and velocities (58), object centre of mass (3), object
+orientation as the three hinge angles OBJRx/y/z (3) and object linear velocity (3), a sinusoidal encoding
+of the reference step, and the reference keypoints at the current step (K×3).
+
+Action: 45 values in [−1, 1], in the model's actuator order: the 6 arm-mount position targets, mapped
+affinely onto each actuator's control range, then the 39 muscles, mapped to excitation by MyoSuite's
+sigmoid ``1 / (1 + exp(−5 (a − 0.5)))`` (so a = −1 gives 5.5e-4 and a = 1 gives 0.924).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from exoglove.envs import rewards
+from exoglove.envs.guard import PhysicsGuard
+from exoglove.envs.rewards import RewardConfig
+from exoglove.envs.schedule import ReferenceSchedule, positional_encoding, schedule_reference
+from exoglove.references.motion import ReferenceMotion
+from exoglove.sim.objects import OBJECT_JOINTS, object_qpos
+from exoglove.sim.scene import FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, shared_scene
+
+#: The middle finger's proximal interphalangeal joint (the paper's Fig. 6 measures it to the wrist).
+MIDDLE_PIP_JOINT = "pm3_flexion"
+
+_INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "lift_bonus", "termination")}
+
+StartMode = Literal["first_frame", "pregrasp", "random_phase"]
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackingConfig:
+    """Settings of the tracking task; the defaults are the paper's manipulation task."""
+
+    mode: Literal["prior", "manipulation"] = "manipulation"
+    """``prior``: reward R_demo only, no object termination; ``manipulation``: R_demo + R_obj (+ MyoDex terms)."""
+    rewards: RewardConfig = RewardConfig()
+    """Constants of the reward terms."""
+    frame_skip: int = 10
+    """Physics steps per control step (2 ms each in the myodm model: 20 ms control)."""
+    start: StartMode = "first_frame"
+    """Where an episode starts: the reference's first frame, its pregrasp frame, or a random phase
+    (reference state initialisation: the retargeted hand and the reference object pose at that step)."""
+    min_episode_steps: int = 10
+    """With ``random_phase``, the latest start leaves at least this many steps of reference."""
+    episode_steps: int | None = None
+    """Steps per episode; ``None``: until the reference ends."""
+    hold_last_frame: bool = True
+    """After the reference ends, keep its last frame as the target (else the episode is truncated)."""
+    obs_noise_std: float = 0.0
+    """Relative Gaussian noise on the hand joints and object kinematics of the observation
+    (each value × (1 + N(0, std))); the paper's prior used 0.03."""
+    time_encoding_dim: int = 8
+    """Size of the sinusoidal encoding of the reference step (even)."""
+    success_threshold_m: float = 0.025
+    """A step succeeds when the object's centre of mass is this close to its reference."""
+    accumulated_error_threshold_m: float = 0.2
+    """Above this object error, the accumulated error of the paper's Fig. 7 adds a penalty."""
+    accumulated_error_penalty_m: float = 1.0
+    """The penalty added per step above the threshold."""
+    terminate_object_error_m: float | None = 0.25
+    """Terminate (manipulation mode) when the object is this far from its reference (MyoDex)."""
+    terminate_wrist_object_m: float | None = 0.25
+    """Terminate (manipulation mode) when the wrist is this far from the object (MyoDex)."""
+    object_target: Literal["centre_of_mass", "reference_position"] = "centre_of_mass"
+    """What the reference's object pose is compared with: the centre of mass the reference body pose
+    implies, or (as MyoSuite's TrackEnv does) the reference position compared directly with the
+    centre of mass."""
+
+    def __post_init__(self):
+        if self.time_encoding_dim % 2 or self.time_encoding_dim < 0:
+            raise ValueError(f"time_encoding_dim must be even and >= 0, got {self.time_encoding_dim}")
+        if self.frame_skip < 1:
+            raise ValueError(f"frame_skip must be >= 1, got {self.frame_skip}")
+
+
+def prior_config(**overrides: Any) -> TrackingConfig:
+    """The paper's behaviour-prior task: R_demo only, random phases, 3% observation noise."""
+    return TrackingConfig(**{"mode": "prior", "start": "random_phase", "obs_noise_std": 0.03, **overrides})
+
+
+def myodex_config(**overrides: Any) -> TrackingConfig:
+    """Settings that reproduce MyoSuite 2.12.2's TrackEnv reward and termination."""
+    myodex_rewards = RewardConfig(rotation_error="myosuite", wrist_object_weight=1.0, demo_weight=0.0)
+    return TrackingConfig(**{"rewards": myodex_rewards, "object_target": "reference_position", **overrides})
+
+
+@dataclasses.dataclass(slots=True)
+class Measurement:
+    """What the rewards and metrics read from one state (metres, radians)."""
+
+    object_com_m: np.ndarray
+    object_quat_wxyz: np.ndarray
+    object_inertia_frame: np.ndarray
+    """(9,) rotation matrix of the object's principal axes of inertia (what MyoSuite's TrackEnv compares)."""
+    target_com_m: np.ndarray
+    target_quat_wxyz: np.ndarray
+    wrist_com_m: np.ndarray
+    keypoint_errors_m: np.ndarray
+    object_error_m: float
+    wrist_object_m: float
+    rotation_error_rad: float
+    """Geodesic angle between object and reference orientation."""
+
+
+def _distance(a: np.ndarray, b: np.ndarray) -> float:
+    delta = a - b
+    return math.sqrt(delta @ delta)
+
+
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """Consecutive indices as a slice (a view, faster than fancy indexing), else unchanged."""
+    if len(indices) and np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):
+        return slice(int(indices[0]), int(indices[0]) + len(indices))
+    return indices
+
+
+class _SceneIndex:
+    """Ids and offsets of the scene elements the environment reads, looked up once."""
+
+    def __init__(self, model: mujoco.MjModel, object_name: str):
+        try:
+            self.object_root = model.body(object_name).id
+        except KeyError:
+            raise ValueError(f"the model has no object body {object_name!r}") from None
+        in_object = np.flatnonzero(model.body_rootid == model.body_rootid[self.object_root])
+        self.object_com = int(in_object[np.argmax(model.body_mass[in_object])])
+        self.object_qpos = np.array([model.jnt_qposadr[model.joint(j).id] for j in OBJECT_JOINTS])
+        self.object_dof = np.array([model.jnt_dofadr[model.joint(j).id] for j in OBJECT_JOINTS])
+        self.wrist = model.body(WRIST_BODY).id
+        self.tips = np.array([model.site(s).id for s in FINGERTIP_SITES])
+        self.middle_pip = model.joint(MIDDLE_PIP_JOINT).id
+        muscle = model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
+        self.muscles, self.position_actuators = _as_slice(np.flatnonzero(muscle)), _as_slice(np.flatnonzero(~muscle))
+        self.position_count = int((~muscle).sum())
+        self.object_rotation_qpos, self.object_translation_dof = _as_slice(self.object_qpos[3:]), _as_slice(self.object_dof[:3])
+        low, high = model.actuator_ctrlrange[self.position_actuators].T
+        self.position_mid, self.position_half = (high + low) / 2, (high - low) / 2
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        root_rotation = data.xmat[self.object_root].reshape(3, 3)
+        self.com_offset_m = root_rotation.T @ (data.xipos[self.object_com] - data.xpos[self.object_root])
+        self.resting_com_z_m = float(data.xipos[self.object_com][2])
+
+
+class TrackingEnv(gym.Env):
+    """Gymnasium environment: follow one :class:`ReferenceMotion` with the MyoHand.
+
+    ``info`` on every step holds ``success``, ``object_error_m``, ``rotation_error_rad``,
+    ``accumulated_error_m``, ``pip_wrist_m`` (middle-finger PIP joint to wrist), ``mean_activation``,
+    ``reward_<term>`` (each weighted term: demo, object, wrist_object, lift_bonus, termination), ``success_rate`` (successful steps / steps so far),
+    ``reference_step`` and ``physics_diverged``.
+
+    Args:
+        reference: The motion to follow.
+        config: Task settings.
+        model: Compiled scene; by default the shared scene of ``reference.object_name`` (never modified).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, reference: ReferenceMotion, config: TrackingConfig = TrackingConfig(),
+                 model: mujoco.MjModel | None = None, render_mode: str | None = None):
+        self.reference, self.config, self.render_mode = reference, config, render_mode
+        self.model = model if model is not None else shared_scene(reference.object_name)
+        self.data = mujoco.MjData(self.model)
+        self._index = _SceneIndex(self.model, reference.object_name)
+        self.schedule: ReferenceSchedule = schedule_reference(reference, self.model.opt.timestep * config.frame_skip)
+        self._target_com_m = self._target_coms(self.schedule)
+        self._object_qpos = object_qpos(self.schedule.object_pos_m, self.schedule.object_quat_wxyz)
+        self._reference_wrist_object_m = np.linalg.norm(self.schedule.tracked_m[:, 0] - self._target_com_m, axis=1)
+        self._time_encoding = positional_encoding(self.schedule.steps, config.time_encoding_dim)
+        self._weights = self._mode_weights()
+        self._lift_z_m = self._index.resting_com_z_m + config.rewards.lift_height_m
+        self._guard = PhysicsGuard(self.model, self.data)
+        obs_dim = 2 * HAND_QPOS_DIM + 9 + config.time_encoding_dim + 3 * len(reference.keypoint_names)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.model.nu,), np.float32)
+        self._step = self._episode_step = self._successes = 0
+        self._accumulated_error_m = 0.0
+        self._pending_divergence: bool | None = None
+        self._keypoint_buffer = np.empty((len(FINGERTIP_SITES) + 1, 3))
+
+    @property
+    def dt(self) -> float:
+        """Control step (s)."""
+        return self.schedule.dt_s
+
+    def _mode_weights(self) -> RewardConfig:
+        weights = self.config.rewards
+        if self.config.mode == "prior":
+            return dataclasses.replace(weights, object_weight=0.0, wrist_object_weight=0.0,
+                                       lift_bonus_weight=0.0, termination_weight=0.0)
+        return weights
+
+    def _target_coms(self, schedule: ReferenceSchedule) -> np.ndarray:
+        if self.config.object_target == "reference_position":
+            return schedule.object_pos_m
+        rotations = Rotation.from_quat(schedule.object_quat_wxyz[:, [1, 2, 3, 0]])
+        return schedule.object_pos_m + rotations.apply(self._index.com_offset_m)
+
+    def _reference_step(self) -> int:
+        return min(self._step, self.schedule.steps - 1)
+
+    # -- state ------------------------------------------------------------------------------------
+
+    def _start_step(self, options: dict | None) -> int:
+        if options and "start_step" in options:
+            return int(np.clip(options["start_step"], 0, self.schedule.steps - 1))
+        if self.config.start == "pregrasp":
+            return self.schedule.pregrasp_step
+        if self.config.start == "random_phase":
+            latest = max(self.schedule.steps - self.config.min_episode_steps, 0)
+            return int(self.np_random.integers(0, latest + 1))
+        return 0
+
+    def set_reference_state(self, step: int) -> None:
+        """Put hand and object at the reference's step ``step``, at rest, muscles inactive."""
+        schedule, index = self.schedule, self._index
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:HAND_QPOS_DIM] = schedule.hand_qpos[step]
+        self.data.qpos[index.object_qpos] = self._object_qpos[step]
+        self.data.ctrl[index.position_actuators] = schedule.hand_qpos[step][:index.position_count]
+        mujoco.mj_forward(self.model, self.data)
+        self._step = step
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode; ``options={"start_step": k}`` starts at reference step ``k``."""
+        super().reset(seed=seed)
+        self.set_reference_state(self._start_step(options))
+        self._episode_step = self._successes = 0
+        self._accumulated_error_m = 0.0
+        return self._observation(), {"reference_step": self._step}
+
+    def measure(self) -> Measurement:
+        """Read the current state against the current reference step (needs up-to-date kinematics).
+
+        The arrays are views into ``data``, valid until the next step.
+        """
+        data, index, k = self.data, self._index, self._reference_step()
+        keypoints = self._keypoint_buffer
+        keypoints[0] = data.xpos[index.wrist]
+        keypoints[1:] = data.site_xpos[index.tips]
+        keypoints -= self.schedule.tracked_m[k]
+        object_com, wrist_com = data.xipos[index.object_com], data.xipos[index.wrist]
+        target_com, target_quat = self._target_com_m[k], self.schedule.object_quat_wxyz[k]
+        object_quat = data.xquat[index.object_root]
+        return Measurement(
+            object_com_m=object_com, object_quat_wxyz=object_quat,
+            object_inertia_frame=data.ximat[index.object_com],
+            target_com_m=target_com, target_quat_wxyz=target_quat, wrist_com_m=wrist_com,
+            keypoint_errors_m=np.sqrt(np.einsum("ij,ij->i", keypoints, keypoints)),
+            object_error_m=_distance(object_com, target_com), wrist_object_m=_distance(object_com, wrist_com),
+            rotation_error_rad=rewards.rotation_error_rad(object_quat, target_quat),
+        )
+
+    def terminated(self, measurement: Measurement) -> bool:
+        """MyoDex's failure conditions (manipulation mode only).
+
+        The wrist-to-object condition applies only while the reference's own wrist is within the
+        threshold of the object: human recordings start with the hand away from the object.
+        """
+        if self.config.mode == "prior":
+            return False
+        far_object, far_wrist = self.config.terminate_object_error_m, self.config.terminate_wrist_object_m
+        object_lost = far_object is not None and measurement.object_error_m >= far_object
+        wrist_away = (far_wrist is not None and measurement.wrist_object_m >= far_wrist
+                      and self._reference_wrist_object_m[self._reference_step()] < far_wrist)
+        return bool(object_lost or wrist_away)
+
+    def reward_terms(self, measurement: Measurement, terminated: bool) -> dict[str, float]:
+        """Each weighted reward term at ``measurement``; the reward is their sum."""
+        weights, m = self._weights, measurement
+        rotation = m.rotation_error_rad
+        if weights.rotation_error != "geodesic":
+            inertia_quat = np.empty(4)
+            mujoco.mju_mat2Quat(inertia_quat, m.object_inertia_frame)
+            rotation = rewards.rotation_error_rad(inertia_quat, m.target_quat_wxyz, weights.rotation_error)
+        return {
+            "demo": rewards.demo_reward(m.keypoint_errors_m, weights),
+            "object": rewards.object_reward(m.object_error_m, rotation, weights),
+            "wrist_object": rewards.wrist_object_reward(m.wrist_object_m, weights),
+            "lift_bonus": rewards.lift_bonus(m.object_com_m[2], m.target_com_m[2], self._lift_z_m, weights),
+            "termination": weights.termination_weight * float(terminated),
+        }
+
+    # -- stepping ---------------------------------------------------------------------------------
+
+    def apply_action(self, action: np.ndarray) -> None:
+        """Set the controls from a normalised action (see the module docstring)."""
+        a = np.clip(action, -1.0, 1.0)
+        index, ctrl = self._index, self.data.ctrl
+        ctrl[index.position_actuators] = index.position_mid + a[index.position_actuators] * index.position_half
+        ctrl[index.muscles] = 1.0 / (1.0 + np.exp(-5.0 * (a[index.muscles] - 0.5)))
+
+    def accept_stepped_state(self, state: np.ndarray) -> None:
+        """Take the full physics state reached by stepping elsewhere (a batched rollout) after
+        :meth:`apply_action`; the next :meth:`step` then skips the physics.
+
+        MuJoCo's automatic reset after a bad acceleration sets the time back to zero, so a state
+        whose time is not one control step later marks a divergence, as does a non-finite one.
+        """
+        time_before = self.data.time
+        mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self._pending_divergence = self._guard.diverged(time_before, self.config.frame_skip, stepped_here=False)
+
+    def _advance_physics(self, action: np.ndarray) -> bool:
+        if self._pending_divergence is not None:
+            diverged, self._pending_divergence = self._pending_divergence, None
+            return diverged
+        self.apply_action(action)
+        time_before = self.data.time
+        mujoco.mj_step(self.model, self.data, nstep=self.config.frame_skip)
+        return self._guard.diverged(time_before, self.config.frame_skip)
+
+    def step(self, action):
+        diverged = self._advance_physics(action)
+        if diverged:
+            mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_kinematics(self.model, self.data)
+        self._step += 1
+        self._episode_step += 1
+        measurement = self.measure()
+        terminated = not diverged and self.terminated(measurement)
+        terms = self.reward_terms(measurement, terminated)
+        info = self._metrics(measurement, terms)
+        info["physics_diverged"] = diverged
+        reward = 0.0 if diverged else float(sum(terms.values()))
+        return self._observation(), reward, terminated, diverged or self._out_of_time(), info
+
+    def _out_of_time(self) -> bool:
+        reference_over = self._step >= self.schedule.steps - 1
+        limit = self.config.episode_steps
+        if limit is None:
+            return reference_over
+        return self._episode_step >= limit or (reference_over and not self.config.hold_last_frame)
+
+    def _metrics(self, measurement: Measurement, terms: dict[str, float]) -> dict[str, Any]:
+        error = measurement.object_error_m
+        success = error <= self.config.success_threshold_m
+        self._successes += int(success)
+        self._accumulated_error_m += error
+        if error > self.config.accumulated_error_threshold_m:
+            self._accumulated_error_m += self.config.accumulated_error_penalty_m
+        return {
+            "success": bool(success), "object_error_m": error, "rotation_error_rad": measurement.rotation_error_rad,
+            "accumulated_error_m": self._accumulated_error_m, "pip_wrist_m": self.pip_wrist_m(),
+            "mean_activation": float(self.data.act.sum()) / self.model.na,
+            **{_INFO_KEYS[name]: value for name, value in terms.items()},
+            "success_rate": self._successes / self._episode_step, "reference_step": self._reference_step(),
+        }
+
+    def pip_wrist_m(self) -> float:
+        """Distance from the middle finger's PIP joint to the wrist (the paper's Fig. 6)."""
+        return float(np.linalg.norm(self.data.xanchor[self._index.middle_pip] - self.data.xpos[self._index.wrist]))
+
+    def _observation(self) -> np.ndarray:
+        data, index, k = self.data, self._index, self._reference_step()
+        kinematics = np.concatenate([
+            data.qpos[:HAND_QPOS_DIM], data.qvel[:HAND_QPOS_DIM], data.xipos[index.object_com],
+            data.qpos[index.object_rotation_qpos], data.qvel[index.object_translation_dof],
+        ])
+        if self.config.obs_noise_std > 0:
+            kinematics *= 1.0 + self.config.obs_noise_std * self.np_random.standard_normal(kinematics.shape)
+        return np.concatenate([kinematics, self._time_encoding[k], self.schedule.keypoints_m[k].ravel()],
+                              dtype=np.float32)
+
+    def render(self):
+        """An RGB frame from the close object camera (needs an offscreen GL, see README)."""
+        from exoglove.sim.render import render_frame
+
+        return render_frame(self.model, self.data.qpos)
+
+
+def make_tracking_env(object_name: str | None = None, reference: ReferenceMotion | str | Path | None = None,
+                      config: TrackingConfig = TrackingConfig(), **kwargs: Any) -> TrackingEnv:
+    """Build a :class:`TrackingEnv` from a reference file or object, or the object's synthetic reference.
+
+    Args:
+        object_name: YCB object; without ``reference``, its synthetic power-grasp reference is used.
+        reference: A :class:`ReferenceMotion` or the path of a reference npz.
+        config: Task settings.
+    """
+    if reference is None:
+        if object_name is None:
+            raise ValueError("make_tracking_env needs an object_name or a reference")
+        from exoglove.references.synthetic import synthesize
+
+        reference = synthesize(object_name)
+    elif not isinstance(reference, ReferenceMotion):
+        reference = ReferenceMotion.load(reference)
+    if object_name is not None and reference.object_name != object_name:
+        raise ValueError(f"reference {reference.name!r} is of {reference.object_name!r}, not {object_name!r}")
+    return TrackingEnv(reference, config, **kwargs)

@@ -1,0 +1,48 @@
+"""Parity with a real peer: MyoSuite 2.12.2's TrackEnv on its own MyoDex task and model.
+
+Both environments read the same states (MyoSuite's, after each of its steps under random actions);
+with :func:`myodex_config` the object reward terms, the lift bonus and the termination must agree.
+"""
+
+import mujoco
+import numpy as np
+import pytest
+
+from exoglove.envs.tracking import TrackingEnv, myodex_config
+from exoglove.references.importers.myodex import load_myodex
+from exoglove.sim.assets import myodex_motions_dir
+
+
+@pytest.fixture(scope="module")
+def pair():
+    from myosuite.utils import gym as myosuite_gym
+
+    myosuite = myosuite_gym.make("MyoHandCylindermediumLift-v0").unwrapped
+    reference = load_myodex(myodex_motions_dir() / "MyoHand_cylindermedium_lift.npz")
+    return myosuite, TrackingEnv(reference, myodex_config(), model=myosuite.mj_model)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_object_reward_bonus_and_termination_match_myosuite(pair, seed):
+    myosuite, ours = pair
+    myosuite.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    compared, bonuses = 0, 0
+    for step in range(1, 75):
+        myosuite.step(rng.uniform(-1, 1, 45))
+        expected = myosuite.rwd_dict
+        ours.data.qpos[:], ours.data.qvel[:], ours.data.act[:] = (
+            myosuite.mj_data.qpos, myosuite.mj_data.qvel, myosuite.mj_data.act)
+        mujoco.mj_kinematics(ours.model, ours.data)
+        ours._step = step
+        measurement = ours.measure()
+        terminated = ours.terminated(measurement)
+        terms = ours.reward_terms(measurement, terminated)
+        assert terms["object"] + terms["wrist_object"] == pytest.approx(float(expected["object"]), abs=1e-6)
+        assert terms["lift_bonus"] == float(expected["bonus"])
+        assert terminated == bool(expected["done"])
+        compared += 1
+        bonuses += terms["lift_bonus"] > 0
+        if terminated:
+            break
+    assert compared >= 10

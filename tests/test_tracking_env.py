@@ -1,0 +1,222 @@
+"""The tracking environment: API checks, observation layout, rewards against hand-computed values,
+metrics, start options, determinism, the divergence guard and the batched vector env."""
+
+import dataclasses
+import functools
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from exoglove.envs import env_id, rewards
+from exoglove.envs.rewards import RewardConfig
+from exoglove.envs.tracking import TrackingConfig, TrackingEnv, prior_config
+from exoglove.envs.vector import BatchedTrackingVecEnv
+from exoglove.references.keypoints import DEXYCB_JOINTS, TRACKED_KEYPOINTS
+from exoglove.references.synthetic import synthesize
+
+OBJECT = "005_tomato_soup_can"
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return synthesize(OBJECT)
+
+
+@pytest.fixture()
+def env(reference):
+    return TrackingEnv(reference)
+
+
+def random_actions(count: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1, 1, (count, 45)).astype(np.float32)
+
+
+def test_gymnasium_and_sb3_checkers_pass(reference):
+    gym_check_env(TrackingEnv(reference), skip_render_check=True)
+    sb3_check_env(TrackingEnv(reference), warn=True)
+
+
+def test_registered_id_builds_the_synthetic_task():
+    env = gym.make(env_id(OBJECT))
+    assert env.unwrapped.reference.object_name == OBJECT
+    assert env.unwrapped.reference.provenance["synthetic"] is True
+    assert env.observation_space.shape == (93,) and env.action_space.shape == (45,)
+
+
+def test_observation_layout(env, reference):
+    obs, _ = env.reset(seed=0, options={"start_step": 40})
+    data = env.data
+    assert obs.shape == (58 + 9 + 8 + 6 * 3,)
+    np.testing.assert_allclose(obs[:29], data.qpos[:29], rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(obs[29:58], data.qvel[:29], atol=1e-7)
+    np.testing.assert_allclose(obs[58:61], data.xipos[env._index.object_com], atol=1e-7)
+    np.testing.assert_allclose(obs[61:64], data.qpos[32:35], atol=1e-6)
+    np.testing.assert_allclose(obs[67:75], [math.sin(40), math.cos(40), math.sin(40 / 10), math.cos(40 / 10),
+                                            math.sin(40 / 100), math.cos(40 / 100), math.sin(40 / 1000),
+                                            math.cos(40 / 1000)], atol=1e-6)
+    np.testing.assert_allclose(obs[75:], env.schedule.keypoints_m[40].ravel(), atol=1e-7)
+
+
+def test_all_21_dexycb_joints_make_a_63_value_reference_block(reference):
+    keypoints = np.repeat(reference.keypoints_m[:, :1], len(DEXYCB_JOINTS), axis=1).copy()
+    for column, name in enumerate(TRACKED_KEYPOINTS):
+        keypoints[:, DEXYCB_JOINTS.index(name)] = reference.keypoints_m[:, column]
+    full = dataclasses.replace(reference, keypoint_names=DEXYCB_JOINTS, keypoints_m=keypoints)
+    env = TrackingEnv(full)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (58 + 9 + 8 + 63,)
+    np.testing.assert_allclose(env.schedule.tracked_m, TrackingEnv(reference).schedule.tracked_m)
+
+
+def test_muscle_and_arm_action_mapping(env):
+    env.reset(seed=0)
+    action = np.zeros(45, dtype=np.float32)
+    action[0], action[6], action[7] = 1.0, -1.0, 1.0
+    env.apply_action(action)
+    low, high = env.model.actuator_ctrlrange[0]
+    assert env.data.ctrl[0] == pytest.approx(high)
+    assert env.data.ctrl[1] == pytest.approx(np.mean(env.model.actuator_ctrlrange[1]))
+    assert env.data.ctrl[6] == pytest.approx(1 / (1 + math.exp(7.5)))
+    assert env.data.ctrl[7] == pytest.approx(1 / (1 + math.exp(-2.5)))
+    assert env.data.ctrl[8] == pytest.approx(1 / (1 + math.exp(2.5)))
+
+
+def test_reward_functions_against_hand_computed_values():
+    config = RewardConfig()
+    assert rewards.object_reward(0.01, 0.2, config) == pytest.approx(math.exp(-0.5 - 0.2 * 5 / math.pi))
+    errors = np.array([0.01, 0.02, 0.03, 0.0, 0.01, 0.05])
+    assert rewards.demo_reward(errors, config) == pytest.approx(-5 * (0.01 + 2 * 0.02 + 0.03 + 0.01 + 0.05))
+    assert rewards.wrist_object_reward(0.1, RewardConfig(wrist_object_weight=1)) == pytest.approx(math.exp(-4))
+    assert rewards.lift_bonus(0.05, 0.06, 0.04, config) == 1.0
+    assert rewards.lift_bonus(0.03, 0.06, 0.04, config) == 0.0
+    quarter_turn_z = np.array([math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)])
+    identity = np.array([1.0, 0, 0, 0])
+    assert rewards.rotation_error_rad(quarter_turn_z, identity) == pytest.approx(math.pi / 2)
+    # the same rotation written with the opposite sign: geodesic 0, MyoSuite's convention 2π
+    assert rewards.rotation_error_rad(identity, -identity) == pytest.approx(0.0, abs=1e-7)
+    assert rewards.rotation_error_rad(identity, -identity, "myosuite") == pytest.approx(2 * math.pi)
+
+
+def test_reset_on_the_reference_gives_the_retargeting_error_and_object_success(env, reference):
+    env.reset(seed=0)
+    measurement = env.measure()
+    np.testing.assert_allclose(measurement.keypoint_errors_m, reference.retarget_error_m[0], atol=1e-9)
+    assert measurement.object_error_m < 1e-9
+    terms = env.reward_terms(measurement, terminated=False)
+    weights = rewards.keypoint_weights(RewardConfig())
+    assert terms["demo"] == pytest.approx(-5 * weights @ reference.retarget_error_m[0])
+    assert terms["object"] == pytest.approx(1.0)
+
+
+def test_prior_mode_rewards_only_the_demonstration(reference):
+    env = TrackingEnv(reference, prior_config(obs_noise_std=0.0))
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step(np.zeros(45, dtype=np.float32))
+    assert reward == pytest.approx(info["reward_demo"])
+    assert info["reward_object"] == info["reward_lift_bonus"] == info["reward_termination"] == 0.0
+    assert not terminated
+
+
+def test_info_metrics_and_success_rate(env):
+    env.reset(seed=0)
+    successes = 0
+    for step, action in enumerate(random_actions(20), 1):
+        _, _, terminated, truncated, info = env.step(action)
+        successes += info["success"]
+        assert info["success"] == (info["object_error_m"] <= 0.025)
+        assert info["success_rate"] == pytest.approx(successes / step)
+        assert 0.05 < info["pip_wrist_m"] < 0.2
+        assert info["mean_activation"] == pytest.approx(env.data.act.mean())
+        if terminated or truncated:
+            break
+    pip = env.data.xanchor[env.model.joint("pm3_flexion").id]
+    assert info["pip_wrist_m"] == pytest.approx(np.linalg.norm(pip - env.data.xpos[env.model.body("lunate").id]))
+
+
+def test_accumulated_error_adds_the_penalty_beyond_20_cm(env):
+    env.reset(seed=0)
+    env.data.qpos[29] += 0.3  # push the object 30 cm off its reference
+    mujoco.mj_kinematics(env.model, env.data)
+    measurement = env.measure()
+    env._episode_step = 1
+    info = env._metrics(measurement, {})
+    assert info["accumulated_error_m"] == pytest.approx(measurement.object_error_m + 1.0)
+    assert env.terminated(measurement)
+
+
+def test_wrist_termination_waits_for_the_reference_hand(env):
+    env.reset(seed=0)
+    measurement = env.measure()
+    assert measurement.wrist_object_m > 0.25  # the recording starts with the hand away
+    assert not env.terminated(measurement)
+
+
+def test_start_options(reference):
+    pregrasp = TrackingEnv(reference, TrackingConfig(start="pregrasp"))
+    _, info = pregrasp.reset(seed=0)
+    assert info["reference_step"] == pregrasp.schedule.pregrasp_step > 0
+    phases = TrackingEnv(reference, TrackingConfig(start="random_phase"))
+    starts = {phases.reset(seed=seed)[1]["reference_step"] for seed in range(8)}
+    assert len(starts) > 1 and max(starts) <= phases.schedule.steps - 10
+    step = max(starts)
+    np.testing.assert_allclose(phases.data.qpos[:29], phases.schedule.hand_qpos[step])
+
+
+def test_episode_ends_with_the_reference_or_holds_the_last_frame(reference):
+    config = TrackingConfig(terminate_object_error_m=None, terminate_wrist_object_m=None)
+    env = TrackingEnv(reference, config)
+    env.reset(seed=0, options={"start_step": env.schedule.steps - 3})
+    truncations = [env.step(np.zeros(45, np.float32))[3] for _ in range(2)]
+    assert truncations == [False, True]
+    held = TrackingEnv(reference, dataclasses.replace(config, episode_steps=5))
+    held.reset(seed=0, options={"start_step": held.schedule.steps - 2})
+    for _ in range(4):
+        *_, truncated, info = held.step(np.zeros(45, np.float32))
+        assert not truncated and info["reference_step"] == held.schedule.steps - 1
+    assert held.step(np.zeros(45, np.float32))[3]
+
+
+def test_same_seed_and_actions_give_bit_identical_observations(reference):
+    config = prior_config()  # random phases and observation noise both draw from the seed
+    runs = []
+    for _ in range(2):
+        env = TrackingEnv(reference, config)
+        observations = [env.reset(seed=7)[0]]
+        observations += [env.step(action)[0] for action in random_actions(15)]
+        runs.append(np.array(observations))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    other = TrackingEnv(reference, config).reset(seed=8)[0]
+    assert not np.array_equal(other, runs[0][0])
+
+
+def test_injected_nan_truncates_the_episode_and_flags_divergence(env):
+    env.reset(seed=0)
+    env.data.qvel[10] = np.nan
+    obs, reward, terminated, truncated, info = env.step(np.zeros(45, np.float32))
+    assert info["physics_diverged"] is True
+    assert truncated and not terminated and reward == 0.0
+    assert np.isfinite(obs).all()
+
+
+def test_batched_vec_env_matches_sequential_stepping(reference):
+    fns = [functools.partial(TrackingEnv, reference)] * 3
+    actions = random_actions(6).reshape(2, 3, 45)
+    sequential, batched = DummyVecEnv(fns), BatchedTrackingVecEnv(fns, n_threads=2)
+    for vec in (sequential, batched):
+        vec.seed(3)
+    np.testing.assert_array_equal(sequential.reset(), batched.reset())
+    # the first control step is the same computation; later ones differ only by the solver warm start
+    np.testing.assert_array_equal(sequential.step(actions[0])[0], batched.step(actions[0])[0])
+    repeat = BatchedTrackingVecEnv(fns, n_threads=2)
+    repeat.seed(3)
+    repeat.reset()
+    repeat.step(actions[0])
+    np.testing.assert_array_equal(repeat.step(actions[1])[0], batched.step(actions[1])[0])
+    batched.close()
+    repeat.close()
