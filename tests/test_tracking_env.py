@@ -74,17 +74,23 @@ def test_all_21_dexycb_joints_make_a_63_value_reference_block(reference):
     np.testing.assert_allclose(env.schedule.tracked_m, TrackingEnv(reference).schedule.tracked_m)
 
 
-def test_muscle_and_arm_action_mapping(env):
+def test_muscle_and_arm_action_mapping(reference):
+    env = TrackingEnv(reference, TrackingConfig(arm_action="absolute"))
     env.reset(seed=0)
     action = np.zeros(45, dtype=np.float32)
-    action[0], action[6], action[7] = 1.0, -1.0, 1.0
+    action[0], action[1], action[6], action[7] = 1.0, -0.25, -1.0, 1.0
     env.apply_action(action)
-    low, high = env.model.actuator_ctrlrange[0]
-    assert env.data.ctrl[0] == pytest.approx(high)
-    assert env.data.ctrl[1] == pytest.approx(np.mean(env.model.actuator_ctrlrange[1]))
+    assert env.data.ctrl[0] == pytest.approx(0.5)  # ARTx's control range ends at 0.5 m
+    assert env.data.ctrl[1] == pytest.approx(-0.25)
+    assert env.data.ctrl[2] == 0.0
     assert env.data.ctrl[6] == pytest.approx(1 / (1 + math.exp(7.5)))
     assert env.data.ctrl[7] == pytest.approx(1 / (1 + math.exp(-2.5)))
     assert env.data.ctrl[8] == pytest.approx(1 / (1 + math.exp(2.5)))
+    offsets = TrackingEnv(reference)  # default: offsets from the next reference step's arm pose
+    offsets.reset(seed=0)
+    offsets.apply_action(action)
+    expected = offsets.schedule.hand_qpos[1, :6] + action[:6]
+    np.testing.assert_allclose(offsets.data.ctrl[:6], np.clip(expected, *offsets.model.actuator_ctrlrange[:6].T))
 
 
 def test_reward_functions_against_hand_computed_values():

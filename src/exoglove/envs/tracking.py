@@ -5,9 +5,13 @@ paper's: arm-mount and hand joint positions and velocities (58), object centre o
 orientation as the three hinge angles OBJRx/y/z (3) and object linear velocity (3), a sinusoidal encoding
 of the reference step, and the reference keypoints at the current step (K×3).
 
-Action: 45 values in [−1, 1], in the model's actuator order: the 6 arm-mount position targets, mapped
-affinely onto each actuator's control range, then the 39 muscles, mapped to excitation by MyoSuite's
-sigmoid ``1 / (1 + exp(−5 (a − 0.5)))`` (so a = −1 gives 5.5e-4 and a = 1 gives 0.924).
+Action: 45 values in [−1, 1], in the model's actuator order. The 6 arm-mount position targets are in
+metres / radians as in MyoSuite, clipped to each actuator's control range (e.g. ARTx [−0.75, 0.5]);
+with ``arm_action="reference_offset"`` (the default) they are offsets from the retargeted arm-mount pose
+of the next reference step, so action 0 follows the recorded wrist path, and with ``"absolute"`` they
+are the targets themselves, as in MyoSuite (action 0 holds the mount at its origin). The 39 muscles are
+mapped to excitation by MyoSuite's sigmoid ``1 / (1 + exp(−5 (a − 0.5)))`` (a = −1 gives 5.5e-4,
+a = 1 gives 0.924).
 """
 
 from __future__ import annotations
@@ -53,6 +57,9 @@ class TrackingConfig:
     (reference state initialisation: the retargeted hand and the reference object pose at that step)."""
     min_episode_steps: int = 10
     """With ``random_phase``, the latest start leaves at least this many steps of reference."""
+    arm_action: Literal["reference_offset", "absolute"] = "reference_offset"
+    """Arm-mount actions as offsets from the reference arm pose (faster learning) or absolute targets
+    (MyoSuite)."""
     episode_steps: int | None = None
     """Steps per episode; ``None``: until the reference ends."""
     hold_last_frame: bool = True
@@ -60,6 +67,9 @@ class TrackingConfig:
     obs_noise_std: float = 0.0
     """Relative Gaussian noise on the hand joints and object kinematics of the observation
     (each value × (1 + N(0, std))); the paper's prior used 0.03."""
+    reset_noise_std: float = 0.0
+    """Gaussian noise (rad) on the 23 hand joint angles of the initial state; evaluation trials use it
+    so that seeds give distinct trials."""
     time_encoding_dim: int = 8
     """Size of the sinusoidal encoding of the reference step (even)."""
     success_threshold_m: float = 0.025
@@ -92,7 +102,8 @@ def prior_config(**overrides: Any) -> TrackingConfig:
 def myodex_config(**overrides: Any) -> TrackingConfig:
     """Settings that reproduce MyoSuite 2.12.2's TrackEnv reward and termination."""
     myodex_rewards = RewardConfig(rotation_error="myosuite", wrist_object_weight=1.0, demo_weight=0.0)
-    return TrackingConfig(**{"rewards": myodex_rewards, "object_target": "reference_position", **overrides})
+    return TrackingConfig(**{"rewards": myodex_rewards, "object_target": "reference_position",
+                             "arm_action": "absolute", **overrides})
 
 
 @dataclasses.dataclass(slots=True)
@@ -144,8 +155,7 @@ class _SceneIndex:
         self.muscles, self.position_actuators = _as_slice(np.flatnonzero(muscle)), _as_slice(np.flatnonzero(~muscle))
         self.position_count = int((~muscle).sum())
         self.object_rotation_qpos, self.object_translation_dof = _as_slice(self.object_qpos[3:]), _as_slice(self.object_dof[:3])
-        low, high = model.actuator_ctrlrange[self.position_actuators].T
-        self.position_mid, self.position_half = (high + low) / 2, (high - low) / 2
+        self.position_low, self.position_high = model.actuator_ctrlrange[self.position_actuators].T
         data = mujoco.MjData(model)
         mujoco.mj_kinematics(model, data)
         root_rotation = data.xmat[self.object_root].reshape(3, 3)
@@ -238,6 +248,10 @@ class TrackingEnv(gym.Env):
         """Start an episode; ``options={"start_step": k}`` starts at reference step ``k``."""
         super().reset(seed=seed)
         self.set_reference_state(self._start_step(options))
+        if self.config.reset_noise_std > 0:
+            hand = slice(self._index.position_count, HAND_QPOS_DIM)
+            self.data.qpos[hand] += self.config.reset_noise_std * self.np_random.standard_normal(HAND_QPOS_DIM - self._index.position_count)
+            mujoco.mj_forward(self.model, self.data)
         self._episode_step = self._successes = 0
         self._accumulated_error_m = 0.0
         return self._observation(), {"reference_step": self._step}
@@ -300,7 +314,10 @@ class TrackingEnv(gym.Env):
         """Set the controls from a normalised action (see the module docstring)."""
         a = np.clip(action, -1.0, 1.0)
         index, ctrl = self._index, self.data.ctrl
-        ctrl[index.position_actuators] = index.position_mid + a[index.position_actuators] * index.position_half
+        arm = a[index.position_actuators]
+        if self.config.arm_action == "reference_offset":
+            arm = arm + self.schedule.hand_qpos[min(self._step + 1, self.schedule.steps - 1), :index.position_count]
+        ctrl[index.position_actuators] = np.clip(arm, index.position_low, index.position_high)
         ctrl[index.muscles] = 1.0 / (1.0 + np.exp(-5.0 * (a[index.muscles] - 0.5)))
 
     def accept_stepped_state(self, state: np.ndarray) -> None:

@@ -25,10 +25,31 @@ FINGERTIP_SITES = ("THtip", "IFtip", "MFtip", "RFtip", "LFtip")
 OBJECT_CAMERA = "object_cam"
 
 
+def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
+    """Give every body carried by the arm mount full gravity compensation; returns how many.
+
+    The myodm mount carries MyoSuite's 77 kg ``full_body`` skeleton mesh as well as the arm and hand,
+    and its position actuators (kp 175 N/m) cannot hold that against gravity: in MyoSuite's own
+    TrackEnv the mount falls to ARTz's lower limit and the hand cannot be lifted by it. Here the mount
+    is a gravity-compensated positioner, as a human arm holds the hand up; the object is not
+    compensated, so the hand still has to grip against the object's weight.
+    """
+    stack = [spec.joint(ARM_JOINTS[0]).parent]
+    count = 0
+    while stack:
+        body = stack.pop()
+        body.gravcomp = 1.0
+        count += 1
+        stack.extend(body.bodies)
+    return count
+
+
 def build_scene_spec(object_name: str | None) -> mujoco.MjSpec:
-    """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``)."""
+    """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``),
+    the arm mount gravity-compensated (:func:`compensate_arm_gravity`)."""
     spec = mujoco.MjSpec.from_file(str(tabletop_xml()))
     spec.modelname = f"exoglove {object_name or 'hand only'}"
+    compensate_arm_gravity(spec)
     if object_name is not None:
         add_object(spec, object_name)
     spec.worldbody.add_camera(

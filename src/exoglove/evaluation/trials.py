@@ -1,0 +1,96 @@
+"""Evaluation trials: deterministic policy, one seed per trial, per-step metrics kept for figures.
+
+Success rate of a trial = successful steps / steps (object centre of mass within 2.5 cm of the
+reference), as in the paper's Table I; trials differ by their seed, which draws a small perturbation
+of the initial finger joints (``reset_noise_std``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pickle
+from collections.abc import Callable
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.vec_env import VecNormalize
+
+from exoglove.envs.tracking import TrackingConfig
+
+#: Per-step ``info`` values recorded for every trial.
+SERIES = ("object_error_m", "accumulated_error_m", "pip_wrist_m", "mean_activation", "reward_demo", "success")
+
+Policy = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclasses.dataclass(frozen=True)
+class TrialResult:
+    """One evaluation episode."""
+
+    seed: int
+    success_rate: float
+    steps: int
+    episode_return: float
+    physics_diverged: bool
+    series: dict[str, np.ndarray]
+
+    @property
+    def demo_error(self) -> float:
+        """The paper's trajectory-following error: |mean R_demo| over the episode."""
+        return float(abs(np.mean(self.series["reward_demo"])))
+
+
+def evaluation_config(config: TrackingConfig, reset_noise_std: float = 0.01) -> TrackingConfig:
+    """The task as evaluated: no observation noise, from the first frame, distinct trials by seed."""
+    return dataclasses.replace(config, obs_noise_std=0.0, start="first_frame", reset_noise_std=reset_noise_std)
+
+
+def load_normalizer(path: str | Path) -> VecNormalize:
+    """The observation statistics saved with a policy (frozen: no further updates)."""
+    with open(path, "rb") as handle:
+        normalizer: VecNormalize = pickle.load(handle)
+    normalizer.training = False
+    return normalizer
+
+
+def policy_from(model: BaseAlgorithm, normalizer: VecNormalize) -> Policy:
+    """The deterministic action of ``model`` on normalised observations."""
+    def act(observation: np.ndarray) -> np.ndarray:
+        normalized = normalizer.normalize_obs(observation[None].astype(np.float32))
+        return model.predict(normalized, deterministic=True)[0][0]
+    return act
+
+
+def run_trial(env: gym.Env, policy: Policy, seed: int) -> TrialResult:
+    """Play one episode of ``env`` from ``seed`` with ``policy``."""
+    observation, _ = env.reset(seed=seed)
+    records: dict[str, list[float]] = {key: [] for key in SERIES}
+    total, done, info = 0.0, False, {}
+    while not done:
+        observation, reward, terminated, truncated, info = env.step(policy(observation))
+        total += reward
+        for key in SERIES:
+            records[key].append(float(info[key]))
+        done = terminated or truncated
+    return TrialResult(seed=seed, success_rate=float(info["success_rate"]), steps=len(records["success"]),
+                       episode_return=total, physics_diverged=bool(info["physics_diverged"]),
+                       series={key: np.asarray(values) for key, values in records.items()})
+
+
+def run_trials(env: gym.Env, policy: Policy, trials: int, first_seed: int = 0) -> list[TrialResult]:
+    """``trials`` episodes with seeds ``first_seed``, ``first_seed + 1``, ..."""
+    return [run_trial(env, policy, first_seed + i) for i in range(trials)]
+
+
+def summarize(results: list[TrialResult]) -> dict:
+    """Success rate mean, spread and per trial, plus divergences and the demo error."""
+    rates = [r.success_rate for r in results]
+    return {
+        "success_rate": {"mean": float(np.mean(rates)), "std": float(np.std(rates)), "per_trial": rates},
+        "physics_diverged": sum(r.physics_diverged for r in results),
+        "demo_error": float(np.mean([r.demo_error for r in results])),
+        "episode_return": float(np.mean([r.episode_return for r in results])),
+        "trials": len(results),
+    }
