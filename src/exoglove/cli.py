@@ -13,8 +13,10 @@ import tyro
 from exoglove.envs.tracking import TrackingConfig, prior_config
 from exoglove.references.motion import ReferenceFormatError
 from exoglove.sim.objects import UnknownObjectError
+from exoglove.sim.glove import GloveConfig, GloveError
+from exoglove.sim.impairment import ImpairmentError
 from exoglove.training.ppo import PPOConfig
-from exoglove.training.runs import RunConfig
+from exoglove.training.runs import RunConfig, RunFolder
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,9 +117,7 @@ class DataVerify:
 
 
 @dataclasses.dataclass(frozen=True)
-class _Train:
-    references: tuple[Path, ...]
-    """Reference npz files or folders of them."""
+class _TrainRun:
     steps: int
     """Total environment steps (with --resume: the new total)."""
     out: Path
@@ -137,44 +137,99 @@ class _Train:
     ppo: PPOConfig = PPOConfig()
     """PPO hyperparameters."""
 
-    stage = "prior"
-    init_from = None
-
     def run_config(self) -> RunConfig:
-        from exoglove.references.importing import expand_sources
+        raise NotImplementedError
 
-        references = tuple(str(path.resolve()) for path in expand_sources(list(self.references)))
-        if not references:
-            raise ValueError(f"no reference files in {', '.join(map(str, self.references))}")
-        init_from = str(Path(self.init_from).resolve()) if self.init_from else None
-        return RunConfig(stage=self.stage, references=references, steps=self.steps, tracking=self.tracking,
-                         ppo=self.ppo, n_envs=self.n_envs, seed=self.seed, checkpoint_every=self.checkpoint_every,
-                         eval_every=self.eval_every, eval_trials=self.eval_trials, init_from=init_from)
+    def _config(self, **stage_fields) -> RunConfig:
+        return RunConfig(steps=self.steps, ppo=self.ppo, n_envs=self.n_envs, seed=self.seed,
+                         checkpoint_every=self.checkpoint_every, eval_every=self.eval_every,
+                         eval_trials=self.eval_trials, **stage_fields)
 
     def run(self) -> None:
         from exoglove.training.train import train
 
-        folder = train(self.out, self.run_config(), resume=self.resume)
+        config = None if self.resume and (self.out / "config.json").is_file() else self.run_config()
+        folder = train(self.out, config or dataclasses.replace(RunFolder(self.out).load_config(), steps=self.steps),
+                       resume=self.resume)
         print(f"{folder.path}: trained to {folder.load_config().steps} steps -> {folder.final_model}")
 
 
+def _reference_files(sources: tuple[Path, ...]) -> tuple[str, ...]:
+    from exoglove.references.importing import expand_sources
+
+    references = tuple(str(path.resolve()) for path in expand_sources(list(sources)))
+    if not references:
+        raise ValueError(f"no reference files in {', '.join(map(str, sources))}")
+    return references
+
+
 @dataclasses.dataclass(frozen=True)
-class TrainPrior(_Train):
+class TrainPrior(_TrainRun):
     """Train the behaviour prior on many references at once (R_demo, random phases, 3% obs noise)."""
 
+    references: tuple[Path, ...] = ()
+    """Reference npz files or folders of them."""
     tracking: TrackingConfig = prior_config()
     """The task."""
 
+    def run_config(self) -> RunConfig:
+        return self._config(stage="prior", references=_reference_files(self.references), tracking=self.tracking)
+
 
 @dataclasses.dataclass(frozen=True)
-class TrainManipulation(_Train):
+class TrainManipulation(_TrainRun):
     """Fine-tune a policy for one object–trajectory pair (R_demo + R_obj), from the prior if given."""
 
+    references: tuple[Path, ...] = ()
+    """Reference npz file (or folder) of the object–trajectory pair."""
     init_from: Path | None = None
     """Run folder of the behaviour prior to start from."""
     tracking: TrackingConfig = TrackingConfig()
     """The task."""
-    stage = "manipulation"
+
+    def run_config(self) -> RunConfig:
+        init_from = str(self.init_from.resolve()) if self.init_from else None
+        return self._config(stage="manipulation", references=_reference_files(self.references),
+                            tracking=self.tracking, init_from=init_from)
+
+
+def load_impairment(name_or_file: str):
+    """A named profile (healthy, sarcopenia) or a YAML/JSON file with name, everything, groups, muscles."""
+    from exoglove.sim.impairment import Impairment, ImpairmentError, PROFILES, profile
+
+    if name_or_file in PROFILES:
+        return profile(name_or_file)
+    path = Path(name_or_file)
+    if not path.is_file():
+        raise ImpairmentError(f"unknown impairment {name_or_file!r}; give one of {', '.join(PROFILES)} "
+                              "or a YAML file with name, everything, groups, muscles")
+    import yaml
+
+    values = yaml.safe_load(path.read_text())
+    if not isinstance(values, dict):
+        raise ImpairmentError(f"{path}: an impairment file holds a mapping (name, everything, groups, muscles)")
+    try:
+        return Impairment.from_mapping(values)
+    except ImpairmentError as error:
+        raise ImpairmentError(f"{path}: {error}") from None
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainGlove(_TrainRun):
+    """Train the exoglove controller on the impaired hand, the hand run's policy frozen."""
+
+    hand: Path = Path("runs/manipulation")
+    """Manipulation run whose policy drives the hand."""
+    impairment: str = "sarcopenia"
+    """Impairment profile name (healthy, sarcopenia) or YAML file."""
+    glove: GloveConfig = GloveConfig()
+    """The glove design."""
+
+    def run_config(self) -> RunConfig:
+        hand = RunFolder(self.hand).load_config()
+        return self._config(stage="glove", references=hand.references, tracking=hand.tracking,
+                            hand_run=str(self.hand.resolve()), impairment=load_impairment(self.impairment),
+                            glove=self.glove)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,6 +239,7 @@ class TrainCommands:
     command: Union[
         Annotated[TrainPrior, tyro.conf.subcommand("prior")],
         Annotated[TrainManipulation, tyro.conf.subcommand("manipulation")],
+        Annotated[TrainGlove, tyro.conf.subcommand("glove")],
     ]
 
 
@@ -195,10 +251,23 @@ class Evaluate:
     """Run folder."""
     trials: int = 30
     """Trials per reference (seeds 0..trials-1)."""
+    conditions: str | None = None
+    """For a glove run: comma-separated conditions among healthy, impaired, assisted."""
     json: bool = False
     """Print the result as one JSON object."""
 
     def run(self) -> None:
+        if self.conditions:
+            from exoglove.evaluation.conditions import evaluate_conditions
+
+            result = evaluate_conditions(self.run_dir, self.trials, tuple(self.conditions.split(",")))
+            if self.json:
+                print(json.dumps(result))
+            else:
+                for name, summary in result["conditions"].items():
+                    print(f"{name}: success {summary['success_rate']['mean']:.1%} ± {summary['success_rate']['std']:.1%}")
+                print(f"recovery ratio: {result['recovery_ratio']}")
+            return
         from exoglove.evaluation.evaluate import evaluate_run
 
         result = evaluate_run(self.run_dir, self.trials)
@@ -233,6 +302,51 @@ class BenchEnv:
         else:
             for key, value in result.items():
                 print(f"{key}: {value:.3f}" if isinstance(value, float) else f"{key}: {value}")
+
+
+@dataclasses.dataclass(frozen=True)
+class GloveProbe:
+    """Settle the relaxed hand, pull each glove cable, print the PIP-to-wrist distances and forces."""
+
+    impairment: str = "healthy"
+    """Impairment profile name or YAML file."""
+    force_limit: float | None = None
+    """Force limit (N) of both finger cables (default: the glove's 40 N)."""
+    json: bool = False
+    """Print the result as one JSON object."""
+
+    def run(self) -> None:
+        from exoglove.sim.glove_probe import probe_glove
+
+        glove = GloveConfig()
+        if self.force_limit is not None:
+            glove = dataclasses.replace(glove, contraction_force_limit_n=self.force_limit,
+                                        extension_force_limit_n=self.force_limit)
+        result = probe_glove(load_impairment(self.impairment), glove)
+        print(json.dumps(result) if self.json else json.dumps(result, indent=2))
+
+
+@dataclasses.dataclass(frozen=True)
+class GloveShow:
+    """Render the hand wearing the glove, relaxed and with the contraction cable pulled (set MUJOCO_GL)."""
+
+    png: Path
+    """Image to write (two views side by side)."""
+    contraction: float = 1.0
+    """Contraction command of the second view."""
+
+    def run(self) -> None:
+        from exoglove.sim.glove_render import render_glove
+
+        print(render_glove(self.png, self.contraction))
+
+
+@dataclasses.dataclass(frozen=True)
+class GloveCommands:
+    """The exoglove."""
+
+    command: Union[Annotated[GloveProbe, tyro.conf.subcommand("probe")],
+                   Annotated[GloveShow, tyro.conf.subcommand("show")]]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -290,6 +404,7 @@ Command = Union[
     Annotated[TrainCommands, tyro.conf.subcommand("train")],
     Annotated[Evaluate, tyro.conf.subcommand("evaluate")],
     Annotated[BenchCommands, tyro.conf.subcommand("bench")],
+    Annotated[GloveCommands, tyro.conf.subcommand("glove")],
 ]
 
 
@@ -301,7 +416,7 @@ def main(argv: list[str] | None = None) -> None:
         command = command.command
     try:
         command.run()
-    except (ReferenceFormatError, UnknownObjectError, ValueError, RuntimeError) as error:
+    except (ReferenceFormatError, UnknownObjectError, ImpairmentError, GloveError, ValueError, RuntimeError) as error:
         print(f"exoglove: error: {error}", file=sys.stderr)
         sys.exit(2)
 

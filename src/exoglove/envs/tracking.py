@@ -32,10 +32,8 @@ from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.schedule import ReferenceSchedule, positional_encoding, schedule_reference
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.objects import OBJECT_JOINTS, object_qpos
-from exoglove.sim.scene import FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, shared_scene
-
-#: The middle finger's proximal interphalangeal joint (the paper's Fig. 6 measures it to the wrist).
-MIDDLE_PIP_JOINT = "pm3_flexion"
+from exoglove.sim.glove import GLOVE_ACTUATORS
+from exoglove.sim.scene import ARM_JOINTS, FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, pip_wrist_distance_m, shared_scene
 
 _INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "lift_bonus", "termination")}
 
@@ -139,6 +137,11 @@ def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
 class _SceneIndex:
     """Ids and offsets of the scene elements the environment reads, looked up once."""
 
+    @staticmethod
+    def _glove_ids(model: mujoco.MjModel) -> np.ndarray:
+        names = {model.actuator(i).name: i for i in range(model.nu)}
+        return np.array([names[n] for n in GLOVE_ACTUATORS if n in names], dtype=int)
+
     def __init__(self, model: mujoco.MjModel, object_name: str):
         try:
             self.object_root = model.body(object_name).id
@@ -150,10 +153,16 @@ class _SceneIndex:
         self.object_dof = np.array([model.jnt_dofadr[model.joint(j).id] for j in OBJECT_JOINTS])
         self.wrist = model.body(WRIST_BODY).id
         self.tips = np.array([model.site(s).id for s in FINGERTIP_SITES])
-        self.middle_pip = model.joint(MIDDLE_PIP_JOINT).id
         muscle = model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
-        self.muscles, self.position_actuators = _as_slice(np.flatnonzero(muscle)), _as_slice(np.flatnonzero(~muscle))
-        self.position_count = int((~muscle).sum())
+        arm_joints = {model.joint(j).id for j in ARM_JOINTS}
+        arm = np.array([model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[i, 0] in arm_joints
+                        for i in range(model.nu)], dtype=bool)
+        if arm.sum() + muscle.sum() + len(self._glove_ids(model)) != model.nu:
+            raise ValueError("the model has actuators that are neither arm mount, muscle nor glove")
+        self.muscles, self.position_actuators = _as_slice(np.flatnonzero(muscle)), _as_slice(np.flatnonzero(arm))
+        self.position_count = int(arm.sum())
+        self.hand_actuators = int(arm.sum() + muscle.sum())
+        self.glove = self._glove_ids(model)
         self.object_rotation_qpos, self.object_translation_dof = _as_slice(self.object_qpos[3:]), _as_slice(self.object_dof[:3])
         self.position_low, self.position_high = model.actuator_ctrlrange[self.position_actuators].T
         data = mujoco.MjData(model)
@@ -195,7 +204,7 @@ class TrackingEnv(gym.Env):
         self._guard = PhysicsGuard(self.model, self.data)
         obs_dim = 2 * HAND_QPOS_DIM + 9 + config.time_encoding_dim + 3 * len(reference.keypoint_names)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.model.nu,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (self._index.hand_actuators,), np.float32)
         self._step = self._episode_step = self._successes = 0
         self._accumulated_error_m = 0.0
         self._pending_divergence: bool | None = None
@@ -379,7 +388,7 @@ class TrackingEnv(gym.Env):
 
     def pip_wrist_m(self) -> float:
         """Distance from the middle finger's PIP joint to the wrist (the paper's Fig. 6)."""
-        return float(np.linalg.norm(self.data.xanchor[self._index.middle_pip] - self.data.xpos[self._index.wrist]))
+        return pip_wrist_distance_m(self.model, self.data)
 
     def _observation(self) -> np.ndarray:
         data, index, k = self.data, self._index, self._reference_step()

@@ -21,6 +21,8 @@ from exoglove.envs.tracking import TrackingConfig
 
 #: Per-step ``info`` values recorded for every trial.
 SERIES = ("object_error_m", "accumulated_error_m", "pip_wrist_m", "mean_activation", "reward_demo", "success")
+#: Recorded too when the environment reports them (the glove environment does).
+OPTIONAL_SERIES = ("glove_force_n", "glove_power_w")
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
@@ -66,13 +68,13 @@ def policy_from(model: BaseAlgorithm, normalizer: VecNormalize) -> Policy:
 def run_trial(env: gym.Env, policy: Policy, seed: int) -> TrialResult:
     """Play one episode of ``env`` from ``seed`` with ``policy``."""
     observation, _ = env.reset(seed=seed)
-    records: dict[str, list[float]] = {key: [] for key in SERIES}
+    records: dict[str, list[float]] = {}
     total, done, info = 0.0, False, {}
     while not done:
         observation, reward, terminated, truncated, info = env.step(policy(observation))
         total += reward
-        for key in SERIES:
-            records[key].append(float(info[key]))
+        for key in SERIES + tuple(k for k in OPTIONAL_SERIES if k in info):
+            records.setdefault(key, []).append(float(info[key]))
         done = terminated or truncated
     return TrialResult(seed=seed, success_rate=float(info["success_rate"]), steps=len(records["success"]),
                        episode_return=total, physics_diverged=bool(info["physics_diverged"]),
@@ -84,10 +86,17 @@ def run_trials(env: gym.Env, policy: Policy, trials: int, first_seed: int = 0) -
     return [run_trial(env, policy, first_seed + i) for i in range(trials)]
 
 
-def summarize(results: list[TrialResult]) -> dict:
-    """Success rate mean, spread and per trial, plus divergences and the demo error."""
+def summarize(results: list[TrialResult], dt_s: float | None = None) -> dict:
+    """Success rate mean, spread and per trial, plus divergences, demo error and muscle activation;
+    with glove series and the control step ``dt_s``, the mean cable force and work per trial."""
     rates = [r.success_rate for r in results]
+    extra = {}
+    if dt_s is not None and results and "glove_force_n" in results[0].series:
+        extra = {"glove_force_n": float(np.mean([r.series["glove_force_n"].mean() for r in results])),
+                 "glove_work_j": float(np.mean([r.series["glove_power_w"].sum() * dt_s for r in results]))}
     return {
+        "mean_activation": float(np.mean([r.series["mean_activation"].mean() for r in results])),
+        **extra,
         "success_rate": {"mean": float(np.mean(rates)), "std": float(np.std(rates)), "per_trial": rates},
         "physics_diverged": sum(r.physics_diverged for r in results),
         "demo_error": float(np.mean([r.demo_error for r in results])),

@@ -13,7 +13,7 @@ from exoglove.sim.scene import OBJECT_CAMERA
 
 
 def render_frame(model: mujoco.MjModel, qpos: np.ndarray, width: int = 480, height: int = 360,
-                 camera: str = OBJECT_CAMERA) -> np.ndarray:
+                 camera: str | mujoco.MjvCamera = OBJECT_CAMERA) -> np.ndarray:
     """(height, width, 3) uint8 image of ``model`` at joint positions ``qpos``."""
     data = mujoco.MjData(model)
     data.qpos[:] = qpos

@@ -23,6 +23,8 @@ from typing import Literal
 
 from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.tracking import TrackingConfig
+from exoglove.sim.glove import GloveConfig
+from exoglove.sim.impairment import Impairment
 from exoglove.training.ppo import PPOConfig
 
 Stage = Literal["prior", "manipulation", "glove"]
@@ -56,6 +58,12 @@ class RunConfig:
     """Trials per learning-curve evaluation."""
     init_from: str | None = None
     """Run folder whose final policy and normalisation start this run (fine-tuning)."""
+    hand_run: str | None = None
+    """Glove stage: the manipulation run whose frozen policy drives the hand."""
+    impairment: Impairment | None = None
+    """Glove stage: the muscle weakness."""
+    glove: GloveConfig | None = None
+    """Glove stage: the glove design."""
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -66,8 +74,14 @@ class RunConfig:
         tracking["rewards"] = RewardConfig(**tracking["rewards"])
         ppo = dict(values["ppo"])
         ppo["net_arch"] = tuple(ppo["net_arch"])
-        return cls(**{**values, "references": tuple(values["references"]),
-                      "tracking": TrackingConfig(**tracking), "ppo": PPOConfig(**ppo)})
+        impairment = values.get("impairment")
+        if impairment is not None:
+            impairment = Impairment(name=impairment["name"], everything=impairment["everything"],
+                                    groups=tuple(map(tuple, impairment["groups"])),
+                                    muscles=tuple(map(tuple, impairment["muscles"])))
+        glove = GloveConfig(**values["glove"]) if values.get("glove") is not None else None
+        return cls(**{**values, "references": tuple(values["references"]), "tracking": TrackingConfig(**tracking),
+                      "ppo": PPOConfig(**ppo), "impairment": impairment, "glove": glove})
 
 
 def _git_sha() -> str | None:

@@ -7,6 +7,7 @@ A run checkpoints every ``checkpoint_every`` steps with its observation statisti
 from __future__ import annotations
 
 import csv
+import functools
 import logging
 import shutil
 import time
@@ -20,7 +21,7 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.evaluation.trials import evaluation_config, policy_from, run_trial, summarize
+from exoglove.evaluation.trials import evaluation_config, load_normalizer, policy_from, run_trial, summarize
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.envs import make_vec_env, normalized, tracking_env_fns
 from exoglove.training.ppo import make_ppo
@@ -95,6 +96,28 @@ def _tracking_setup(config: RunConfig) -> tuple[list[Callable[[], gym.Env]], lis
     return env_fns, [TrackingEnv(reference, eval_config) for reference in references]
 
 
+def load_hand_policy(run_dir: str | Path):
+    """The frozen, deterministic policy of a trained run, with its normalisation."""
+    model_file, stats = RunFolder(run_dir).policy_files()
+    return policy_from(PPO.load(model_file, device="cpu"), load_normalizer(stats))
+
+
+def glove_setup(config: RunConfig) -> tuple[list[Callable[[], gym.Env]], list[gym.Env]]:
+    """Glove stage: GloveEnv on the hand run's references and task, hand policy frozen."""
+    from exoglove.envs.glove import GloveEnv
+
+    hand_policy = load_hand_policy(config.hand_run)
+    references = [ReferenceMotion.load(path) for path in config.references]
+    env_fns = [functools.partial(GloveEnv, references[i % len(references)], config.tracking, hand_policy,
+                                 config.impairment, config.glove) for i in range(config.n_envs)]
+    eval_config = evaluation_config(config.tracking)
+    return env_fns, [GloveEnv(r, eval_config, hand_policy, config.impairment, config.glove) for r in references]
+
+
+#: How each stage builds its training and evaluation environments.
+SETUPS = {"prior": _tracking_setup, "manipulation": _tracking_setup, "glove": glove_setup}
+
+
 def _restore(folder: RunFolder, vec: VecEnv, config: RunConfig) -> tuple[PPO, VecNormalize]:
     """Latest checkpoint of this run, else the policy of ``init_from``, else a new learner."""
     latest = folder.latest_checkpoint()
@@ -127,9 +150,7 @@ def _save_final(folder: RunFolder, model: PPO, normalizer: VecNormalize) -> None
 
 
 def train(run_dir: str | Path, config: RunConfig | None = None, resume: bool = False,
-          progress: bool = True,
-          setup: Callable[[RunConfig], tuple[list[Callable[[], gym.Env]], list[gym.Env]]] = _tracking_setup
-          ) -> RunFolder:
+          progress: bool = True) -> RunFolder:
     """Train the run in ``run_dir`` to ``config.steps`` environment steps.
 
     Args:
@@ -137,7 +158,6 @@ def train(run_dir: str | Path, config: RunConfig | None = None, resume: bool = F
         config: The run's settings; with ``resume`` only its ``steps`` is taken (the budget may grow).
         resume: Continue the run already in ``run_dir`` from its newest checkpoint.
         progress: Show a progress bar (steps/s, ETA).
-        setup: Builds the training environments and the evaluation environments from the config.
     """
     folder = RunFolder(run_dir)
     if resume and folder.exists():
@@ -146,7 +166,7 @@ def train(run_dir: str | Path, config: RunConfig | None = None, resume: bool = F
         raise ValueError(f"{run_dir} holds no run to resume")
     else:
         folder.create(config)
-    env_fns, eval_envs = setup(config)
+    env_fns, eval_envs = SETUPS[config.stage](config)
     vec = make_vec_env(env_fns, config.seed)
     model, normalizer = _restore(folder, vec, config)
     model.set_logger(configure(str(folder.new_session_log_dir()), ["csv", "tensorboard"]))

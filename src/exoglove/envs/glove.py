@@ -1,0 +1,65 @@
+"""``GloveEnv``: the glove controller learns while a frozen hand policy drives the impaired hand.
+
+The glove policy sees the tracking observation and earns the tracking reward (the paper aligns both
+agents' objectives this way). Its 3 actions in [−1, 1] become the commands [0, 1] of the contraction,
+extension and thumb actuators; the hand's 45 actions come from the frozen manipulation policy on the
+same observation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.references.motion import ReferenceMotion
+from exoglove.sim.glove import GLOVE_ACTUATORS, GloveConfig
+from exoglove.sim.impairment import Impairment
+from exoglove.sim.scene import shared_scene
+
+HandPolicy = Callable[[np.ndarray], np.ndarray]
+
+
+class GloveEnv(TrackingEnv):
+    """Tracking task on the impaired hand with the exoglove; the action is the glove's.
+
+    ``info`` adds ``glove_force_n`` (summed cable pull) and ``glove_power_w`` (mechanical power the
+    cables deliver, positive when they shorten under load).
+
+    Args:
+        reference: The motion to follow.
+        config: Task settings (those the hand policy was trained with).
+        hand_policy: The frozen hand policy: observation -> 45 normalised hand actions.
+        impairment: The muscle weakness.
+        glove: The glove design.
+    """
+
+    def __init__(self, reference: ReferenceMotion, config: TrackingConfig, hand_policy: HandPolicy,
+                 impairment: Impairment, glove: GloveConfig = GloveConfig(), model: mujoco.MjModel | None = None):
+        model = model if model is not None else shared_scene(reference.object_name, impairment, glove)
+        super().__init__(reference, config, model=model)
+        if len(self._index.glove) != len(GLOVE_ACTUATORS):
+            raise ValueError("GloveEnv needs a scene with the exoglove's three actuators")
+        self.hand_policy = hand_policy
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (len(GLOVE_ACTUATORS),), np.float32)
+        self._tendons = self.model.actuator_trnid[self._index.glove, 0]
+        self._last_observation: np.ndarray | None = None
+
+    def _observation(self) -> np.ndarray:
+        self._last_observation = super()._observation()
+        return self._last_observation
+
+    def apply_action(self, action: np.ndarray) -> None:
+        """Hand actions from the frozen policy, glove commands (a + 1) / 2 from ``action``."""
+        super().apply_action(self.hand_policy(self._last_observation))
+        self.data.ctrl[self._index.glove] = (np.clip(action, -1.0, 1.0) + 1.0) / 2.0
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = super().step(action)
+        forces = self.data.actuator_force[self._index.glove]
+        info["glove_force_n"] = float(-forces.sum())
+        info["glove_power_w"] = float(forces @ self.data.ten_velocity[self._tendons])
+        return observation, reward, terminated, truncated, info

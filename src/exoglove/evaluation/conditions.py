@@ -1,0 +1,72 @@
+"""Healthy, impaired and assisted hands on the same task: the paper's glove evaluation.
+
+``healthy``: the manipulation policy on the healthy scene; ``impaired``: the same policy on the
+weakened hand without a glove; ``assisted``: the weakened hand wearing the glove, driven by the glove
+policy. Recovery ratio = success(assisted) / success(healthy).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3 import PPO
+
+from exoglove.envs.glove import GloveEnv
+from exoglove.envs.tracking import TrackingEnv
+from exoglove.evaluation.trials import TrialResult, evaluation_config, load_normalizer, policy_from, run_trials, summarize
+from exoglove.references.motion import ReferenceMotion
+from exoglove.sim.scene import shared_scene
+from exoglove.training.runs import RunFolder
+from exoglove.training.train import load_hand_policy
+
+CONDITIONS = ("healthy", "impaired", "assisted")
+SERIES_FILE = "condition_series.npz"
+
+
+def _padded(results: list[TrialResult], key: str) -> np.ndarray:
+    length = max(len(r.series[key]) for r in results)
+    out = np.full((len(results), length), np.nan)
+    for row, result in zip(out, results):
+        row[:len(result.series[key])] = result.series[key]
+    return out
+
+
+def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tuple[str, ...] = CONDITIONS) -> dict:
+    """Evaluate ``conditions`` on the glove run's reference; writes ``conditions.json`` and the per-step
+    series (``condition_series.npz``: ``<condition>/<series>`` arrays of shape trials × steps)."""
+    unknown = [c for c in conditions if c not in CONDITIONS]
+    if unknown:
+        raise ValueError(f"unknown conditions {unknown}; valid conditions are: {', '.join(CONDITIONS)}")
+    folder = RunFolder(glove_run)
+    config = folder.load_config()
+    if config.stage != "glove":
+        raise ValueError(f"{glove_run} is a {config.stage} run; --conditions needs a glove run")
+    reference = ReferenceMotion.load(config.references[0])
+    task = evaluation_config(config.tracking)
+    hand_policy = load_hand_policy(config.hand_run)
+    model_file, stats = folder.policy_files()
+    glove_model = PPO.load(model_file, device="cpu")
+    setups = {
+        "healthy": lambda: (TrackingEnv(reference, task), hand_policy),
+        "impaired": lambda: (TrackingEnv(reference, task, model=shared_scene(reference.object_name, config.impairment)),
+                             hand_policy),
+        "assisted": lambda: (GloveEnv(reference, task, hand_policy, config.impairment, config.glove),
+                             policy_from(glove_model, load_normalizer(stats))),
+    }
+    summaries, series = {}, {}
+    for condition in conditions:
+        env, policy = setups[condition]()
+        results = run_trials(env, policy, trials)
+        summaries[condition] = summarize(results, env.dt)
+        for key in results[0].series:
+            series[f"{condition}/{key}"] = _padded(results, key)
+    healthy = summaries.get("healthy", {}).get("success_rate", {}).get("mean")
+    assisted = summaries.get("assisted", {}).get("success_rate", {}).get("mean")
+    result = {"object": reference.object_name, "reference": reference.name, "impairment": config.impairment.name,
+              "conditions": summaries, "env_steps": int(glove_model.num_timesteps),
+              "recovery_ratio": assisted / healthy if healthy and assisted is not None else None}
+    (folder.path / "conditions.json").write_text(json.dumps(result, indent=2))
+    np.savez_compressed(folder.path / SERIES_FILE, **series)
+    return result

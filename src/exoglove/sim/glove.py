@@ -1,0 +1,175 @@
+"""The virtual soft exoglove: tendons on the index and middle fingers and a thumb-opposition cable.
+
+Modelled on tendon-driven soft gloves (Exo-Glove Poly; Rho et al., RA-L 2021): a cable runs from an
+actuator on the forearm through sheaths sewn on the glove and ends at the fingertip; the sheath is
+anchored at the wrist strap, so the cable puts no moment on the wrist (its sites start on the carpal
+``lunate`` body, distal to the wrist joints). On the palmar side
+it flexes the finger (contraction), on the dorsal side it extends it (extension). In MuJoCo each cable
+is a spatial tendon through sites on the metacarpal and the proximal, middle and distal phalanges
+(one over each knuckle, one mid-segment, like the glove's sheaths); one
+actuator pulls the contraction cables of both fingers and one the extension cables, each cable
+branching at the wrist over a pulley (divisor 2, a whiffletree: each finger gets half the tension).
+A third actuator pulls a cable from the thumb metacarpal across the palm, so it can only rotate the
+thumb inward (opposition at the CMC joint), never out.
+
+Assumptions: the glove is massless and adds no contact geometry (fabric is thin next to the
+fingers' collision capsules); sheath friction is a constant tendon friction loss (default 0.5 N) and
+there are no other sheath losses; cables are inextensible and can only pull (commands in [0, 1]);
+routing sites sit ``sheath_offset_m`` from the bone axis. Actuator forces are limited to
+``*_force_limit_n`` (the whole cable; each finger branch carries half).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import mujoco
+import numpy as np
+
+#: The glove's actuators in action order.
+GLOVE_ACTUATORS = ("glove_contraction", "glove_extension", "glove_thumb")
+#: The glove's tendons.
+GLOVE_TENDONS = ("glove_contraction_cable", "glove_extension_cable", "glove_thumb_cable")
+#: Per finger: metacarpal, phalanges, fingertip site, MCP flexion joint.
+_FINGERS = {
+    "index": ("secondmc", "proxph2", "midph2", "distph2", "IFtip", "mcp2_flexion"),
+    "middle": ("thirdmc", "proxph3", "midph3", "distph3", "MFtip", "mcp3_flexion"),
+}
+_GLOVE_RGBA = {"palmar": [0.1, 0.4, 0.9, 1.0], "dorsal": [0.95, 0.55, 0.1, 1.0], "thumb": [0.2, 0.8, 0.3, 1.0]}
+
+
+class GloveError(ValueError):
+    """Glove settings outside their valid range."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GloveConfig:
+    """Design parameters of the exoglove."""
+
+    contraction_force_limit_n: float = 40.0
+    """Largest pull of the contraction actuator (N)."""
+    extension_force_limit_n: float = 40.0
+    """Largest pull of the extension actuator (N)."""
+    thumb_force_limit_n: float = 10.0
+    """Largest pull of the thumb-opposition cable (N)."""
+    sheath_offset_m: float = 0.009
+    """Distance of the cable from the bone axis (m)."""
+    sheath_friction_n: float = 0.5
+    """Friction loss of each cable in its sheaths (N)."""
+
+    def __post_init__(self):
+        for field in ("contraction_force_limit_n", "extension_force_limit_n", "thumb_force_limit_n"):
+            value = getattr(self, field)
+            if not 0.0 < value <= 500.0:
+                raise GloveError(f"glove {field} = {value} N is outside (0, 500]")
+        if not 0.002 <= self.sheath_offset_m <= 0.03:
+            raise GloveError(f"glove sheath_offset_m = {self.sheath_offset_m} is outside [0.002, 0.03] m")
+        if not 0.0 <= self.sheath_friction_n <= 20.0:
+            raise GloveError(f"glove sheath_friction_n = {self.sheath_friction_n} is outside [0, 20] N")
+
+
+@dataclasses.dataclass(frozen=True)
+class _Frame:
+    pos: np.ndarray
+    rotation: np.ndarray
+
+    def local(self, world_point: np.ndarray) -> list[float]:
+        return list(self.rotation.T @ (world_point - self.pos))
+
+
+@functools.cache
+def _hand_kinematics() -> tuple[mujoco.MjModel, mujoco.MjData]:
+    from exoglove.sim.scene import build_scene
+
+    model = build_scene(None)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    return model, data
+
+
+def _frame(body: str) -> _Frame:
+    model, data = _hand_kinematics()
+    i = model.body(body).id
+    return _Frame(data.xpos[i].copy(), data.xmat[i].reshape(3, 3).copy())
+
+
+def _palmar_direction(tip_site: str, joint: str) -> np.ndarray:
+    """World direction the fingertip moves when the finger flexes, across the finger's axis."""
+    model, data = _hand_kinematics()
+    probe = mujoco.MjData(model)
+    probe.qpos[:] = data.qpos
+    probe.qpos[model.jnt_qposadr[model.joint(joint).id]] += 0.3
+    mujoco.mj_kinematics(model, probe)
+    tip = model.site(tip_site).id
+    motion = probe.site_xpos[tip] - data.site_xpos[tip]
+    axis = data.site_xpos[tip] - data.xpos[model.body("lunate").id]
+    axis /= np.linalg.norm(axis)
+    palmar = motion - (motion @ axis) * axis
+    return palmar / np.linalg.norm(palmar)
+
+
+def _add_site(spec: mujoco.MjSpec, body: str, name: str, world_point: np.ndarray, rgba: list[float]) -> str:
+    spec.body(body).add_site(name=name, pos=_frame(body).local(world_point), size=[0.003, 0, 0], rgba=rgba)
+    return name
+
+
+def _finger_sites(spec: mujoco.MjSpec, finger: str, side: str, config: GloveConfig) -> list[str]:
+    model, data = _hand_kinematics()
+    *bodies, tip, joint = _FINGERS[finger]
+    sign = 1.0 if side == "palmar" else -1.0
+    offset = sign * config.sheath_offset_m * _palmar_direction(tip, joint)
+    ends = [_frame(b).pos for b in bodies[1:]] + [data.site_xpos[model.site(tip).id]]
+    sites = []
+    for body, end in zip(bodies, ends):
+        if body != bodies[0]:  # over the joint (knuckle), so the cable keeps its moment arm when flexed
+            sites.append(_add_site(spec, body, f"glove_{side}_{finger}_{body}_joint", _frame(body).pos + offset,
+                                   _GLOVE_RGBA[side]))
+        sites.append(_add_site(spec, body, f"glove_{side}_{finger}_{body}", (_frame(body).pos + end) / 2 + offset,
+                               _GLOVE_RGBA[side]))
+    return sites
+
+
+def _add_cable(spec: mujoco.MjSpec, name: str, branches: list[list[str]], root: list[str], config: GloveConfig,
+               rgba: list[float]) -> None:
+    tendon = spec.add_tendon(name=name, width=0.0015, rgba=rgba, frictionloss=config.sheath_friction_n)
+    for site in root:
+        tendon.wrap_site(site)
+    for branch in branches:
+        if len(branches) > 1:
+            tendon.wrap_pulley(len(branches))
+            tendon.wrap_site(root[-1])
+        for site in branch:
+            tendon.wrap_site(site)
+
+
+def _add_pull_actuator(spec: mujoco.MjSpec, name: str, tendon: str, force_limit_n: float) -> None:
+    """Command in [0, 1] -> tendon force in [−limit, 0] (a pull shortens the cable)."""
+    spec.add_actuator(name=name, target=tendon, trntype=mujoco.mjtTrn.mjTRN_TENDON,
+                      gaintype=mujoco.mjtGain.mjGAIN_FIXED, gainprm=[-force_limit_n] + [0.0] * 9,
+                      biastype=mujoco.mjtBias.mjBIAS_NONE, ctrllimited=True, ctrlrange=[0.0, 1.0],
+                      forcelimited=True, forcerange=[-force_limit_n, 0.0])
+
+
+def add_glove(spec: mujoco.MjSpec, config: GloveConfig = GloveConfig()) -> None:
+    """Add the exoglove's sites, cables and three actuators to a MyoHand scene ``spec``."""
+    wrist, forearm = _frame("lunate").pos, _frame("radius").pos
+    palmar = _palmar_direction("MFtip", "mcp3_flexion")
+    for side, sign in (("palmar", 1.0), ("dorsal", -1.0)):
+        offset = sign * (config.sheath_offset_m + 0.006) * palmar
+        toward_forearm = (forearm - wrist) / np.linalg.norm(forearm - wrist)
+        exit_site = _add_site(spec, "lunate", f"glove_{side}_exit", wrist + 0.015 * toward_forearm + offset,
+                              _GLOVE_RGBA[side])
+        split_site = _add_site(spec, "lunate", f"glove_{side}_split", wrist + offset, _GLOVE_RGBA[side])
+        branches = [_finger_sites(spec, finger, side, config) for finger in _FINGERS]
+        kind = "contraction" if side == "palmar" else "extension"
+        _add_cable(spec, f"glove_{kind}_cable", branches, [exit_site, split_site], config, _GLOVE_RGBA[side])
+    thumb_offset = config.sheath_offset_m * palmar
+    thumb_site = _add_site(spec, "firstmc", "glove_thumb_metacarpal",
+                           (_frame("firstmc").pos + _frame("proximal_thumb").pos) / 2 + thumb_offset, _GLOVE_RGBA["thumb"])
+    palm_site = _add_site(spec, "fifthmc", "glove_thumb_palm",
+                          (_frame("fifthmc").pos + _frame("proxph5").pos) / 2 + thumb_offset, _GLOVE_RGBA["thumb"])
+    _add_cable(spec, "glove_thumb_cable", [[palm_site]], [thumb_site], config, _GLOVE_RGBA["thumb"])
+    _add_pull_actuator(spec, "glove_contraction", "glove_contraction_cable", config.contraction_force_limit_n)
+    _add_pull_actuator(spec, "glove_extension", "glove_extension_cable", config.extension_force_limit_n)
+    _add_pull_actuator(spec, "glove_thumb", "glove_thumb_cable", config.thumb_force_limit_n)
