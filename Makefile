@@ -16,11 +16,10 @@ $(BIN)/exoglove: pyproject.toml
 .PHONY: install demo test
 install: $(BIN)/exoglove
 
-# Main job on its offline default: a synthetic tomato-can reference, imported, shown.
+# Main job on its offline default: `exoglove run` with the demo config (synthetic tomato-can reference,
+# small budgets, every figure and video, report.html) into runs/demo.
 demo: install
-	$(BIN)/exoglove reference synth 005_tomato_soup_can --grasp power --out runs/demo/references/005_tomato_soup_can-synthetic-power.npz
-	$(BIN)/exoglove reference import runs/demo/references/005_tomato_soup_can-synthetic-power.npz --out runs/demo/imported --json
-	$(BIN)/exoglove reference show runs/demo/references/005_tomato_soup_can-synthetic-power.npz --png runs/demo/005_tomato_soup_can-synthetic-power.png
+	$(BIN)/exoglove run --config demo --out runs/demo
 
 test: install
 	$(BIN)/python -m pytest -q

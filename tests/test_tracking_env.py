@@ -131,12 +131,12 @@ def test_prior_mode_rewards_only_the_demonstration(reference):
 
 def test_info_metrics_and_success_rate(env):
     env.reset(seed=0)
-    successes = 0
+    successes, planned = 0, env.schedule.steps - 1
     for step, action in enumerate(random_actions(20), 1):
         _, _, terminated, truncated, info = env.step(action)
         successes += info["success"]
         assert info["success"] == (info["object_error_m"] <= 0.025)
-        assert info["success_rate"] == pytest.approx(successes / step)
+        assert info["success_rate"] == pytest.approx(successes / planned)
         assert 0.05 < info["pip_wrist_m"] < 0.2
         assert info["mean_activation"] == pytest.approx(env.data.act.mean())
         if terminated or truncated:

@@ -281,6 +281,33 @@ class Evaluate:
 
 
 @dataclasses.dataclass(frozen=True)
+class Run:
+    """The main job: reference -> prior -> manipulation -> impairment -> glove -> evaluation -> report."""
+
+    config: str = "demo"
+    """``demo`` (offline, small budgets), ``paper`` (DexYCB subject-01, 26M steps) or a YAML file."""
+    out: Path = Path("runs/demo")
+    """Run folder (continued if it exists: unchanged stages are skipped)."""
+    budget_scale: float = 1.0
+    """Multiply every training budget and the trial count."""
+    objects: tuple[str, ...] = ()
+    """Objects to run (default: the config's)."""
+    references: Path | None = None
+    """Folder of DexYCB-derived files instead of the config's reference source."""
+
+    def run(self) -> None:
+        from exoglove.pipeline import load_config, run_pipeline
+
+        config = load_config(self.config).scaled(self.budget_scale)
+        if self.objects:
+            config = dataclasses.replace(config, objects=self.objects)
+        if self.references is not None:
+            config = dataclasses.replace(config, references=str(self.references))
+        results = run_pipeline(config, self.out)
+        print(f"{self.out / 'report.html'}: recovery ratio {results['recovery_ratio']}")
+
+
+@dataclasses.dataclass(frozen=True)
 class BenchEnv:
     """Measure env steps/s side by side: raw mj_step, exoglove's env, MyoSuite's TrackEnv, the vec env."""
 
@@ -399,6 +426,7 @@ class DataCommands:
 
 
 Command = Union[
+    Annotated[Run, tyro.conf.subcommand("run")],
     Annotated[ReferenceCommands, tyro.conf.subcommand("reference")],
     Annotated[DataCommands, tyro.conf.subcommand("data")],
     Annotated[TrainCommands, tyro.conf.subcommand("train")],

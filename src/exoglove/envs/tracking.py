@@ -177,7 +177,9 @@ class TrackingEnv(gym.Env):
 
     ``info`` on every step holds ``success``, ``object_error_m``, ``rotation_error_rad``,
     ``accumulated_error_m``, ``pip_wrist_m`` (middle-finger PIP joint to wrist), ``mean_activation``,
-    ``reward_<term>`` (each weighted term: demo, object, wrist_object, lift_bonus, termination), ``success_rate`` (successful steps / steps so far),
+    ``reward_<term>`` (each weighted term: demo, object, wrist_object, lift_bonus, termination), ``success_rate``
+    (successful steps so far / the steps the episode would have had: steps lost to an early
+    termination count as failures),
     ``reference_step`` and ``physics_diverged``.
 
     Args:
@@ -207,6 +209,7 @@ class TrackingEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self._index.hand_actuators,), np.float32)
         self._step = self._episode_step = self._successes = 0
         self._accumulated_error_m = 0.0
+        self._planned_steps = 1
         self._pending_divergence: bool | None = None
         self._keypoint_buffer = np.empty((len(FINGERTIP_SITES) + 1, 3))
 
@@ -263,6 +266,7 @@ class TrackingEnv(gym.Env):
             mujoco.mj_forward(self.model, self.data)
         self._episode_step = self._successes = 0
         self._accumulated_error_m = 0.0
+        self._planned_steps = self.config.episode_steps or max(self.schedule.steps - 1 - self._step, 1)
         return self._observation(), {"reference_step": self._step}
 
     def measure(self) -> Measurement:
@@ -383,7 +387,7 @@ class TrackingEnv(gym.Env):
             "accumulated_error_m": self._accumulated_error_m, "pip_wrist_m": self.pip_wrist_m(),
             "mean_activation": float(self.data.act.sum()) / self.model.na,
             **{_INFO_KEYS[name]: value for name, value in terms.items()},
-            "success_rate": self._successes / self._episode_step, "reference_step": self._reference_step(),
+            "success_rate": self._successes / self._planned_steps, "reference_step": self._reference_step(),
         }
 
     def pip_wrist_m(self) -> float:

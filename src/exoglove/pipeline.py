@@ -1,0 +1,381 @@
+"""``exoglove run``: reference -> prior -> manipulation -> impairment -> glove -> evaluation -> report.
+
+Every stage writes its outputs under the run folder and a ``stage.json`` with a key of its inputs and
+settings; a stage whose key is unchanged is skipped, a training stage that was interrupted resumes
+from its newest checkpoint. All settings are checked before the first stage starts, and nothing is
+written when they are wrong.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import shutil
+import os
+import time
+from pathlib import Path
+
+import yaml
+from tqdm import tqdm
+
+from exoglove.envs.tracking import TrackingConfig, prior_config
+from exoglove.sim.glove import GloveConfig
+from exoglove.sim.impairment import Impairment, profile
+from exoglove.sim.objects import PAPER_OBJECTS, check_object_name
+from exoglove.training.ppo import PPOConfig
+from exoglove.training.runs import RunConfig, RunFolder, provenance
+
+
+@dataclasses.dataclass(frozen=True)
+class PipelineConfig:
+    """What ``exoglove run`` does; ``demo`` and ``paper`` are presets, a YAML file may set any field."""
+
+    name: str = "demo"
+    """Label of the run."""
+    objects: tuple[str, ...] = ("005_tomato_soup_can",)
+    """Objects whose manipulation, glove and evaluation stages run."""
+    references: str = "synthetic"
+    """``synthetic`` (offline: a scripted grasp per object) or a folder of DexYCB-derived files."""
+    prior_objects: tuple[str, ...] = ()
+    """Objects whose references train the prior (default: ``objects``)."""
+    prior_steps: int = 16_384
+    """Behaviour-prior budget (environment steps)."""
+    manipulation_steps: int = 16_384
+    """Per-object manipulation budget."""
+    glove_steps: int = 8_192
+    """Per-object glove budget."""
+    transfer_steps: int = 8_192
+    """Budget of each of Fig. 5's two runs on a reference the prior has not seen."""
+    trials: int = 10
+    """Evaluation trials per object and condition."""
+    impairment: str = "sarcopenia"
+    """Impairment profile name."""
+    glove: GloveConfig = GloveConfig()
+    """The glove design."""
+    ppo: PPOConfig = PPOConfig(learning_rate=3e-4, steps_per_update=2048)
+    """PPO hyperparameters of every stage."""
+    n_envs: int = 8
+    """Parallel environments of every training stage."""
+    checkpoint_every: int = 8_192
+    """Checkpoint interval of every training stage."""
+    eval_every: int = 0
+    """Learning-curve interval (0: start and end only)."""
+    video_seconds: float = 3.0
+    """Length of each video."""
+    small_budget: bool = True
+    """Say in the report that the budget is small."""
+
+    def scaled(self, factor: float) -> PipelineConfig:
+        """Every training budget and the trial count multiplied by ``factor``."""
+        if factor <= 0:
+            raise ValueError(f"--budget-scale must be > 0, got {factor}")
+        steps = lambda n: max(int(n * factor), 1)  # noqa: E731
+        return dataclasses.replace(self, prior_steps=steps(self.prior_steps), manipulation_steps=steps(self.manipulation_steps),
+                                   glove_steps=steps(self.glove_steps), transfer_steps=steps(self.transfer_steps),
+                                   trials=max(int(round(self.trials * factor)), 1))
+
+
+PRESETS = {
+    "demo": PipelineConfig(),
+    "paper": PipelineConfig(
+        name="paper", objects=("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can"),
+        references="../shared/data/dexycb-subject01", prior_objects=PAPER_OBJECTS, prior_steps=26_000_000,
+        manipulation_steps=26_000_000, glove_steps=26_000_000, transfer_steps=5_000_000, trials=30, ppo=PPOConfig(), n_envs=16,
+        checkpoint_every=500_000, eval_every=1_000_000, small_budget=False),
+}
+
+
+def load_config(name_or_file: str) -> PipelineConfig:
+    """A preset (``demo``, ``paper``) or a YAML file of :class:`PipelineConfig` fields (on top of demo)."""
+    if name_or_file in PRESETS:
+        return PRESETS[name_or_file]
+    path = Path(name_or_file)
+    if not path.is_file():
+        raise ValueError(f"unknown config {name_or_file!r}; give demo, paper or a YAML file")
+    values = yaml.safe_load(path.read_text()) or {}
+    fields = {f.name for f in dataclasses.fields(PipelineConfig)}
+    if not isinstance(values, dict) or set(values) - fields:
+        raise ValueError(f"{path}: unknown fields {sorted(set(values) - fields)}; valid fields: {', '.join(sorted(fields))}")
+    nested = {"glove": GloveConfig, "ppo": PPOConfig}
+    for key, cls in nested.items():
+        if key in values:
+            values[key] = cls(**values[key])
+    for key in ("objects", "prior_objects"):
+        if key in values:
+            values[key] = tuple(values[key])
+    try:
+        return dataclasses.replace(PRESETS["demo"], **values)
+    except TypeError as error:
+        raise ValueError(f"{path}: {error}") from None
+
+
+def _reference_files(config: PipelineConfig) -> list[Path]:
+    folder = Path(config.references)
+    wanted = set(config.objects) | set(config.prior_objects)
+    return sorted(p for p in folder.glob("*.npz") if any(f"-{o}-" in p.name or p.name.startswith(o) for o in wanted))
+
+
+def validate(config: PipelineConfig, out: Path) -> Impairment:
+    """Check everything a stage will need; raises ``ValueError`` naming what is wrong and what is valid."""
+    for name in config.objects + config.prior_objects:
+        check_object_name(name)
+    if not config.objects:
+        raise ValueError("the config names no objects")
+    if config.references != "synthetic":
+        folder = Path(config.references)
+        if not folder.is_dir():
+            raise ValueError(f"reference folder {folder} does not exist; give a folder of DexYCB-derived files "
+                             "(exoglove data fetch dexycb-subject01) or references: synthetic")
+        files = _reference_files(config)
+        missing = [o for o in config.objects if not any(o in p.name for p in files)]
+        if missing:
+            raise ValueError(f"{folder} has no reference files for {', '.join(missing)}")
+    impairment = profile(config.impairment)
+    for label, steps in (("prior_steps", config.prior_steps), ("manipulation_steps", config.manipulation_steps),
+                         ("glove_steps", config.glove_steps), ("transfer_steps", config.transfer_steps),
+                         ("trials", config.trials)):
+        if steps < 1:
+            raise ValueError(f"{label} must be >= 1, got {steps}")
+    _check_writable(out)
+    return impairment
+
+
+def _check_writable(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output folder {out} is a file")
+    existing = out
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ValueError(f"output folder {out} cannot be created: {existing} is a file")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ValueError(f"output folder {out} is not writable (no write permission on {existing})")
+
+
+def _digest(*parts) -> str:
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _file_digest(paths: list[Path]) -> str:
+    return _digest(*[hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in paths])
+
+
+class _Stages:
+    """Runs stages with their skip markers and keeps the compute record."""
+
+    def __init__(self, out: Path, total: int):
+        self.out, self.record = out, {}
+        self.bar = tqdm(total=total, desc="exoglove run", unit="stage")
+
+    def run(self, name: str, key: str, work) -> dict:
+        marker = self.out / name / "stage.json"
+        self.bar.set_postfix_str(name)
+        if marker.is_file() and json.loads(marker.read_text()).get("key") == key:
+            self.record[name] = {**json.loads(marker.read_text()), "skipped": True}
+        else:
+            start = time.perf_counter()
+            info = work() or {}
+            entry = {"key": key, "wall_clock_s": time.perf_counter() - start, **info}
+            marker.parent.mkdir(parents=True, exist_ok=True)
+            marker.write_text(json.dumps(entry, indent=2))
+            self.record[name] = {**entry, "skipped": False}
+        self.bar.update()
+        return self.record[name]
+
+
+def _train_stage(run_dir: Path, run_config: RunConfig, key: str) -> dict:
+    from exoglove.training.train import train
+
+    marker_key = run_dir / "stage-key"
+    if run_dir.exists() and (not marker_key.is_file() or marker_key.read_text() != key):
+        shutil.rmtree(run_dir)  # settings changed: the old checkpoints do not belong to this stage
+    run_dir.mkdir(parents=True, exist_ok=True)
+    marker_key.write_text(key)
+    train(run_dir, run_config, resume=True)
+    from stable_baselines3 import PPO
+
+    return {"env_steps": int(PPO.load(RunFolder(run_dir).final_model, device="cpu").num_timesteps)}
+
+
+def run_pipeline(config: PipelineConfig, out: str | Path) -> dict:
+    """Run (or continue) every stage into ``out``; returns ``results.json``'s content."""
+    out = Path(out)
+    impairment = validate(config, out)
+    out.mkdir(parents=True, exist_ok=True)
+    stages = _Stages(out, total=6 + 3 * len(config.objects))
+    references = _stage_references(stages, config, out)
+    prior_refs = [p for o in (config.prior_objects or config.objects) for p in references[o]]
+    if config.references != "synthetic":  # leave the first object's last sequence out for Fig. 5
+        held_out = references[config.objects[0]][-1]
+        prior_refs = [p for p in prior_refs if p != held_out] if len(references[config.objects[0]]) > 1 else prior_refs
+    prior_key = _digest(_file_digest(prior_refs), config.prior_steps, dataclasses.asdict(config.ppo), config.n_envs)
+    stages.run("prior", prior_key, lambda: _train_stage(out / "prior", RunConfig(
+        stage="prior", references=tuple(map(str, prior_refs)), steps=config.prior_steps, tracking=prior_config(),
+        ppo=config.ppo, n_envs=config.n_envs, checkpoint_every=config.checkpoint_every,
+        eval_every=config.eval_every), prior_key))
+    stages.run("impairment", _digest(dataclasses.asdict(impairment), dataclasses.asdict(config.glove)),
+               lambda: _stage_impairment(out, impairment, config.glove))
+    _stage_transfer(stages, config, out, prior_key)
+    evaluations = {}
+    for name in config.objects:
+        evaluations[name] = _object_stages(stages, config, out, name, references[name][0], prior_key, impairment)
+    results = _results(config, stages.record, evaluations, impairment)
+    (out / "results.json").write_text(json.dumps(results, indent=2))
+    stages.run("report", _digest(evaluations, _config_dict(config)), lambda: _stage_report(config, out, results) and None)
+    stages.bar.close()
+    results["stages"] = stages.record
+    (out / "results.json").write_text(json.dumps(results, indent=2))
+    return results
+
+
+def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dict[str, list[Path]]:
+    folder = out / "references"
+    objects = tuple(dict.fromkeys(config.objects + config.prior_objects))
+    if config.references == "synthetic":
+        key = _digest("synthetic", objects)
+    else:
+        key = _digest(_file_digest(_reference_files(config)), objects)
+
+    def work():
+        from exoglove.references.importing import import_references
+        from exoglove.references.synthetic import synthesize
+
+        shutil.rmtree(folder, ignore_errors=True)
+        if config.references == "synthetic":
+            for name in objects:
+                synthesize(name).save(folder / f"{name}-synthetic-power.npz")
+        else:
+            list(import_references(_reference_files(config), folder, progress=False))
+        return {"files": len(list(folder.glob("*.npz")))}
+
+    stages.run("references", key, work)
+    return {name: sorted(folder.glob(f"{name}*.npz")) for name in objects}
+
+
+def _transfer_reference(config: PipelineConfig, out: Path) -> Path:
+    """A reference of the first object the prior has not seen: the precision grasp (synthetic), or the
+    object's last sequence (recordings; it is left out of the prior's set)."""
+    name = config.objects[0]
+    path = out / "transfer" / f"{name}-unseen.npz"
+    if not path.is_file():
+        from exoglove.references.motion import ReferenceMotion
+        from exoglove.references.synthetic import synthesize
+
+        files = sorted((out / "references").glob(f"{name}*.npz"))
+        unseen = synthesize(name, "precision") if config.references == "synthetic" else ReferenceMotion.load(files[-1])
+        unseen.save(path)
+    return path
+
+
+def _stage_transfer(stages: _Stages, config: PipelineConfig, out: Path, prior_key: str) -> None:
+    reference = _transfer_reference(config, out)
+    for variant, init_from in (("with-prior", str(out / "prior")), ("scratch", None)):
+        key = _digest(prior_key if init_from else None, _file_digest([reference]), config.transfer_steps)
+        run_config = RunConfig(stage="manipulation", references=(str(reference),), steps=config.transfer_steps,
+                               tracking=TrackingConfig(), ppo=config.ppo, n_envs=config.n_envs,
+                               checkpoint_every=config.checkpoint_every,
+                               eval_every=max(config.transfer_steps // 4, 1), init_from=init_from)
+        stages.run(f"transfer/{variant}", key, lambda d=out / "transfer" / variant, c=run_config, k=key: _train_stage(d, c, k))
+
+
+def _stage_impairment(out: Path, impairment: Impairment, glove: GloveConfig) -> dict:
+    from exoglove.sim.glove_probe import probe_glove
+
+    probe = probe_glove(impairment, glove)
+    (out / "impairment").mkdir(parents=True, exist_ok=True)
+    (out / "impairment" / "probe.json").write_text(json.dumps(probe, indent=2))
+    (out / "impairment" / "impairment.json").write_text(json.dumps(dataclasses.asdict(impairment), indent=2))
+    return {}
+
+
+def _object_stages(stages: _Stages, config: PipelineConfig, out: Path, name: str, reference: Path,
+                   prior_key: str, impairment: Impairment) -> dict:
+    from exoglove.evaluation.conditions import evaluate_conditions
+
+    manipulation_dir, glove_dir = out / "manipulation" / name, out / "glove" / name
+    manip_key = _digest(prior_key, _file_digest([reference]), config.manipulation_steps)
+    stages.run(f"manipulation/{name}", manip_key, lambda: _train_stage(manipulation_dir, RunConfig(
+        stage="manipulation", references=(str(reference),), steps=config.manipulation_steps, tracking=TrackingConfig(),
+        ppo=config.ppo, n_envs=config.n_envs, checkpoint_every=config.checkpoint_every, eval_every=config.eval_every,
+        init_from=str(out / "prior")), manip_key))
+    glove_key = _digest(manip_key, config.glove_steps, dataclasses.asdict(impairment), dataclasses.asdict(config.glove))
+    stages.run(f"glove/{name}", glove_key, lambda: _train_stage(glove_dir, RunConfig(
+        stage="glove", references=(str(reference),), steps=config.glove_steps, tracking=TrackingConfig(),
+        ppo=config.ppo, n_envs=config.n_envs, checkpoint_every=config.checkpoint_every, eval_every=config.eval_every,
+        hand_run=str(manipulation_dir), impairment=impairment, glove=config.glove), glove_key))
+    evaluation_key = _digest(glove_key, config.trials)
+    stages.run(f"evaluation/{name}", evaluation_key,
+               lambda: {"result": evaluate_conditions(glove_dir, config.trials)})
+    return json.loads((glove_dir / "conditions.json").read_text())
+
+
+def _results(config: PipelineConfig, record: dict, evaluations: dict, impairment: Impairment) -> dict:
+    ratios = [e["recovery_ratio"] for e in evaluations.values() if e["recovery_ratio"] is not None]
+    return {"name": config.name, "impairment": impairment.name, "trials": config.trials,
+            "objects": evaluations, "recovery_ratio": sum(ratios) / len(ratios) if ratios else None,
+            "stages": record, "config": _config_dict(config)}
+
+
+def _config_dict(config: PipelineConfig) -> dict:
+    return dataclasses.asdict(config)
+
+
+def _stage_report(config: PipelineConfig, out: Path, results: dict) -> Path:
+    import numpy as np
+
+    from exoglove.evaluation import figures
+    from exoglove.evaluation.conditions import SERIES_FILE
+    from exoglove.evaluation.report import write_report
+
+    report_dir = out / "report"
+    report_dir.mkdir(parents=True, exist_ok=True)
+    curves = {"prior": out / "prior" / "learning_curve.csv",
+              "unseen, with prior": out / "transfer" / "with-prior" / "learning_curve.csv",
+              "unseen, scratch": out / "transfer" / "scratch" / "learning_curve.csv"}
+    for name in config.objects:
+        curves[f"manipulation {name}"] = out / "manipulation" / name / "learning_curve.csv"
+        curves[f"glove {name}"] = out / "glove" / name / "learning_curve.csv"
+    series = {name: dict(np.load(out / "glove" / name / SERIES_FILE)) for name in config.objects}
+    dt_s = 0.02
+    first = config.objects[0]
+    pngs = {
+        "Learning curves": figures.learning_curves(curves, report_dir / "learning_curves.png"),
+        "Fig. 5: unseen reference, with and without the prior": figures.prior_transfer(
+            out / "transfer" / "with-prior" / "learning_curve.csv", out / "transfer" / "scratch" / "learning_curve.csv",
+            report_dir / "fig5_prior_transfer.png"),
+        f"Fig. 6: PIP-to-wrist distance, {first}": figures.pip_wrist_distance(
+            series[first], dt_s, report_dir / "fig6_pip_wrist.png", f"Middle-finger PIP to wrist, {first}"),
+        "Fig. 7: accumulated object error": figures.accumulated_error(series, dt_s, report_dir / "fig7_accumulated_error.png"),
+    }
+    videos = _videos(config, out, report_dir, first)
+    return write_report(out / "report.html", results, pngs, videos, _config_dict(config), provenance(),
+                        config.small_budget)
+
+
+def _videos(config: PipelineConfig, out: Path, report_dir: Path, name: str) -> dict[str, Path]:
+    from stable_baselines3 import PPO
+
+    from exoglove.envs.glove import GloveEnv
+    from exoglove.envs.tracking import TrackingEnv
+    from exoglove.evaluation.trials import evaluation_config, load_normalizer, policy_from
+    from exoglove.evaluation.videos import record_episode
+    from exoglove.references.motion import ReferenceMotion
+    from exoglove.sim.scene import shared_scene
+    from exoglove.training.train import load_hand_policy
+
+    glove_run = RunFolder(out / "glove" / name)
+    run_config = glove_run.load_config()
+    reference = ReferenceMotion.load(run_config.references[0])
+    task = evaluation_config(run_config.tracking)
+    hand = load_hand_policy(run_config.hand_run)
+    model_file, stats = glove_run.policy_files()
+    glove_policy = policy_from(PPO.load(model_file, device="cpu"), load_normalizer(stats))
+    impaired_scene = shared_scene(reference.object_name, run_config.impairment)
+    cases = {
+        "healthy": (TrackingEnv(reference, task), hand),
+        "impaired": (TrackingEnv(reference, task, model=impaired_scene), hand),
+        "assisted": (GloveEnv(reference, task, hand, run_config.impairment, run_config.glove), glove_policy),
+    }
+    return {f"{case} grasp, {name}": record_episode(env, policy, report_dir / f"{case}.webm", seconds=config.video_seconds)
+            for case, (env, policy) in cases.items()}

@@ -1,0 +1,130 @@
+"""Impairment profiles, the exoglove's physics, the probe command and the glove environment."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from exoglove.envs.glove import GloveEnv
+from exoglove.envs.tracking import TrackingConfig
+from exoglove.references.synthetic import synthesize
+from exoglove.sim.glove import GLOVE_ACTUATORS, GloveConfig, GloveError
+from exoglove.sim.glove_probe import probe_glove
+from exoglove.sim.impairment import MUSCLES, SARCOPENIA, Impairment, ImpairmentError
+from exoglove.sim.scene import build_scene, shared_scene
+
+EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
+
+
+def test_sarcopenia_halves_active_force_and_keeps_passive_force():
+    healthy, weak = shared_scene(None), shared_scene(None, SARCOPENIA)
+    muscles = [healthy.actuator(m).id for m in MUSCLES]
+    np.testing.assert_allclose(weak.actuator_gainprm[muscles, 2], 0.5 * healthy.actuator_gainprm[muscles, 2])
+    np.testing.assert_array_equal(weak.actuator_biasprm[muscles], healthy.actuator_biasprm[muscles])
+    fdp2 = healthy.actuator("FDP2").id
+    forces = []
+    for model in (healthy, weak):  # FDP2 fully active at the rest pose: active force halves
+        data = mujoco.MjData(model)
+        data.act[fdp2 - 6] = 1.0
+        mujoco.mj_forward(model, data)
+        passive = mujoco.MjData(model)
+        mujoco.mj_forward(model, passive)
+        forces.append(data.actuator_force[fdp2] - passive.actuator_force[fdp2])
+    assert forces[1] == pytest.approx(0.5 * forces[0], rel=1e-9)
+
+
+def test_group_and_muscle_factors_and_their_validation():
+    impairment = Impairment(name="flexor weakness", groups=(("finger_flexors", 0.3),), muscles=(("FDP3", 0.1),))
+    factors = impairment.factors()
+    assert factors["FDS2"] == 0.3 and factors["FDP3"] == 0.1 and factors["EDC2"] == 1.0
+    with pytest.raises(ImpairmentError, match="valid groups are: wrist, finger_flexors"):
+        Impairment(groups=(("flexors", 0.5),))
+    with pytest.raises(ImpairmentError, match="valid muscles are: ECRL"):
+        Impairment(muscles=(("FDP9", 0.5),))
+    with pytest.raises(ImpairmentError, match=r"outside \[0, 1\]"):
+        Impairment(everything=1.5)
+    with pytest.raises(GloveError, match="contraction_force_limit_n"):
+        GloveConfig(contraction_force_limit_n=-1)
+
+
+def test_glove_adds_three_tendon_actuators_with_their_force_limits():
+    model = build_scene(None, None, GloveConfig(contraction_force_limit_n=30))
+    ids = [model.actuator(name).id for name in GLOVE_ACTUATORS]
+    assert ids == [model.nu - 3, model.nu - 2, model.nu - 1]
+    assert all(model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_TENDON for i in ids)
+    np.testing.assert_allclose(model.actuator_forcerange[ids], [[-30, 0], [-40, 0], [-10, 0]])
+
+
+@pytest.fixture(scope="module")
+def probe():
+    return probe_glove()
+
+
+def test_zero_command_applies_zero_tendon_force(probe):
+    assert probe["tendon_force_n"]["rest"] == {"contraction": 0.0, "extension": 0.0, "thumb": 0.0}
+
+
+def test_contraction_shortens_and_extension_lengthens_the_pip_wrist_distance(probe):
+    distances = probe["pip_wrist_m"]
+    assert distances["contraction"]["0.5"] < distances["rest"] - 0.01
+    assert distances["contraction"]["1.0"] < distances["contraction"]["0.5"]
+    assert distances["extension"]["0.5"] > distances["contracted"] + 0.01
+    assert distances["extension"]["1.0"] > distances["contracted"] + 0.01
+    for kind in ("contraction", "extension"):
+        assert probe["tendon_force_n"][kind]["1.0"][kind] == pytest.approx(-40.0)
+        assert probe["tendon_force_n"][kind]["0.5"][kind] == pytest.approx(-20.0)
+
+
+def test_small_commands_move_the_finger_monotonically():
+    commands = ("0.05", "0.1", "0.2", "0.35")
+    sweep = probe_glove(commands=tuple(map(float, commands)), settle_s=0.5)["pip_wrist_m"]
+    contraction = [sweep["contraction"][k] for k in commands]
+    extension = [sweep["extension"][k] for k in commands]
+    assert all(a > b for a, b in zip(contraction, contraction[1:])), contraction
+    assert all(a < b for a, b in zip(extension, extension[1:])), extension
+    assert contraction[0] - contraction[-1] > 0.003 and extension[-1] - extension[0] > 0.005
+
+
+def test_the_force_limit_holds():
+    model = build_scene(None, None, GloveConfig(contraction_force_limit_n=15))
+    data = mujoco.MjData(model)
+    data.ctrl[model.actuator("glove_contraction").id] = 5.0  # beyond the control range
+    mujoco.mj_step(model, data, nstep=50)
+    assert data.actuator_force[model.actuator("glove_contraction").id] == pytest.approx(-15.0)
+
+
+def test_probe_command_prints_json():
+    out = subprocess.run([EXOGLOVE, "glove", "probe", "--impairment", "sarcopenia", "--force-limit", "30", "--json"],
+                         check=True, capture_output=True, text=True).stdout
+    result = json.loads(out.strip().splitlines()[-1])
+    assert set(result["pip_wrist_m"]) >= {"rest", "contraction", "extension"}
+    assert set(result["pip_wrist_m"]["contraction"]) == {"0.5", "1.0"}
+    assert result["tendon_force_n"]["contraction"]["1.0"]["contraction"] == pytest.approx(-30.0)
+    assert result["impairment"] == "sarcopenia"
+    bad = subprocess.run([EXOGLOVE, "glove", "probe", "--impairment", "weak"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "give one of healthy, sarcopenia or a YAML file" in bad.stderr
+
+
+def test_glove_env_drives_the_hand_with_the_frozen_policy_and_the_glove_with_its_action():
+    reference = synthesize("005_tomato_soup_can")
+    hand_actions = []
+
+    def hand_policy(observation):
+        hand_actions.append(observation.copy())
+        return np.full(45, 0.3, dtype=np.float32)
+
+    env = GloveEnv(reference, TrackingConfig(), hand_policy, SARCOPENIA)
+    observation, _ = env.reset(seed=0)
+    assert env.action_space.shape == (3,) and observation.shape == (93,)
+    _, _, _, _, info = env.step(np.array([1.0, -1.0, 0.0], dtype=np.float32))
+    np.testing.assert_array_equal(hand_actions[0], observation)
+    glove = [env.model.actuator(n).id for n in GLOVE_ACTUATORS]
+    np.testing.assert_allclose(env.data.ctrl[glove], [1.0, 0.0, 0.5])
+    assert env.data.ctrl[6] == pytest.approx(1 / (1 + np.exp(-5 * (0.3 - 0.5))))
+    assert info["glove_force_n"] == pytest.approx(40.0 + 5.0)
+    weak = env.model.actuator_gainprm[6, 2]
+    assert weak == pytest.approx(0.5 * shared_scene(reference.object_name).actuator_gainprm[6, 2])

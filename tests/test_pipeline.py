@@ -1,0 +1,96 @@
+"""`exoglove run` end to end on a tiny budget, its skip logic, the report in Chromium, bad input."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
+TINY = {"name": "tiny", "prior_steps": 512, "manipulation_steps": 512, "glove_steps": 512, "transfer_steps": 512,
+        "trials": 2, "n_envs": 4, "checkpoint_every": 512, "video_seconds": 0.5,
+        "ppo": {"learning_rate": 3e-4, "steps_per_update": 256, "batch_size": 128}}
+
+
+def write_config(folder: Path, **changes) -> Path:
+    path = folder / "config.yaml"
+    path.write_text(yaml.safe_dump({**TINY, **changes}))
+    return path
+
+
+def exoglove_run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([EXOGLOVE, "run", *args], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("pipeline")
+    out = folder / "run"
+    result = exoglove_run("--config", str(write_config(folder)), "--out", str(out))
+    assert result.returncode == 0, result.stderr[-3000:]
+    return out
+
+
+def test_every_artifact_is_written(tiny_run):
+    results = json.loads((tiny_run / "results.json").read_text())
+    tomato = results["objects"]["005_tomato_soup_can"]
+    for condition in ("healthy", "impaired", "assisted"):
+        rate = tomato["conditions"][condition]["success_rate"]
+        assert len(rate["per_trial"]) == 2 and 0 <= rate["mean"] <= 1
+    assert "glove_work_j" in tomato["conditions"]["assisted"]
+    healthy, assisted = (tomato["conditions"][c]["success_rate"]["mean"] for c in ("healthy", "assisted"))
+    if healthy > 0:
+        assert tomato["recovery_ratio"] == pytest.approx(assisted / healthy)
+    stages = results["stages"]
+    for stage in ("references", "prior", "impairment", "transfer/with-prior", "transfer/scratch",
+                  "manipulation/005_tomato_soup_can", "glove/005_tomato_soup_can", "evaluation/005_tomato_soup_can"):
+        assert stages[stage]["wall_clock_s"] >= 0, stage
+    assert stages["prior"]["env_steps"] >= 512 and stages["glove/005_tomato_soup_can"]["env_steps"] >= 512
+    for name in ("report.html", "report/learning_curves.png", "report/fig5_prior_transfer.png",
+                 "report/fig6_pip_wrist.png", "report/fig7_accumulated_error.png", "report/healthy.webm",
+                 "report/impaired.webm", "report/assisted.webm", "impairment/probe.json",
+                 "prior/final/model.zip", "glove/005_tomato_soup_can/final/vecnormalize.pkl"):
+        assert (tiny_run / name).is_file() and (tiny_run / name).stat().st_size > 0, name
+    report = (tiny_run / "report.html").read_text()
+    assert "Small budget" in report and "90.5%" in report and "93.8%" in report
+
+
+def test_unchanged_stages_are_skipped(tiny_run):
+    result = exoglove_run("--config", str(tiny_run.parent / "config.yaml"), "--out", str(tiny_run))
+    assert result.returncode == 0, result.stderr[-2000:]
+    stages = json.loads((tiny_run / "results.json").read_text())["stages"]
+    assert all(stage["skipped"] for name, stage in stages.items() if name != "report"), stages
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None,
+                    reason="Debian's chromium is not installed here (.ci/run installs it)")
+def test_report_images_and_videos_load_in_headless_chromium(tiny_run):
+    dom = subprocess.run(["chromium", "--headless=new", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=20000",
+                          "--dump-dom", (tiny_run / "report.html").as_uri()], capture_output=True, text=True,
+                         timeout=120).stdout
+    check = json.loads(dom.split('<pre id="media-check">')[1].split("</pre>")[0])
+    assert check == {"images": 4, "images_loaded": 4, "videos": 3, "videos_loaded": 3}
+
+
+@pytest.mark.parametrize("changes, args, message", [
+    ({"objects": ["011_banana"]}, [], "valid objects are: 002_master_chef_can"),
+    ({"references": "/nonexistent/dexycb"}, [], "reference folder /nonexistent/dexycb does not exist"),
+    ({"impairment": "tired"}, [], "valid impairments are: healthy, sarcopenia"),
+    ({"glove": {"contraction_force_limit_n": -5}}, [], "contraction_force_limit_n = -5"),
+    ({"colour": "red"}, [], "unknown fields ['colour']"),
+])
+def test_bad_input_fails_before_any_stage(tmp_path, changes, args, message):
+    out = tmp_path / "run"
+    result = exoglove_run("--config", str(write_config(tmp_path, **changes)), "--out", str(out), *args)
+    assert result.returncode == 2 and message in result.stderr, result.stderr
+    assert not out.exists()
+
+
+def test_an_output_folder_that_cannot_be_created_is_refused(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    result = exoglove_run("--config", str(write_config(tmp_path)), "--out", str(blocker / "run"))
+    assert result.returncode == 2 and "is a file" in result.stderr
