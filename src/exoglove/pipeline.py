@@ -222,7 +222,8 @@ def run_pipeline(config: PipelineConfig, out: str | Path) -> dict:
         evaluations[name] = _object_stages(stages, config, out, name, references[name][0], prior_key, impairment)
     results = _results(config, stages.record, evaluations, impairment)
     (out / "results.json").write_text(json.dumps(results, indent=2))
-    stages.run("report", _digest(evaluations, _config_dict(config)), lambda: _stage_report(config, out, results) and None)
+    stages.run("report", _digest(evaluations, dataclasses.asdict(config)),
+               lambda: {"report": str(_stage_report(config, out, results))})
     stages.bar.close()
     results["stages"] = stages.record
     (out / "results.json").write_text(json.dumps(results, indent=2))
@@ -314,11 +315,7 @@ def _results(config: PipelineConfig, record: dict, evaluations: dict, impairment
     ratios = [e["recovery_ratio"] for e in evaluations.values() if e["recovery_ratio"] is not None]
     return {"name": config.name, "impairment": impairment.name, "trials": config.trials,
             "objects": evaluations, "recovery_ratio": sum(ratios) / len(ratios) if ratios else None,
-            "stages": record, "config": _config_dict(config)}
-
-
-def _config_dict(config: PipelineConfig) -> dict:
-    return dataclasses.asdict(config)
+            "stages": record, "config": dataclasses.asdict(config)}
 
 
 def _stage_report(config: PipelineConfig, out: Path, results: dict) -> Path:
@@ -349,7 +346,7 @@ def _stage_report(config: PipelineConfig, out: Path, results: dict) -> Path:
         "Fig. 7: accumulated object error": figures.accumulated_error(series, dt_s, report_dir / "fig7_accumulated_error.png"),
     }
     videos = _videos(config, out, report_dir, first)
-    return write_report(out / "report.html", results, pngs, videos, _config_dict(config), provenance(),
+    return write_report(out / "report.html", results, pngs, videos, dataclasses.asdict(config), provenance(),
                         config.small_budget)
 
 

@@ -9,7 +9,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
 
 from exoglove.sim.glove import GLOVE_ACTUATORS, GloveConfig  # noqa: E402
 from exoglove.sim.render import render_frame  # noqa: E402
