@@ -30,6 +30,45 @@ MIDDLE_PIP_JOINT = "pm3_flexion"
 OBJECT_CAMERA = "object_cam"
 
 
+#: MyoSuite's whole-body skeleton mesh on the arm mount (visual only: no contacts).
+FULL_BODY_MESH_GEOM = "body"
+
+
+def make_full_body_massless(spec: mujoco.MjSpec) -> None:
+    """Take the mass out of the whole-body skeleton mesh the arm mount carries.
+
+    It is a visual mesh (no contacts) with density 1000, i.e. 77 kg on the mount: with it, the mount's
+    position actuators (kp 175 N/m, damping 20) move the hand with a period of about 4 s, far slower
+    than a human reach (DexYCB wrists approach at up to 0.8 m/s). Without it the mount carries the
+    arm bones and the hand (≈5 kg). Visual meshes are massless here, as for the YCB objects.
+    """
+    spec.geom(FULL_BODY_MESH_GEOM).mass = 0.0
+
+
+#: The arm mount's position gains are raised this much above myodm's (175 N/m, 150 N·m/rad).
+MOUNT_GAIN_SCALE = 10.0
+#: Damping of the mount's slides (N·s/m) and hinges (N·m·s/rad), myodm: 20 for all six.
+MOUNT_DAMPING = (120.0, 15.0)
+
+
+def stiffen_arm_mount(spec: mujoco.MjSpec) -> None:
+    """Make the arm mount a stiff positioner: position gains × :data:`MOUNT_GAIN_SCALE`, damping
+    :data:`MOUNT_DAMPING` (near critical for the ≈5 kg it carries).
+
+    The mount stands for the human arm, which is not what the study is about; with myodm's gains
+    the wrist trails a DexYCB reach by 5 cm (median) to 14 cm even without the skeleton mesh's mass,
+    with these by 2 cm (median) and 5.5 cm at most (tomato can, zero action, reference-offset targets).
+    """
+    for joint_name in ARM_JOINTS:
+        joint = spec.joint(joint_name)
+        joint.damping = MOUNT_DAMPING[0] if joint_name.startswith("ART") else MOUNT_DAMPING[1]
+        actuator = spec.actuator(f"A_{joint_name}")
+        gain, bias = list(actuator.gainprm), list(actuator.biasprm)
+        gain[0] *= MOUNT_GAIN_SCALE
+        bias[1] *= MOUNT_GAIN_SCALE
+        actuator.gainprm, actuator.biasprm = gain, bias
+
+
 def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
     """Give every body carried by the arm mount full gravity compensation; returns how many.
 
@@ -52,11 +91,15 @@ def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
 def build_scene_spec(object_name: str | None, impairment: Impairment | None = None,
                      glove: GloveConfig | None = None) -> mujoco.MjSpec:
     """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``),
-    the arm mount gravity-compensated (:func:`compensate_arm_gravity`), the muscles weakened by
+    the arm mount gravity-compensated, freed of the skeleton mesh's mass and stiffened
+    (:func:`compensate_arm_gravity`, :func:`make_full_body_massless`, :func:`stiffen_arm_mount`), the
+    muscles weakened by
     ``impairment`` and the exoglove added if ``glove`` is given."""
     spec = mujoco.MjSpec.from_file(str(tabletop_xml()))
     spec.modelname = f"exoglove {object_name or 'hand only'}"
+    make_full_body_massless(spec)
     compensate_arm_gravity(spec)
+    stiffen_arm_mount(spec)
     if impairment is not None:
         apply_impairment(spec, impairment)
     if glove is not None:
