@@ -50,3 +50,21 @@ def test_user_errors_are_one_line_with_exit_status_2(tmp_path):
     result = exoglove("reference", "show", tmp_path / "bad.npz", "--png", tmp_path / "o.png", check=False)
     assert result.returncode == 2 and "bad.npz: not a readable npz file" in result.stderr
     assert not (tmp_path / "x.npz").exists() and not (tmp_path / "o.png").exists()
+
+
+def test_figure_commands_draw_learning_curves_and_fig5(tmp_path):
+    from pathlib import Path
+
+    from exoglove.training.train import CURVE_FIELDS
+
+    exoglove = str(Path(sys.executable).with_name("exoglove"))
+    for run, errors in (("with-prior", (3.0, 2.0, 1.5)), ("scratch", (6.0, 5.0, 4.5))):
+        (tmp_path / run).mkdir()
+        rows = [",".join(CURVE_FIELDS)] + [f"{i * 1000},{i * 10.0},0.{i},0.0,{e},-{e * 50}" for i, e in enumerate(errors)]
+        (tmp_path / run / "learning_curve.csv").write_text("\n".join(rows) + "\n")
+    subprocess.run([exoglove, "figures", "curves", str(tmp_path / "with-prior"), str(tmp_path / "scratch"),
+                    "--png", str(tmp_path / "curves.png")], check=True, capture_output=True)
+    subprocess.run([exoglove, "figures", "transfer", "--with-prior", str(tmp_path / "with-prior"), "--scratch",
+                    str(tmp_path / "scratch"), "--png", str(tmp_path / "fig5.png")], check=True, capture_output=True)
+    for name in ("curves.png", "fig5.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

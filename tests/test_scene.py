@@ -52,3 +52,35 @@ def test_unknown_object_lists_the_valid_ones():
 
 def test_hand_only_scene_has_29_dofs():
     assert build_scene(None).nq == 29
+
+
+def test_arm_mount_is_a_stiff_gravity_compensated_positioner():
+    from exoglove.sim.scene import MOUNT_GAIN_SCALE
+
+    model = shared_scene(None)
+    assert model.body_mass[model.body("full_body").id] < 0.01
+    mount = model.jnt_bodyid[model.joint("ARTx").id]
+    carried = model.body_rootid == model.body_rootid[mount]
+    assert (model.body_gravcomp[carried] == 1.0).all()
+    assert 3.0 < model.body_subtreemass[mount] < 8.0  # arm bones and hand, no 77 kg mesh
+    np.testing.assert_allclose(model.actuator_gainprm[:3, 0], 175 * MOUNT_GAIN_SCALE)
+    # at rest with the mount's targets at its pose, gravity moves nothing
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=250)
+    np.testing.assert_allclose(data.qpos[:6], 0.0, atol=1e-4)
+
+
+def test_zero_action_follows_a_recorded_reach_with_the_wrist(paper_sequences):
+    from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+    from exoglove.references.importers.vividex import load_vividex
+    from exoglove.references.retarget import retarget
+
+    tomato = next(p for p in paper_sequences if "005_tomato" in p.name)
+    env = TrackingEnv(retarget(load_vividex(tomato)), TrackingConfig(terminate_object_error_m=None,
+                                                                      terminate_wrist_object_m=None))
+    env.reset(seed=0)
+    wrist_errors = []
+    for _ in range(env.schedule.steps - 1):  # the approach covers ≈25 cm in 0.6 s
+        env.step(np.zeros(45, np.float32))
+        wrist_errors.append(env.measure().keypoint_errors_m[0])
+    assert np.median(wrist_errors) < 0.03 and max(wrist_errors) < 0.08

@@ -308,6 +308,47 @@ class Run:
 
 
 @dataclasses.dataclass(frozen=True)
+class FigureCurves:
+    """Learning curves (evaluation success rate vs environment steps) of training runs, one PNG."""
+
+    runs: tyro.conf.Positional[tuple[Path, ...]]
+    """Run folders."""
+    png: Path
+    """Figure to write."""
+
+    def run(self) -> None:
+        from exoglove.evaluation.figures import learning_curves
+
+        print(learning_curves({run.name: RunFolder(run).learning_curve for run in self.runs}, self.png))
+
+
+@dataclasses.dataclass(frozen=True)
+class FigureTransfer:
+    """The paper's Fig. 5: demo error vs steps on an unseen reference, with and without the prior."""
+
+    with_prior: Path
+    """Run started from the prior."""
+    scratch: Path
+    """Run started from scratch, same reference, budget and seed."""
+    png: Path
+    """Figure to write."""
+
+    def run(self) -> None:
+        from exoglove.evaluation.figures import prior_transfer
+
+        print(prior_transfer(RunFolder(self.with_prior).learning_curve, RunFolder(self.scratch).learning_curve,
+                             self.png))
+
+
+@dataclasses.dataclass(frozen=True)
+class FigureCommands:
+    """Figures from run folders."""
+
+    command: Union[Annotated[FigureCurves, tyro.conf.subcommand("curves")],
+                   Annotated[FigureTransfer, tyro.conf.subcommand("transfer")]]
+
+
+@dataclasses.dataclass(frozen=True)
 class BenchEnv:
     """Measure env steps/s side by side: raw mj_step, exoglove's env, MyoSuite's TrackEnv, the vec env."""
 
@@ -433,6 +474,7 @@ Command = Union[
     Annotated[Evaluate, tyro.conf.subcommand("evaluate")],
     Annotated[BenchCommands, tyro.conf.subcommand("bench")],
     Annotated[GloveCommands, tyro.conf.subcommand("glove")],
+    Annotated[FigureCommands, tyro.conf.subcommand("figures")],
 ]
 
 
