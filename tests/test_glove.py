@@ -128,3 +128,44 @@ def test_glove_env_drives_the_hand_with_the_frozen_policy_and_the_glove_with_its
     assert info["glove_force_n"] == pytest.approx(40.0 + 5.0)
     weak = env.model.actuator_gainprm[6, 2]
     assert weak == pytest.approx(0.5 * shared_scene(reference.object_name).actuator_gainprm[6, 2])
+
+
+def test_glove_cables_are_visible_in_renders():
+    from exoglove.sim.render import render_frame
+
+    plain, gloved = build_scene(None), build_scene(None, None, GloveConfig())
+    camera = mujoco.MjvCamera()
+    data = mujoco.MjData(plain)
+    mujoco.mj_kinematics(plain, data)
+    camera.lookat[:] = data.xpos[plain.body("thirdmc").id]
+    camera.distance, camera.azimuth, camera.elevation = 0.3, 180.0, -20.0
+    images = [render_frame(model, mujoco.MjData(model).qpos, 160, 120, camera=camera) for model in (plain, gloved)]
+    changed = np.any(images[0] != images[1], axis=-1)
+    assert changed.mean() > 0.002  # the cables and their sheath sites show up
+
+
+def test_train_glove_and_evaluate_conditions_through_the_cli(tmp_path):
+    from exoglove.envs.tracking import TrackingConfig as Task
+    from exoglove.training.ppo import PPOConfig
+    from exoglove.training.runs import RunConfig
+    from exoglove.training.train import train
+
+    reference = synthesize("005_tomato_soup_can").save(tmp_path / "tomato.npz")
+    hand = RunConfig(stage="manipulation", references=(str(reference),), steps=256, n_envs=4, tracking=Task(),
+                     ppo=PPOConfig(steps_per_update=256, batch_size=128))
+    train(tmp_path / "hand", hand, progress=False)
+    subprocess.run([EXOGLOVE, "train", "glove", "--hand", str(tmp_path / "hand"), "--impairment", "sarcopenia",
+                    "--steps", "256", "--out", str(tmp_path / "glove"), "--n-envs", "4", "--steps-per-update", "256",
+                    "--batch-size", "128", "--contraction-force-limit-n", "30"], check=True, capture_output=True)
+    out = subprocess.run([EXOGLOVE, "evaluate", str(tmp_path / "glove"), "--conditions", "healthy,impaired,assisted",
+                          "--trials", "2", "--json"], check=True, capture_output=True, text=True).stdout
+    result = json.loads(out.strip().splitlines()[-1])
+    assert set(result["conditions"]) == {"healthy", "impaired", "assisted"}
+    rates = {c: result["conditions"][c]["success_rate"]["mean"] for c in result["conditions"]}
+    if rates["healthy"] > 0:
+        assert result["recovery_ratio"] == pytest.approx(rates["assisted"] / rates["healthy"])
+    assisted = result["conditions"]["assisted"]
+    assert 0 < assisted["glove_force_n"] <= 30 + 40 + 10 and "glove_work_j" in assisted
+    assert result["impairment"] == "sarcopenia" and result["env_steps"] == 256
+    series = np.load(tmp_path / "glove" / "condition_series.npz")
+    assert series["assisted/pip_wrist_m"].shape[0] == 2
