@@ -205,10 +205,7 @@ def run_pipeline(config: PipelineConfig, out: str | Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     stages = _Stages(out, total=6 + 3 * len(config.objects))
     references = _stage_references(stages, config, out)
-    prior_refs = [p for o in (config.prior_objects or config.objects) for p in references[o]]
-    if config.references != "synthetic":  # leave the first object's last sequence out for Fig. 5
-        held_out = references[config.objects[0]][-1]
-        prior_refs = [p for p in prior_refs if p != held_out] if len(references[config.objects[0]]) > 1 else prior_refs
+    prior_refs = _prior_references(config, references)
     prior_key = _digest(_file_digest(prior_refs), config.prior_steps, dataclasses.asdict(config.ppo), config.n_envs)
     stages.run("prior", prior_key, lambda: _train_stage(out / "prior", RunConfig(
         stage="prior", references=tuple(map(str, prior_refs)), steps=config.prior_steps, tracking=prior_config(),
@@ -228,6 +225,16 @@ def run_pipeline(config: PipelineConfig, out: str | Path) -> dict:
     results["stages"] = stages.record
     (out / "results.json").write_text(json.dumps(results, indent=2))
     return results
+
+
+def _prior_references(config: PipelineConfig, references: dict[str, list[Path]]) -> list[Path]:
+    """The prior's set: every reference of the prior objects, less the one Fig. 5 keeps unseen (the
+    first object's last recorded sequence, when it has more than one)."""
+    chosen = [p for o in (config.prior_objects or config.objects) for p in references[o]]
+    first = references[config.objects[0]]
+    if config.references != "synthetic" and len(first) > 1:
+        chosen = [p for p in chosen if p != first[-1]]
+    return chosen
 
 
 def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dict[str, list[Path]]:
