@@ -226,3 +226,18 @@ def test_batched_vec_env_matches_sequential_stepping(reference):
     np.testing.assert_array_equal(repeat.step(actions[1])[0], batched.step(actions[1])[0])
     batched.close()
     repeat.close()
+
+
+def test_termination_charges_the_lost_steps_at_the_current_demo_reward(env):
+    env.reset(seed=0)
+    env._episode_step = 10
+    env.data.qpos[29] += 0.3  # the object 30 cm off its reference: MyoDex terminates
+    mujoco.mj_kinematics(env.model, env.data)
+    measurement = env.measure()
+    assert env.terminated(measurement)
+    terms = env.reward_terms(measurement, terminated=True)
+    remaining = env.schedule.steps - 1 - 10
+    assert terms["termination"] == pytest.approx(-2.0 + terms["demo"] * remaining)
+    plain = dataclasses.replace(RewardConfig(), charge_remaining_on_termination=False)
+    assert rewards.termination_penalty(True, terms["demo"], remaining, plain) == -2.0
+    assert rewards.termination_penalty(False, terms["demo"], remaining, RewardConfig()) == 0.0

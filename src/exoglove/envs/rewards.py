@@ -52,6 +52,10 @@ class RewardConfig:
     """MyoDex's ``lift_bonus_thresh``."""
     termination_weight: float = -2.0
     """Added once on the step an episode terminates (MyoDex's ``penalty`` weight)."""
+    charge_remaining_on_termination: bool = True
+    """On termination also charge the steps the episode loses at the current R_demo. R_demo is
+    negative, so without this an agent earns more by ending the episode early (it learns to pull the
+    hand away until MyoDex's wrist-to-object termination fires)."""
 
 
 def rotation_error_rad(quat_wxyz: np.ndarray, target_quat_wxyz: np.ndarray,
@@ -89,6 +93,14 @@ def demo_reward(keypoint_errors_m: np.ndarray, config: RewardConfig) -> float:
 def wrist_object_reward(wrist_object_distance_m: float, config: RewardConfig) -> float:
     """MyoDex's pre-grasp term: exp(−scale·‖object − wrist‖), weighted."""
     return config.wrist_object_weight * math.exp(-config.wrist_object_scale * wrist_object_distance_m)
+
+
+def termination_penalty(terminated: bool, demo: float, remaining_steps: int, config: RewardConfig) -> float:
+    """MyoDex's termination penalty, plus the lost steps charged at ``demo`` (see ``RewardConfig``)."""
+    if not terminated:
+        return 0.0
+    charge = demo * remaining_steps if config.charge_remaining_on_termination else 0.0
+    return config.termination_weight + charge
 
 
 def lift_bonus(object_z_m: float, target_z_m: float, lift_z_m: float, config: RewardConfig) -> float:

@@ -313,12 +313,14 @@ class TrackingEnv(gym.Env):
             inertia_quat = np.empty(4)
             mujoco.mju_mat2Quat(inertia_quat, m.object_inertia_frame)
             rotation = rewards.rotation_error_rad(inertia_quat, m.target_quat_wxyz, weights.rotation_error)
+        demo = rewards.demo_reward(m.keypoint_errors_m, weights)
+        remaining = max(self._planned_steps - self._episode_step, 0)
         return {
-            "demo": rewards.demo_reward(m.keypoint_errors_m, weights),
+            "demo": demo,
             "object": rewards.object_reward(m.object_error_m, rotation, weights),
             "wrist_object": rewards.wrist_object_reward(m.wrist_object_m, weights),
             "lift_bonus": rewards.lift_bonus(m.object_com_m[2], m.target_com_m[2], self._lift_z_m, weights),
-            "termination": weights.termination_weight * float(terminated),
+            "termination": rewards.termination_penalty(terminated, demo, remaining, weights),
         }
 
     # -- stepping ---------------------------------------------------------------------------------
