@@ -358,28 +358,10 @@ def _stage_report(config: PipelineConfig, out: Path, results: dict) -> Path:
 
 
 def _videos(config: PipelineConfig, out: Path, report_dir: Path, name: str) -> dict[str, Path]:
-    from stable_baselines3 import PPO
-
-    from exoglove.envs.glove import GloveEnv
-    from exoglove.envs.tracking import TrackingEnv
-    from exoglove.evaluation.trials import evaluation_config, load_normalizer, policy_from
+    from exoglove.evaluation.conditions import CONDITIONS, load_glove_run
     from exoglove.evaluation.videos import record_episode
-    from exoglove.references.motion import ReferenceMotion
-    from exoglove.sim.scene import shared_scene
-    from exoglove.training.train import load_hand_policy
 
-    glove_run = RunFolder(out / "glove" / name)
-    run_config = glove_run.load_config()
-    reference = ReferenceMotion.load(run_config.references[0])
-    task = evaluation_config(run_config.tracking)
-    hand = load_hand_policy(run_config.hand_run)
-    model_file, stats = glove_run.policy_files()
-    glove_policy = policy_from(PPO.load(model_file, device="cpu"), load_normalizer(stats))
-    impaired_scene = shared_scene(reference.object_name, run_config.impairment)
-    cases = {
-        "healthy": (TrackingEnv(reference, task), hand),
-        "impaired": (TrackingEnv(reference, task, model=impaired_scene), hand),
-        "assisted": (GloveEnv(reference, task, hand, run_config.impairment, run_config.glove), glove_policy),
-    }
-    return {f"{case} grasp, {name}": record_episode(env, policy, report_dir / f"{case}.webm", seconds=config.video_seconds)
-            for case, (env, policy) in cases.items()}
+    setups = load_glove_run(out / "glove" / name).setups
+    return {f"{condition} grasp, {name}": record_episode(*setups[condition](), report_dir / f"{condition}.webm",
+                                                         seconds=config.video_seconds)
+            for condition in CONDITIONS}

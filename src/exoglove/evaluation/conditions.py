@@ -7,19 +7,19 @@ policy. Recovery ratio = success(assisted) / success(healthy).
 
 from __future__ import annotations
 
+import dataclasses
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from stable_baselines3 import PPO
 
 from exoglove.envs.glove import GloveEnv
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.evaluation.trials import TrialResult, evaluation_config, load_normalizer, policy_from, run_trials, summarize
+from exoglove.evaluation.trials import Policy, TrialResult, evaluation_config, load_run_policy, run_trials, summarize
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import shared_scene
-from exoglove.training.runs import RunFolder
-from exoglove.training.train import load_hand_policy
+from exoglove.training.runs import RunConfig, RunFolder
 
 CONDITIONS = ("healthy", "impaired", "assisted")
 SERIES_FILE = "condition_series.npz"
@@ -33,28 +33,46 @@ def _padded(results: list[TrialResult], key: str) -> np.ndarray:
     return out
 
 
+EnvAndPolicy = Callable[[], tuple[TrackingEnv, Policy]]
+
+
+@dataclasses.dataclass(frozen=True)
+class GloveRun:
+    """A trained glove run, ready to play each condition on its reference."""
+
+    config: RunConfig
+    reference: ReferenceMotion
+    setups: dict[str, EnvAndPolicy]
+    """Per condition, a builder of (environment, deterministic policy), the task as evaluated."""
+    glove_steps: int
+
+
+def load_glove_run(glove_run: str | Path) -> GloveRun:
+    """The glove run's config, reference, glove policy and its hand run's policy, per condition."""
+    config = RunFolder(glove_run).load_config()
+    if config.stage != "glove":
+        raise ValueError(f"{glove_run} is a {config.stage} run; --conditions needs a glove run")
+    reference = ReferenceMotion.load(config.references[0])
+    task = evaluation_config(config.tracking)
+    hand_policy, _ = load_run_policy(config.hand_run)
+    glove_policy, glove_steps = load_run_policy(glove_run)
+    setups = {
+        "healthy": lambda: (TrackingEnv(reference, task), hand_policy),
+        "impaired": lambda: (TrackingEnv(reference, task, model=shared_scene(reference.object_name, config.impairment)),
+                             hand_policy),
+        "assisted": lambda: (GloveEnv(reference, task, hand_policy, config.impairment, config.glove), glove_policy),
+    }
+    return GloveRun(config, reference, setups, glove_steps)
+
+
 def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tuple[str, ...] = CONDITIONS) -> dict:
     """Evaluate ``conditions`` on the glove run's reference; writes ``conditions.json`` and the per-step
     series (``condition_series.npz``: ``<condition>/<series>`` arrays of shape trials × steps)."""
     unknown = [c for c in conditions if c not in CONDITIONS]
     if unknown:
         raise ValueError(f"unknown conditions {unknown}; valid conditions are: {', '.join(CONDITIONS)}")
-    folder = RunFolder(glove_run)
-    config = folder.load_config()
-    if config.stage != "glove":
-        raise ValueError(f"{glove_run} is a {config.stage} run; --conditions needs a glove run")
-    reference = ReferenceMotion.load(config.references[0])
-    task = evaluation_config(config.tracking)
-    hand_policy = load_hand_policy(config.hand_run)
-    model_file, stats = folder.policy_files()
-    glove_model = PPO.load(model_file, device="cpu")
-    setups = {
-        "healthy": lambda: (TrackingEnv(reference, task), hand_policy),
-        "impaired": lambda: (TrackingEnv(reference, task, model=shared_scene(reference.object_name, config.impairment)),
-                             hand_policy),
-        "assisted": lambda: (GloveEnv(reference, task, hand_policy, config.impairment, config.glove),
-                             policy_from(glove_model, load_normalizer(stats))),
-    }
+    run = load_glove_run(glove_run)
+    config, reference, setups = run.config, run.reference, run.setups
     summaries, series = {}, {}
     for condition in conditions:
         env, policy = setups[condition]()
@@ -65,8 +83,9 @@ def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tup
     healthy = summaries.get("healthy", {}).get("success_rate", {}).get("mean")
     assisted = summaries.get("assisted", {}).get("success_rate", {}).get("mean")
     result = {"object": reference.object_name, "reference": reference.name, "impairment": config.impairment.name,
-              "conditions": summaries, "env_steps": int(glove_model.num_timesteps),
+              "conditions": summaries, "env_steps": run.glove_steps,
               "recovery_ratio": assisted / healthy if healthy and assisted is not None else None}
-    (folder.path / "conditions.json").write_text(json.dumps(result, indent=2))
-    np.savez_compressed(folder.path / SERIES_FILE, **series)
+    folder = Path(glove_run)
+    (folder / "conditions.json").write_text(json.dumps(result, indent=2))
+    np.savez_compressed(folder / SERIES_FILE, **series)
     return result

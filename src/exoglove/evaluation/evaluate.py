@@ -5,10 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from stable_baselines3 import PPO
-
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.evaluation.trials import evaluation_config, load_normalizer, policy_from, run_trials, summarize
+from exoglove.evaluation.trials import evaluation_config, load_run_policy, run_trials, summarize
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.runs import RunFolder
 
@@ -21,16 +19,14 @@ def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0) -> 
     """
     folder = RunFolder(run_dir)
     config = folder.load_config()
-    model_file, stats = folder.policy_files()
-    model = PPO.load(model_file, device="cpu")
-    policy = policy_from(model, load_normalizer(stats))
+    policy, env_steps = load_run_policy(folder.path)
     summaries = []
     for path in config.references:
         reference = ReferenceMotion.load(path)
         env = TrackingEnv(reference, evaluation_config(config.tracking))
         summary = summarize(run_trials(env, policy, trials, first_seed))
         summaries.append({"object": reference.object_name, "reference": reference.name, **summary,
-                          "env_steps": int(model.num_timesteps)})
-    result = summaries[0] if len(summaries) == 1 else {"references": summaries, "env_steps": int(model.num_timesteps)}
+                          "env_steps": env_steps})
+    result = summaries[0] if len(summaries) == 1 else {"references": summaries, "env_steps": env_steps}
     (folder.path / "evaluation.json").write_text(json.dumps(result, indent=2))
     return result

@@ -65,6 +65,18 @@ def policy_from(model: BaseAlgorithm, normalizer: VecNormalize) -> Policy:
     return act
 
 
+def load_run_policy(run_dir: str | Path) -> tuple[Policy, int]:
+    """The deterministic policy of a trained run (its final policy, else the newest checkpoint) with
+    its normalisation, and the environment steps it was trained for."""
+    from stable_baselines3 import PPO
+
+    from exoglove.training.runs import RunFolder
+
+    model_file, stats = RunFolder(run_dir).policy_files()
+    model = PPO.load(model_file, device="cpu")
+    return policy_from(model, load_normalizer(stats)), int(model.num_timesteps)
+
+
 def run_trial(env: gym.Env, policy: Policy, seed: int) -> TrialResult:
     """Play one episode of ``env`` from ``seed`` with ``policy``."""
     observation, _ = env.reset(seed=seed)

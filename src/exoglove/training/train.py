@@ -21,7 +21,7 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.evaluation.trials import evaluation_config, load_normalizer, policy_from, run_trial, summarize
+from exoglove.evaluation.trials import evaluation_config, load_run_policy, policy_from, run_trial, summarize
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.envs import make_vec_env, normalized, tracking_env_fns
 from exoglove.training.ppo import make_ppo
@@ -96,17 +96,11 @@ def _tracking_setup(config: RunConfig) -> tuple[list[Callable[[], gym.Env]], lis
     return env_fns, [TrackingEnv(reference, eval_config) for reference in references]
 
 
-def load_hand_policy(run_dir: str | Path):
-    """The frozen, deterministic policy of a trained run, with its normalisation."""
-    model_file, stats = RunFolder(run_dir).policy_files()
-    return policy_from(PPO.load(model_file, device="cpu"), load_normalizer(stats))
-
-
 def glove_setup(config: RunConfig) -> tuple[list[Callable[[], gym.Env]], list[gym.Env]]:
     """Glove stage: GloveEnv on the hand run's references and task, hand policy frozen."""
     from exoglove.envs.glove import GloveEnv
 
-    hand_policy = load_hand_policy(config.hand_run)
+    hand_policy, _ = load_run_policy(config.hand_run)
     references = [ReferenceMotion.load(path) for path in config.references]
     env_fns = [functools.partial(GloveEnv, references[i % len(references)], config.tracking, hand_policy,
                                  config.impairment, config.glove) for i in range(config.n_envs)]
