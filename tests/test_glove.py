@@ -120,7 +120,7 @@ def test_glove_env_drives_the_hand_with_the_frozen_policy_and_the_glove_with_its
     env = GloveEnv(reference, TrackingConfig(), hand_policy, SARCOPENIA)
     observation, _ = env.reset(seed=0)
     assert env.action_space.shape == (3,) and observation.shape == (93,)
-    _, _, _, _, info = env.step(np.array([1.0, -1.0, 0.0], dtype=np.float32))
+    _, _, _, _, info = env.step(np.array([1.0, -1.0, 0.5], dtype=np.float32))  # negative = no pull
     np.testing.assert_array_equal(hand_actions[0], observation)
     glove = [env.model.actuator(n).id for n in GLOVE_ACTUATORS]
     np.testing.assert_allclose(env.data.ctrl[glove], [1.0, 0.0, 0.5])
@@ -161,11 +161,13 @@ def test_train_glove_and_evaluate_conditions_through_the_cli(tmp_path):
                           "--trials", "2", "--json"], check=True, capture_output=True, text=True).stdout
     result = json.loads(out.strip().splitlines()[-1])
     assert set(result["conditions"]) == {"healthy", "impaired", "assisted"}
-    rates = {c: result["conditions"][c]["success_rate"]["mean"] for c in result["conditions"]}
-    if rates["healthy"] > 0:
-        assert result["recovery_ratio"] == pytest.approx(rates["assisted"] / rates["healthy"])
+    for summary in result["conditions"].values():
+        assert set(summary["floors"]) == {"zero_action", "static"} and "lift_success_rate" in summary
+    # 256 steps of training do not lift the can: the ratio is reported, and marked not valid
+    assert result["recovery"]["valid"] is False and "zero-action floor" in result["recovery"]["reason"]
+    assert set(result["recovery"]["paper"]) == {"success_rate", "lift_success_rate"}
     assisted = result["conditions"]["assisted"]
-    assert 0 < assisted["glove_force_n"] <= 30 + 40 + 10 and "glove_work_j" in assisted
+    assert 0 <= assisted["glove_force_n"] <= 30 + 40 + 10 and "glove_work_j" in assisted
     assert result["impairment"] == "sarcopenia" and result["env_steps"] == 256
     series = np.load(tmp_path / "glove" / "condition_series.npz")
     assert series["assisted/pip_wrist_m"].shape[0] == 2

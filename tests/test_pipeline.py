@@ -1,6 +1,7 @@
 """`exoglove run` end to end on a tiny budget, its skip logic, the report in Chromium, bad input."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -40,10 +41,12 @@ def test_every_artifact_is_written(tiny_run):
     for condition in ("healthy", "impaired", "assisted"):
         rate = tomato["conditions"][condition]["success_rate"]
         assert len(rate["per_trial"]) == 2 and 0 <= rate["mean"] <= 1
+        assert set(tomato["conditions"][condition]["floors"]) == {"zero_action", "static"}
+        assert tomato["conditions"][condition]["lift_success_rate"]["per_trial"]
     assert "glove_work_j" in tomato["conditions"]["assisted"]
-    healthy, assisted = (tomato["conditions"][c]["success_rate"]["mean"] for c in ("healthy", "assisted"))
-    if healthy > 0:
-        assert tomato["recovery_ratio"] == pytest.approx(assisted / healthy)
+    # a 512-step policy does not lift the can: every ratio is reported as not valid, with the reason
+    assert tomato["recovery"]["valid"] is False and results["recovery"]["valid"] is False
+    assert tomato["recovery"]["reason"] in results["recovery"]["reason"]
     stages = results["stages"]
     for stage in ("references", "prior", "impairment", "transfer/with-prior", "transfer/scratch",
                   "manipulation/005_tomato_soup_can", "glove/005_tomato_soup_can", "evaluation/005_tomato_soup_can"):
@@ -56,6 +59,7 @@ def test_every_artifact_is_written(tiny_run):
         assert (tiny_run / name).is_file() and (tiny_run / name).stat().st_size > 0, name
     report = (tiny_run / "report.html").read_text()
     assert "Small budget" in report and "90.5%" in report and "93.8%" in report
+    assert "not valid yet" in report and "zero-action floor" in report and "lift-phase success" in report
 
 
 def test_unchanged_stages_are_skipped(tiny_run):
@@ -71,7 +75,9 @@ def test_report_images_and_videos_load_in_headless_chromium(tiny_run):
     dom = subprocess.run(["chromium", "--headless=new", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=20000",
                           "--dump-dom", (tiny_run / "report.html").as_uri()], capture_output=True, text=True,
                          timeout=120).stdout
-    check = json.loads(dom.split('<pre id="media-check">')[1].split("</pre>")[0])
+    element = re.search(r'<pre id="media-check"([^>]*)>(.*?)</pre>', dom)
+    assert "hidden" in element.group(1)  # the check is for the test, not for the reader
+    check = json.loads(element.group(2))
     assert check == {"images": 4, "images_loaded": 4, "videos": 3, "videos_loaded": 3}
 
 

@@ -257,27 +257,19 @@ class Evaluate:
     """Print the result as one JSON object."""
 
     def run(self) -> None:
+        from exoglove.evaluation.evaluate import describe
+
+        if self.trials < 1:
+            raise ValueError(f"--trials must be >= 1, got {self.trials}")
         if self.conditions:
             from exoglove.evaluation.conditions import evaluate_conditions
 
             result = evaluate_conditions(self.run_dir, self.trials, tuple(self.conditions.split(",")))
-            if self.json:
-                print(json.dumps(result))
-            else:
-                for name, summary in result["conditions"].items():
-                    print(f"{name}: success {summary['success_rate']['mean']:.1%} ± {summary['success_rate']['std']:.1%}")
-                print(f"recovery ratio: {result['recovery_ratio']}")
-            return
-        from exoglove.evaluation.evaluate import evaluate_run
-
-        result = evaluate_run(self.run_dir, self.trials)
-        if self.json:
-            print(json.dumps(result))
         else:
-            for entry in result.get("references", [result]):
-                rate = entry["success_rate"]
-                print(f"{entry['object']} ({entry['reference']}): success {rate['mean']:.1%} ± {rate['std']:.1%} "
-                      f"over {entry['trials']} trials, {entry['physics_diverged']} diverged")
+            from exoglove.evaluation.evaluate import evaluate_run
+
+            result = evaluate_run(self.run_dir, self.trials)
+        print(json.dumps(result) if self.json else "\n".join(describe(result)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -303,8 +295,10 @@ class Run:
             config = dataclasses.replace(config, objects=self.objects)
         if self.references is not None:
             config = dataclasses.replace(config, references=str(self.references))
+        from exoglove.evaluation.recovery import describe_recovery
+
         results = run_pipeline(config, self.out)
-        print(f"{self.out / 'report.html'}: recovery ratio {results['recovery_ratio']}")
+        print(f"{self.out / 'report.html'}: {describe_recovery(results['recovery'])}")
 
 
 @dataclasses.dataclass(frozen=True)

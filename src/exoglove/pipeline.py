@@ -319,9 +319,10 @@ def _object_stages(stages: _Stages, config: PipelineConfig, out: Path, name: str
 
 
 def _results(config: PipelineConfig, record: dict, evaluations: dict, impairment: Impairment) -> dict:
-    ratios = [e["recovery_ratio"] for e in evaluations.values() if e["recovery_ratio"] is not None]
+    from exoglove.evaluation.recovery import mean_recovery
+
     return {"name": config.name, "impairment": impairment.name, "trials": config.trials,
-            "objects": evaluations, "recovery_ratio": sum(ratios) / len(ratios) if ratios else None,
+            "objects": evaluations, "recovery": mean_recovery([e["recovery"] for e in evaluations.values()]),
             "stages": record, "config": dataclasses.asdict(config)}
 
 
@@ -341,7 +342,7 @@ def _stage_report(config: PipelineConfig, out: Path, results: dict) -> Path:
         curves[f"manipulation {name}"] = out / "manipulation" / name / "learning_curve.csv"
         curves[f"glove {name}"] = out / "glove" / name / "learning_curve.csv"
     series = {name: dict(np.load(out / "glove" / name / SERIES_FILE)) for name in config.objects}
-    dt_s = 0.02
+    dt_s = results["objects"][config.objects[0]]["dt_s"]
     first = config.objects[0]
     pngs = {
         "Learning curves": figures.learning_curves(curves, report_dir / "learning_curves.png"),

@@ -2,8 +2,9 @@
 
 The glove policy sees the tracking observation and earns the tracking reward (the paper aligns both
 agents' objectives this way). Its 3 actions in [−1, 1] become the commands [0, 1] of the contraction,
-extension and thumb actuators; the hand's 45 actions come from the frozen manipulation policy on the
-same observation.
+extension and thumb actuators as ``clip(a, 0, 1)``: action 0 (and any negative action) is "no pull",
+so an untrained or zero glove policy leaves the impaired hand as it is; the hand's 45 actions come
+from the frozen manipulation policy on the same observation.
 """
 
 from __future__ import annotations
@@ -53,9 +54,9 @@ class GloveEnv(TrackingEnv):
         return self._last_observation
 
     def apply_action(self, action: np.ndarray) -> None:
-        """Hand actions from the frozen policy, glove commands (a + 1) / 2 from ``action``."""
+        """Hand actions from the frozen policy, glove commands ``clip(action, 0, 1)`` (0: no pull)."""
         super().apply_action(self.hand_policy(self._last_observation))
-        self.data.ctrl[self._index.glove] = (np.clip(action, -1.0, 1.0) + 1.0) / 2.0
+        self.data.ctrl[self._index.glove] = np.clip(action, 0.0, 1.0)
 
     def step(self, action):
         observation, reward, terminated, truncated, info = super().step(action)

@@ -180,7 +180,10 @@ class TrackingEnv(gym.Env):
     ``reward_<term>`` (each weighted term: demo, object, wrist_object, lift_bonus, termination), ``success_rate``
     (successful steps so far / the steps the episode would have had: steps lost to an early
     termination count as failures),
-    ``reference_step`` and ``physics_diverged``.
+    ``reference_step`` and ``physics_diverged``; ``lift_phase`` (the reference object is more than the
+    success threshold from its start at this step: the part of the task a policy must earn) and
+    ``lift_success_rate`` (successful lift-phase steps so far / the lift-phase steps the episode would
+    have had; NaN when the episode has none).
 
     Args:
         reference: The motion to follow.
@@ -200,6 +203,8 @@ class TrackingEnv(gym.Env):
         self._target_com_m = self._target_coms(self.schedule)
         self._object_qpos = object_qpos(self.schedule.object_pos_m, self.schedule.object_quat_wxyz)
         self._reference_wrist_object_m = np.linalg.norm(self.schedule.tracked_m[:, 0] - self._target_com_m, axis=1)
+        self.lift_phase = np.linalg.norm(self._target_com_m - self._target_com_m[0], axis=1) > config.success_threshold_m
+        """Per reference step: the reference object is more than the success threshold from its start."""
         self._time_encoding = positional_encoding(self.schedule.steps, config.time_encoding_dim)
         self._weights = self._mode_weights()
         self._lift_z_m = self._index.resting_com_z_m + config.rewards.lift_height_m
@@ -207,9 +212,11 @@ class TrackingEnv(gym.Env):
         obs_dim = 2 * HAND_QPOS_DIM + 9 + config.time_encoding_dim + 3 * len(reference.keypoint_names)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self._index.hand_actuators,), np.float32)
-        self._step = self._episode_step = self._successes = 0
+        self._step = self._episode_step = self._successes = self._lift_successes = 0
         self._accumulated_error_m = 0.0
-        self._planned_steps = 1
+        self._planned_steps = self._planned_lift_steps = 1
+        self.planned_reference_steps = np.zeros(1, dtype=int)
+        """The reference step of every step the current episode would have (lost steps included)."""
         self._pending_divergence: bool | None = None
         self._keypoint_buffer = np.empty((len(FINGERTIP_SITES) + 1, 3))
 
@@ -264,9 +271,11 @@ class TrackingEnv(gym.Env):
             hand = slice(self._index.position_count, HAND_QPOS_DIM)
             self.data.qpos[hand] += self.config.reset_noise_std * self.np_random.standard_normal(HAND_QPOS_DIM - self._index.position_count)
             mujoco.mj_forward(self.model, self.data)
-        self._episode_step = self._successes = 0
+        self._episode_step = self._successes = self._lift_successes = 0
         self._accumulated_error_m = 0.0
         self._planned_steps = self.config.episode_steps or max(self.schedule.steps - 1 - self._step, 1)
+        self.planned_reference_steps = np.minimum(self._step + np.arange(1, self._planned_steps + 1), self.schedule.steps - 1)
+        self._planned_lift_steps = int(self.lift_phase[self.planned_reference_steps].sum())
         return self._observation(), {"reference_step": self._step}
 
     def measure(self) -> Measurement:
@@ -377,20 +386,52 @@ class TrackingEnv(gym.Env):
             return reference_over
         return self._episode_step >= limit or (reference_over and not self.config.hold_last_frame)
 
-    def _metrics(self, measurement: Measurement, terms: dict[str, float]) -> dict[str, Any]:
-        error = measurement.object_error_m
-        success = error <= self.config.success_threshold_m
-        self._successes += int(success)
-        self._accumulated_error_m += error
-        if error > self.config.accumulated_error_threshold_m:
+    def _accumulate_error(self, error_m: float) -> float:
+        """Add one step's object error (and the penalty beyond the threshold) to the accumulated error."""
+        self._accumulated_error_m += error_m
+        if error_m > self.config.accumulated_error_threshold_m:
             self._accumulated_error_m += self.config.accumulated_error_penalty_m
+        return self._accumulated_error_m
+
+    def _lift_success_rate(self) -> float:
+        return self._lift_successes / self._planned_lift_steps if self._planned_lift_steps else math.nan
+
+    def _metrics(self, measurement: Measurement, terms: dict[str, float]) -> dict[str, Any]:
+        error, k = measurement.object_error_m, self._reference_step()
+        success = error <= self.config.success_threshold_m
+        lift_phase = bool(self.lift_phase[k])
+        self._successes += int(success)
+        self._lift_successes += int(success and lift_phase)
         return {
             "success": bool(success), "object_error_m": error, "rotation_error_rad": measurement.rotation_error_rad,
-            "accumulated_error_m": self._accumulated_error_m, "pip_wrist_m": self.pip_wrist_m(),
+            "accumulated_error_m": self._accumulate_error(error), "pip_wrist_m": self.pip_wrist_m(),
             "mean_activation": float(self.data.act.sum()) / self.model.na,
             **{_INFO_KEYS[name]: value for name, value in terms.items()},
-            "success_rate": self._successes / self._planned_steps, "reference_step": self._reference_step(),
+            "success_rate": self._successes / self._planned_steps, "lift_phase": lift_phase,
+            "lift_success_rate": self._lift_success_rate(), "reference_step": k,
         }
+
+    def lost_steps(self, last_info: dict[str, Any]) -> list[dict[str, Any]]:
+        """The metrics of the steps an episode that ended early (termination, divergence) would still
+        have had, with the state frozen where it ended: no success, the last object error (the
+        accumulated error keeps adding it and its penalty), every other value as at the end.
+
+        This is how figures over whole references avoid survivor bias, and it matches the success
+        rates, which count lost steps as failures.
+        """
+        lost = []
+        for k in self.planned_reference_steps[self._episode_step:]:
+            self._episode_step += 1
+            lost.append({**last_info, "success": False, "reference_step": int(k), "lift_phase": bool(self.lift_phase[k]),
+                         "accumulated_error_m": self._accumulate_error(last_info["object_error_m"]),
+                         "success_rate": self._successes / self._planned_steps,
+                         "lift_success_rate": self._lift_success_rate()})
+        return lost
+
+    def static_floor(self) -> float:
+        """The paper's success rate of an object that never moves over the current episode: the share
+        of its steps with the reference object within the success threshold of its start."""
+        return float(1.0 - self.lift_phase[self.planned_reference_steps].mean())
 
     def pip_wrist_m(self) -> float:
         """Distance from the middle finger's PIP joint to the wrist (the paper's Fig. 6)."""
@@ -406,6 +447,13 @@ class TrackingEnv(gym.Env):
             kinematics *= 1.0 + self.config.obs_noise_std * self.np_random.standard_normal(kinematics.shape)
         return np.concatenate([kinematics, self._time_encoding[k], self.schedule.keypoints_m[k].ravel()],
                               dtype=np.float32)
+
+    def reference_qpos(self) -> np.ndarray:
+        """The current joint positions with the object's joints at the reference pose of the current
+        step (for drawing the reference object as a ghost)."""
+        qpos = self.data.qpos.copy()
+        qpos[self._index.object_qpos] = self._object_qpos[self._reference_step()]
+        return qpos
 
     def render(self):
         """An RGB frame from the close object camera (needs an offscreen GL, see README)."""

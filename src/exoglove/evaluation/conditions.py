@@ -2,7 +2,9 @@
 
 ``healthy``: the manipulation policy on the healthy scene; ``impaired``: the same policy on the
 weakened hand without a glove; ``assisted``: the weakened hand wearing the glove, driven by the glove
-policy. Recovery ratio = success(assisted) / success(healthy).
+policy. Each condition comes with its zero-action floor (for ``assisted``: the hand policy with the
+glove at zero action, i.e. no pull — the impaired hand wearing an idle glove) and the recovery
+ratios of :mod:`exoglove.evaluation.recovery` (paper and normalised, with their validity).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ import numpy as np
 
 from exoglove.envs.glove import GloveEnv
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.evaluation.trials import Policy, TrialResult, evaluation_config, load_run_policy, run_trials, summarize
+from exoglove.evaluation.recovery import recovery
+from exoglove.evaluation.trials import Policy, TrialResult, evaluation_config, floors, load_run_policy, run_trials, summarize
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import shared_scene
 from exoglove.training.runs import RunConfig, RunFolder
@@ -25,12 +28,9 @@ CONDITIONS = ("healthy", "impaired", "assisted")
 SERIES_FILE = "condition_series.npz"
 
 
-def _padded(results: list[TrialResult], key: str) -> np.ndarray:
-    length = max(len(r.series[key]) for r in results)
-    out = np.full((len(results), length), np.nan)
-    for row, result in zip(out, results):
-        row[:len(result.series[key])] = result.series[key]
-    return out
+def _stacked(results: list[TrialResult], key: str) -> np.ndarray:
+    """trials × reference steps (every trial's series covers the whole reference)."""
+    return np.stack([r.series[key] for r in results])
 
 
 EnvAndPolicy = Callable[[], tuple[TrackingEnv, Policy]]
@@ -66,8 +66,9 @@ def load_glove_run(glove_run: str | Path) -> GloveRun:
 
 
 def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tuple[str, ...] = CONDITIONS) -> dict:
-    """Evaluate ``conditions`` on the glove run's reference; writes ``conditions.json`` and the per-step
-    series (``condition_series.npz``: ``<condition>/<series>`` arrays of shape trials × steps)."""
+    """Evaluate ``conditions`` on the glove run's reference, each with its floors, and the recovery
+    when all three are evaluated; writes ``conditions.json`` and the per-step series
+    (``condition_series.npz``: ``<condition>/<series>`` arrays of shape trials × reference steps)."""
     unknown = [c for c in conditions if c not in CONDITIONS]
     if unknown:
         raise ValueError(f"unknown conditions {unknown}; valid conditions are: {', '.join(CONDITIONS)}")
@@ -77,14 +78,13 @@ def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tup
     for condition in conditions:
         env, policy = setups[condition]()
         results = run_trials(env, policy, trials)
-        summaries[condition] = summarize(results, env.dt)
+        summaries[condition] = {**summarize(results, env.dt), "floors": floors(env, trials)}
         for key in results[0].series:
-            series[f"{condition}/{key}"] = _padded(results, key)
-    healthy = summaries.get("healthy", {}).get("success_rate", {}).get("mean")
-    assisted = summaries.get("assisted", {}).get("success_rate", {}).get("mean")
+            series[f"{condition}/{key}"] = _stacked(results, key)
     result = {"object": reference.object_name, "reference": reference.name, "impairment": config.impairment.name,
-              "conditions": summaries, "env_steps": run.glove_steps,
-              "recovery_ratio": assisted / healthy if healthy and assisted is not None else None}
+              "conditions": summaries, "env_steps": run.glove_steps, "dt_s": env.dt,
+              "recovery": (recovery(summaries, summaries["healthy"]["floors"]["zero_action"])
+                           if set(CONDITIONS) <= set(summaries) else None)}
     folder = Path(glove_run)
     (folder / "conditions.json").write_text(json.dumps(result, indent=2))
     np.savez_compressed(folder / SERIES_FILE, **series)

@@ -1,4 +1,5 @@
-"""``exoglove evaluate``: the paper's Table I for a trained run (30 deterministic trials per reference)."""
+"""``exoglove evaluate``: the paper's Table I for a trained run (30 deterministic trials per reference),
+each success rate beside its floors (zero action, static object) on the same reference and settings."""
 
 from __future__ import annotations
 
@@ -6,13 +7,15 @@ import json
 from pathlib import Path
 
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.evaluation.trials import evaluation_config, load_run_policy, run_trials, summarize
+from exoglove.evaluation.recovery import describe_recovery, percent
+from exoglove.evaluation.trials import evaluation_config, floors, load_run_policy, run_trials, summarize
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.runs import RunFolder
 
 
 def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0) -> dict:
-    """Success rate (mean, std, per trial) of the run's policy on each of its references.
+    """Success rate and lift-phase success rate (mean, std, per trial) of the run's policy on each of
+    its references, with their ``floors`` (zero action, static object).
 
     The result is also written to ``RUN_DIR/evaluation.json``. With one reference the object's
     summary is the top level; with several, they are listed under ``references``.
@@ -26,7 +29,26 @@ def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0) -> 
         env = TrackingEnv(reference, evaluation_config(config.tracking))
         summary = summarize(run_trials(env, policy, trials, first_seed))
         summaries.append({"object": reference.object_name, "reference": reference.name, **summary,
-                          "env_steps": env_steps})
+                          "floors": floors(env, trials, first_seed), "env_steps": env_steps})
     result = summaries[0] if len(summaries) == 1 else {"references": summaries, "env_steps": env_steps}
     (folder.path / "evaluation.json").write_text(json.dumps(result, indent=2))
     return result
+
+
+def _describe_summary(label: str, summary: dict) -> str:
+    success, lift, zero = summary["success_rate"], summary["lift_success_rate"], summary["floors"]["zero_action"]
+    return (f"{label}: success {percent(success['mean'])} ± {percent(success['std'])} (zero action "
+            f"{percent(zero['success_rate']['mean'])}, static {percent(summary['floors']['static'])}); lift-phase "
+            f"{percent(lift['mean'])} ± {percent(lift['std'])} (zero action {percent(zero['lift_success_rate']['mean'])}); "
+            f"{summary['trials']} trials, {summary['physics_diverged']} diverged")
+
+
+def describe(result: dict) -> list[str]:
+    """Lines for a person: each success rate beside its floors; for a glove run, each condition and
+    the recovery with its validity."""
+    if "conditions" not in result:
+        return [_describe_summary(f"{e['object']} ({e['reference']})", e) for e in result.get("references", [result])]
+    lines = [_describe_summary(name, summary) for name, summary in result["conditions"].items()]
+    if result.get("recovery"):
+        lines.append(describe_recovery(result["recovery"]))
+    return lines

@@ -58,13 +58,14 @@ def prior_transfer(with_prior: Path, scratch: Path, png: Path) -> Path:
 
 
 def pip_wrist_distance(series: dict[str, np.ndarray], dt_s: float, png: Path, title: str) -> Path:
-    """Fig. 6: middle-finger PIP-to-wrist distance over time, mean ± std over trials, per condition."""
+    """Fig. 6: middle-finger PIP-to-wrist distance over time, mean ± std over all trials (trials × reference
+    steps, carried forward after an early end), per condition."""
     figure, axis = plt.subplots(figsize=(6, 3.6))
     for condition, colour in CONDITION_COLOURS.items():
         values = series.get(f"{condition}/pip_wrist_m")
         if values is None:
             continue
-        mean, std = np.nanmean(values, axis=0) * 100, np.nanstd(values, axis=0) * 100
+        mean, std = values.mean(axis=0) * 100, values.std(axis=0) * 100
         time_s = np.arange(len(mean)) * dt_s
         axis.plot(time_s, mean, color=colour, label=condition)
         axis.fill_between(time_s, mean - std, mean + std, color=colour, alpha=0.2)
@@ -74,13 +75,14 @@ def pip_wrist_distance(series: dict[str, np.ndarray], dt_s: float, png: Path, ti
 
 
 def accumulated_error(series_by_object: dict[str, dict[str, np.ndarray]], dt_s: float, png: Path) -> Path:
-    """Fig. 7: accumulated object error per object (mean over trials), per condition."""
+    """Fig. 7: accumulated object error per object (mean over all trials, each covering the whole reference),
+    per condition."""
     figure, axes = plt.subplots(1, len(series_by_object), figsize=(4.2 * len(series_by_object), 3.4), squeeze=False)
     for axis, (name, series) in zip(axes[0], series_by_object.items()):
         for condition, colour in CONDITION_COLOURS.items():
             values = series.get(f"{condition}/accumulated_error_m")
             if values is not None:
-                mean = np.nanmean(values, axis=0)
+                mean = values.mean(axis=0)
                 axis.plot(np.arange(len(mean)) * dt_s, mean, color=colour, label=condition)
         axis.set(xlabel="time (s)", ylabel="accumulated error (m)", title=name)
         axis.legend(fontsize=8)

@@ -1,6 +1,8 @@
-"""One self-contained HTML report: Table I for healthy / impaired / assisted, the recovery ratio beside
-the paper's, figures, videos, configuration, package versions and compute. Images and videos are
-embedded as data URIs; a script in the page records whether each one loaded (``#media-check``)."""
+"""One self-contained HTML report: Table I for healthy / impaired / assisted (the paper's success rate,
+the lift-phase success rate and the zero-action and static floors beside each), the recovery ratios
+with their validity beside the paper's, figures, videos, configuration, package versions and compute.
+Images and videos are embedded as data URIs; a script in the page records whether each one loaded
+(``#media-check``, a hidden element read by the headless-browser test)."""
 
 from __future__ import annotations
 
@@ -8,6 +10,8 @@ import base64
 import html
 import json
 from pathlib import Path
+
+from exoglove.evaluation.recovery import describe_recovery, percent
 
 #: The paper's Table I (healthy success rates after 26M steps) and its recovery ratio.
 PAPER_SUCCESS = {"002_master_chef_can": 0.89, "004_sugar_box": 0.976, "005_tomato_soup_can": 0.938}
@@ -37,21 +41,42 @@ def _data_uri(path: Path, mime: str) -> str:
     return f"data:{mime};base64,{base64.b64encode(Path(path).read_bytes()).decode()}"
 
 
-def _percent(value: float | None) -> str:
-    return "–" if value is None else f"{100 * value:.1f}%"
+def _rate(rate: dict) -> str:
+    return percent(rate["mean"]) if rate["std"] is None else f"{percent(rate['mean'])} ± {percent(rate['std'])}"
 
 
 def _success_table(objects: dict[str, dict]) -> str:
     rows = []
     for name, result in objects.items():
-        cells = []
-        for condition in ("healthy", "impaired", "assisted"):
-            rate = result["conditions"].get(condition, {}).get("success_rate")
-            cells.append("<td>–</td>" if rate is None else f"<td>{_percent(rate['mean'])} ± {_percent(rate['std'])}</td>")
-        rows.append(f"<tr><td>{html.escape(name)}</td>{''.join(cells)}<td>{_percent(result.get('recovery_ratio'))}</td>"
-                    f"<td>{_percent(PAPER_SUCCESS.get(name))}</td></tr>")
-    return ("<table><tr><th>object</th><th>healthy</th><th>impaired</th><th>assisted</th><th>recovery</th>"
-            "<th>paper (healthy)</th></tr>" + "".join(rows) + "</table>")
+        for condition, summary in result["conditions"].items():
+            zero = summary["floors"]["zero_action"]
+            paper = _percent_or_dash(PAPER_SUCCESS.get(name)) if condition == "healthy" else ""
+            rows.append(f"<tr><td>{html.escape(name)}</td><td>{condition}</td><td>{_rate(summary['success_rate'])}</td>"
+                        f"<td>{percent(zero['success_rate']['mean'])}</td><td>{percent(summary['floors']['static'])}</td>"
+                        f"<td>{_rate(summary['lift_success_rate'])}</td><td>{percent(zero['lift_success_rate']['mean'])}</td>"
+                        f"<td>{paper}</td></tr>")
+        if result.get("recovery"):
+            rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='7'>{html.escape(describe_recovery(result['recovery']))}"
+                        "</td></tr>")
+    return ("<table><tr><th>object</th><th>condition</th><th>success (paper)</th><th>zero-action floor</th>"
+            "<th>static floor</th><th>lift-phase success</th><th>zero-action floor (lift)</th><th>paper (healthy)</th></tr>"
+            + "".join(rows) + "</table>")
+
+
+def _percent_or_dash(value: float | None) -> str:
+    return "–" if value is None else percent(value)
+
+
+def _recovery_paragraph(recovery: dict) -> str:
+    paper = percent(recovery["paper"]["success_rate"]) if recovery["valid"] else "not valid yet"
+    verdict = ("" if recovery["valid"] else
+               f"<p class='warning'><b>The recovery ratio is not valid yet</b>: {html.escape(recovery['reason'])}. "
+               "A ratio of success rates only measures the glove when the healthy hand clearly does better than "
+               "doing nothing and than the impaired hand.</p>")
+    return (f"{verdict}<p>Mean recovery over the objects: {html.escape(describe_recovery(recovery))}. "
+            f"Paper ratio (assisted / healthy) here: <b>{paper}</b>; the paper reports {percent(PAPER_RECOVERY)}. "
+            "Normalised ratio = (assisted − impaired) / (healthy − impaired): the share of the lost function "
+            "the glove gives back.</p>")
 
 
 def write_report(path: Path, results: dict, figures: dict[str, Path], videos: dict[str, Path],
@@ -67,20 +92,23 @@ def write_report(path: Path, results: dict, figures: dict[str, Path], videos: di
                           f"<figcaption>{html.escape(n)}</figcaption></figure>" for n, p in figures.items())
     video_html = "".join(f"<figure><video controls muted loop autoplay src='{_data_uri(p, 'video/webm')}'></video>"
                          f"<figcaption>{html.escape(n)}</figcaption></figure>" for n, p in videos.items())
-    recovery = results.get("recovery_ratio")
     body = f"""<!doctype html><html><head><meta charset="utf-8"><title>exoglove report: {html.escape(results['name'])}</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}} table{{border-collapse:collapse}}
 td,th{{border:1px solid #999;padding:4px 8px}} figure{{display:inline-block;margin:8px}} img,video{{max-width:520px}}
 .warning{{background:#fff3cd;padding:8px}} pre{{background:#f4f4f4;padding:8px;overflow:auto}}</style></head><body>
 <h1>exoglove report: {html.escape(results['name'])}</h1>{budget_note}
-<h2>Success rates (the paper's Table I), {results['trials']} trials per condition</h2>{_success_table(results['objects'])}
-<p>Mean recovery ratio (assisted / healthy): <b>{_percent(recovery)}</b>; the paper reports {_percent(PAPER_RECOVERY)}.
-Impairment: {html.escape(str(results['impairment']))}.</p>
+<h2>Success rates (the paper's Table I), {results['trials']} trials per condition</h2>
+<p>Success (paper): share of steps with the object's centre of mass within 2.5 cm of the reference. Lift-phase
+success: the same test over only the steps where the reference object has left its 2.5 cm start ball (an object
+left on the table scores the static floor on the paper's metric and 0 here). Zero-action floor: the same trials
+with action 0 (for <i>assisted</i>: the glove idle, no pull). Static floor: an object that never moves.</p>
+{_success_table(results['objects'])}{_recovery_paragraph(results['recovery'])}
+<p>Impairment: {html.escape(str(results['impairment']))}.</p>
 <h2>Figures</h2>{figure_html}<h2>Videos</h2>{video_html}
 <h2>Compute</h2><table><tr><th>stage</th><th>env steps</th><th>wall-clock (s)</th><th></th></tr>{stages}</table>
 <h2>Configuration</h2><pre>{html.escape(json.dumps(config, indent=2))}</pre>
 <h2>Versions and machine</h2><pre>{html.escape(json.dumps(provenance, indent=2))}</pre>
-<pre id="media-check">pending</pre>{_MEDIA_CHECK}</body></html>"""
+<pre id="media-check" hidden>pending</pre>{_MEDIA_CHECK}</body></html>"""
     path = Path(path)
     partial = path.with_suffix(".html.part")
     partial.write_text(body)

@@ -1,8 +1,14 @@
 """Evaluation trials: deterministic policy, one seed per trial, per-step metrics kept for figures.
 
 Success rate of a trial = successful steps / steps (object centre of mass within 2.5 cm of the
-reference), as in the paper's Table I; trials differ by their seed, which draws a small perturbation
-of the initial finger joints (``reset_noise_std``).
+reference), as in the paper's Table I; the lift-phase success rate counts only the steps where the
+reference object has left its 2.5 cm start ball (the part a policy must earn: an object left on the
+table scores the static floor on the paper's metric and 0 on this one). Trials differ by their seed,
+which draws a small perturbation of the initial finger joints (``reset_noise_std``).
+
+Every trial's series has one value per reference step: after an early end (termination, divergence)
+the state is carried forward as it was (:meth:`TrackingEnv.lost_steps`), so figures average over all
+trials for the whole reference, and lost steps count as failures, as in the success rates.
 """
 
 from __future__ import annotations
@@ -20,7 +26,8 @@ from stable_baselines3.common.vec_env import VecNormalize
 from exoglove.envs.tracking import TrackingConfig
 
 #: Per-step ``info`` values recorded for every trial.
-SERIES = ("object_error_m", "accumulated_error_m", "pip_wrist_m", "mean_activation", "reward_demo", "success")
+SERIES = ("object_error_m", "accumulated_error_m", "pip_wrist_m", "mean_activation", "reward_demo", "success",
+          "lift_phase")
 #: Recorded too when the environment reports them (the glove environment does).
 OPTIONAL_SERIES = ("glove_force_n", "glove_power_w")
 
@@ -33,7 +40,10 @@ class TrialResult:
 
     seed: int
     success_rate: float
+    lift_success_rate: float
+    """NaN when the reference has no lift phase."""
     steps: int
+    """Steps the episode ran (before an early end)."""
     episode_return: float
     physics_diverged: bool
     series: dict[str, np.ndarray]
@@ -77,20 +87,35 @@ def load_run_policy(run_dir: str | Path) -> tuple[Policy, int]:
     return policy_from(model, load_normalizer(stats)), int(model.num_timesteps)
 
 
+def _record(records: dict[str, list[float]], info: dict) -> None:
+    for key in SERIES + tuple(k for k in OPTIONAL_SERIES if k in info):
+        records.setdefault(key, []).append(float(info[key]))
+
+
 def run_trial(env: gym.Env, policy: Policy, seed: int) -> TrialResult:
-    """Play one episode of ``env`` from ``seed`` with ``policy``."""
+    """Play one episode of ``env`` from ``seed`` with ``policy``; series cover the whole reference."""
     observation, _ = env.reset(seed=seed)
     records: dict[str, list[float]] = {}
     total, done, info = 0.0, False, {}
     while not done:
         observation, reward, terminated, truncated, info = env.step(policy(observation))
         total += reward
-        for key in SERIES + tuple(k for k in OPTIONAL_SERIES if k in info):
-            records.setdefault(key, []).append(float(info[key]))
+        _record(records, info)
         done = terminated or truncated
-    return TrialResult(seed=seed, success_rate=float(info["success_rate"]), steps=len(records["success"]),
+    steps = len(records["success"])
+    for lost in env.unwrapped.lost_steps(info):
+        _record(records, lost)
+    return TrialResult(seed=seed, success_rate=float(info["success_rate"]),
+                       lift_success_rate=float(info["lift_success_rate"]), steps=steps,
                        episode_return=total, physics_diverged=bool(info["physics_diverged"]),
                        series={key: np.asarray(values) for key, values in records.items()})
+
+
+def zero_action(env: gym.Env) -> Policy:
+    """The do-nothing policy of ``env``: action 0 everywhere (hand: arm on the reference path,
+    muscles at MyoSuite's sigmoid of 0; glove: no pull)."""
+    zeros = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+    return lambda observation: zeros
 
 
 def run_trials(env: gym.Env, policy: Policy, trials: int, first_seed: int = 0) -> list[TrialResult]:
@@ -98,10 +123,19 @@ def run_trials(env: gym.Env, policy: Policy, trials: int, first_seed: int = 0) -
     return [run_trial(env, policy, first_seed + i) for i in range(trials)]
 
 
+def rate_summary(rates: list[float]) -> dict:
+    """Mean, standard deviation and per-trial values of a rate (``None`` where undefined, i.e. NaN)."""
+    values = np.asarray(rates, dtype=float)
+    if np.isnan(values).all():
+        return {"mean": None, "std": None, "per_trial": [None] * len(rates)}
+    return {"mean": float(np.nanmean(values)), "std": float(np.nanstd(values)),
+            "per_trial": [None if np.isnan(v) else float(v) for v in values]}
+
+
 def summarize(results: list[TrialResult], dt_s: float | None = None) -> dict:
-    """Success rate mean, spread and per trial, plus divergences, demo error and muscle activation;
-    with glove series and the control step ``dt_s``, the mean cable force and work per trial."""
-    rates = [r.success_rate for r in results]
+    """Success rate (the paper's) and lift-phase success rate: mean, spread and per trial; plus
+    divergences, demo error and muscle activation; with glove series and the control step ``dt_s``,
+    the mean cable force and work per trial."""
     extra = {}
     if dt_s is not None and results and "glove_force_n" in results[0].series:
         extra = {"glove_force_n": float(np.mean([r.series["glove_force_n"].mean() for r in results])),
@@ -109,9 +143,19 @@ def summarize(results: list[TrialResult], dt_s: float | None = None) -> dict:
     return {
         "mean_activation": float(np.mean([r.series["mean_activation"].mean() for r in results])),
         **extra,
-        "success_rate": {"mean": float(np.mean(rates)), "std": float(np.std(rates)), "per_trial": rates},
+        "success_rate": rate_summary([r.success_rate for r in results]),
+        "lift_success_rate": rate_summary([r.lift_success_rate for r in results]),
         "physics_diverged": sum(r.physics_diverged for r in results),
         "demo_error": float(np.mean([r.demo_error for r in results])),
         "episode_return": float(np.mean([r.episode_return for r in results])),
         "trials": len(results),
     }
+
+
+def floors(env: gym.Env, trials: int, first_seed: int = 0) -> dict:
+    """What doing nothing scores on ``env`` as evaluated: ``zero_action`` (the same trials with
+    :func:`zero_action`: success and lift-phase success) and ``static`` (an object that never moves)."""
+    results = run_trials(env, zero_action(env), trials, first_seed)
+    summary = summarize(results)
+    return {"zero_action": {key: summary[key] for key in ("success_rate", "lift_success_rate")},
+            "static": env.unwrapped.static_floor()}

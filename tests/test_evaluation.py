@@ -1,0 +1,147 @@
+"""Honest evaluation: floors, lift-phase success, recovery with its validity, whole-reference series,
+the glove's zero point and videos that show the hand."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from exoglove.envs.glove import GloveEnv
+from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.evaluation.recovery import MIN_MARGIN, clearly_above, mean_recovery, recovery
+from exoglove.evaluation.trials import evaluation_config, floors, run_trials, summarize, zero_action
+from exoglove.references.motion import ReferenceMotion
+from exoglove.references.synthetic import synthesize
+from exoglove.sim.glove import GloveConfig
+from exoglove.sim.impairment import SARCOPENIA
+from exoglove.sim.scene import shared_scene
+
+OBJECT = "005_tomato_soup_can"
+
+
+@pytest.fixture(scope="module")
+def reference() -> ReferenceMotion:
+    return synthesize(OBJECT)
+
+
+@pytest.fixture(scope="module")
+def evaluated(reference) -> TrackingEnv:
+    return TrackingEnv(reference, evaluation_config(TrackingConfig()))
+
+
+def test_lift_phase_is_where_the_reference_object_left_its_start_ball(evaluated):
+    target = evaluated._target_com_m
+    moved = np.linalg.norm(target - target[0], axis=1)
+    np.testing.assert_array_equal(evaluated.lift_phase, moved > 0.025)
+    assert 0 < evaluated.lift_phase.sum() < len(moved)  # the synthetic grasp rests, then lifts
+    evaluated.reset(seed=0)
+    assert evaluated.static_floor() == pytest.approx(1 - evaluated.lift_phase[1:].mean())
+
+
+def test_zero_action_floor_equals_a_zero_action_rollout_and_never_lifts(evaluated):
+    measured = floors(evaluated, trials=2)
+    by_hand = run_trials(evaluated, lambda observation: np.zeros(45, dtype=np.float32), 2)
+    assert measured["zero_action"]["success_rate"]["per_trial"] == [r.success_rate for r in by_hand]
+    assert measured["zero_action"]["lift_success_rate"]["per_trial"] == [r.lift_success_rate for r in by_hand]
+    # doing nothing leaves the can on the table: 0 in the lift phase, about the static floor overall
+    assert measured["zero_action"]["lift_success_rate"]["mean"] == 0.0
+    assert measured["zero_action"]["success_rate"]["mean"] <= measured["static"] + 1e-12
+    summary = summarize(by_hand)
+    assert summary["lift_success_rate"]["mean"] == 0.0
+
+
+def test_lift_success_counts_only_lift_phase_steps(evaluated):
+    result = run_trials(evaluated, zero_action(evaluated), 1)[0]
+    lift, success = result.series["lift_phase"].astype(bool), result.series["success"].astype(bool)
+    assert result.lift_success_rate == pytest.approx((success & lift).sum() / lift.sum())
+    assert result.success_rate == pytest.approx(success.mean())
+
+
+def test_series_cover_the_whole_reference_after_an_early_termination(reference):
+    # a 1 mm object-error limit terminates every trial as soon as the reference object starts to move
+    env = TrackingEnv(reference, evaluation_config(TrackingConfig(terminate_object_error_m=0.001)))
+    results = run_trials(env, zero_action(env), 3)
+    planned = env.schedule.steps - 1
+    for result in results:
+        assert result.steps < planned - 10
+        for key, values in result.series.items():
+            assert values.shape == (planned,), key
+        assert not result.series["success"][result.steps:].any()
+        assert np.all(np.diff(result.series["accumulated_error_m"]) > 0)  # carried forward, never dips
+        pip = result.series["pip_wrist_m"]
+        assert np.all(pip[result.steps:] == pip[result.steps - 1])
+        assert result.success_rate == pytest.approx(result.series["success"].mean())
+
+
+def _rate(values):
+    values = np.asarray(values, dtype=float)
+    return {"mean": float(values.mean()), "std": float(values.std()), "per_trial": list(values)}
+
+
+def _conditions(healthy, impaired, assisted, lift=(0.9, 0.1, 0.6)):
+    return {name: {"success_rate": _rate([value] * 10), "lift_success_rate": _rate([lift_value] * 10)}
+            for name, value, lift_value in zip(("healthy", "impaired", "assisted"), (healthy, impaired, assisted), lift)}
+
+
+def test_recovery_ratios_against_hand_computed_values():
+    conditions = _conditions(0.8, 0.4, 0.7)
+    floor = {"success_rate": _rate([0.47] * 10), "lift_success_rate": _rate([0.0] * 10)}
+    result = recovery(conditions, floor)
+    assert result["paper"]["success_rate"] == pytest.approx(0.7 / 0.8)
+    assert result["normalised"]["success_rate"] == pytest.approx((0.7 - 0.4) / (0.8 - 0.4))
+    assert result["paper"]["lift_success_rate"] == pytest.approx(0.6 / 0.9)
+    assert result["normalised"]["lift_success_rate"] == pytest.approx(0.5 / 0.8)
+    assert result["valid"] is True
+
+
+def test_recovery_is_not_valid_when_healthy_is_at_the_floor_or_below_impaired():
+    floor = {"success_rate": _rate([0.478] * 10), "lift_success_rate": _rate([0.0] * 10)}
+    # the situation of the first trained runs: healthy below doing nothing
+    at_floor = recovery(_conditions(0.361, 0.206, 0.273, lift=(0.0, 0.0, 0.0)), floor)
+    assert at_floor["valid"] is False and "zero-action floor" in at_floor["reason"]
+    assert at_floor["paper"]["lift_success_rate"] is None  # 0 / 0
+    below = recovery(_conditions(0.9, 0.95, 0.9), floor)
+    assert below["valid"] is False and "not clearly above impaired" in below["reason"]
+    assert mean_recovery([at_floor, recovery(_conditions(0.8, 0.4, 0.7), floor)])["valid"] is False
+
+
+def test_clearly_above_needs_the_margin_and_two_standard_errors():
+    assert not clearly_above(_rate([0.5 + MIN_MARGIN / 2] * 4), _rate([0.5] * 4))
+    assert clearly_above(_rate([0.5 + 2 * MIN_MARGIN] * 4), _rate([0.5] * 4))
+    noisy = _rate([0.0, 1.0] * 2)  # mean 0.5, std 0.5: standard error 0.25
+    assert not clearly_above(noisy, _rate([0.3] * 4))
+
+
+def test_glove_at_zero_action_leaves_the_impaired_hand_unchanged(reference):
+    task = dataclasses.replace(evaluation_config(TrackingConfig()), episode_steps=25)
+    hand_policy = lambda observation: np.clip(np.sin(observation[:45]), -1, 1).astype(np.float32)  # noqa: E731
+    impaired = TrackingEnv(reference, task, model=shared_scene(OBJECT, SARCOPENIA))
+    idle_glove = GloveEnv(reference, task, hand_policy, SARCOPENIA, GloveConfig(sheath_friction_n=0.0))
+    without, with_glove = run_trials(impaired, hand_policy, 1)[0], run_trials(idle_glove, zero_action(idle_glove), 1)[0]
+    for key in without.series:
+        np.testing.assert_allclose(with_glove.series[key], without.series[key], atol=1e-9, err_msg=key)
+    assert with_glove.series["glove_force_n"].max() == 0.0
+
+
+@pytest.mark.parametrize("step", [0, 60])
+def test_video_frames_show_the_hand_and_the_object(evaluated, step):
+    from exoglove.evaluation.videos import EpisodeRenderer
+    from exoglove.sim.render import object_geoms
+
+    evaluated.reset(seed=0)
+    for _ in range(step):
+        evaluated.step(zero_action(evaluated)(None))
+    renderer = EpisodeRenderer(evaluated)
+    try:
+        frame, ids = renderer.frame(), renderer.segmentation()
+    finally:
+        renderer.close()
+    assert frame.shape == (480, 640, 3)
+    model = evaluated.model
+    hand_bodies = {model.body(n).id for n in ("lunate", "thirdmc", "proxph2", "distph3")}
+    hand = np.isin(ids, [g for g in range(model.ngeom) if model.geom_bodyid[g] in hand_bodies or
+                         model.body_rootid[model.geom_bodyid[g]] == model.body_rootid[model.body("lunate").id]
+                         and g not in object_geoms(model, OBJECT)])
+    obj = np.isin(ids, object_geoms(model, OBJECT))
+    assert 0.05 < hand.mean() < 0.8, hand.mean()  # the hand is in the frame and takes a fair share of it
+    assert obj.mean() > 0.005, obj.mean()
