@@ -145,3 +145,16 @@ def test_video_frames_show_the_hand_and_the_object(evaluated, step):
     obj = np.isin(ids, object_geoms(model, OBJECT))
     assert 0.05 < hand.mean() < 0.8, hand.mean()  # the hand is in the frame and takes a fair share of it
     assert obj.mean() > 0.005, obj.mean()
+
+
+def test_paper_config_rewards_r_demo_plus_r_obj_only(reference):
+    from exoglove.envs.tracking import paper_config
+
+    env = TrackingEnv(reference, paper_config(terminate_object_error_m=0.001))
+    observation, _ = env.reset(seed=0)
+    terminated = False
+    while not terminated:
+        observation, reward, terminated, truncated, info = env.step(zero_action(env)(observation))
+        assert reward == pytest.approx(info["reward_demo"] + info["reward_object"])
+        assert info["reward_lift_bonus"] == 0.0 and info["reward_termination"] == 0.0
+        assert not truncated

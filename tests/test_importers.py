@@ -83,7 +83,8 @@ def test_dexycb_import_reproduces_the_known_motion(dexycb_sequence, known_motion
 
 
 def test_dexycb_sequence_imports_through_the_cli_path(dexycb_sequence, tmp_path):
-    [result] = import_references([dexycb_sequence], tmp_path / "out", progress=False)
+    [result], skipped = import_references([dexycb_sequence], tmp_path / "out", progress=False)
+    assert skipped == []
     assert result.source_format == "dexycb-raw"
     loaded = ReferenceMotion.load(result.path)
     assert loaded.keypoints_m.shape == (FRAMES, 21, 3)

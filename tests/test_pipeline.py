@@ -69,6 +69,17 @@ def test_unchanged_stages_are_skipped(tiny_run):
     assert all(stage["skipped"] for name, stage in stages.items() if name != "report"), stages
 
 
+def test_a_damaged_stage_record_is_named_and_its_stage_runs_again(tiny_run):
+    record = tiny_run / "impairment" / "stage.json"
+    record.write_text(record.read_text()[:33])  # a kill while an older version wrote it
+    result = exoglove_run("--config", str(tiny_run.parent / "config.yaml"), "--out", str(tiny_run))
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert f"{record}: damaged JSON" in result.stderr
+    stages = json.loads((tiny_run / "results.json").read_text())["stages"]
+    assert stages["impairment"]["skipped"] is False and stages["prior"]["skipped"] is True
+    assert json.loads(record.read_text())["key"] == stages["impairment"]["key"]
+
+
 @pytest.mark.skipif(shutil.which("chromium") is None,
                     reason="Debian's chromium is not installed here (.ci/run installs it)")
 def test_report_images_and_videos_load_in_headless_chromium(tiny_run):
@@ -86,7 +97,7 @@ def test_report_images_and_videos_load_in_headless_chromium(tiny_run):
     ({"references": "/nonexistent/dexycb"}, [], "reference folder /nonexistent/dexycb does not exist"),
     ({"impairment": "tired"}, [], "valid impairments are: healthy, sarcopenia"),
     ({"glove": {"contraction_force_limit_n": -5}}, [], "contraction_force_limit_n = -5"),
-    ({"colour": "red"}, [], "unknown fields ['colour']"),
+    ({"colour": "red"}, [], "colour: unknown key; valid keys of"),
 ])
 def test_bad_input_fails_before_any_stage(tmp_path, changes, args, message):
     out = tmp_path / "run"

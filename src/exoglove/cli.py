@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import sys
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
 import tyro
 
+from exoglove.errors import UserError
 from exoglove.envs.tracking import TrackingConfig, prior_config
-from exoglove.references.motion import ReferenceFormatError
-from exoglove.sim.objects import UnknownObjectError
-from exoglove.sim.glove import GloveConfig, GloveError
-from exoglove.sim.impairment import ImpairmentError
+from exoglove.files import check_writable_folder
+from exoglove.sim.glove import GloveConfig
 from exoglove.training.ppo import PPOConfig
 from exoglove.training.runs import RunConfig, RunFolder
 
@@ -30,13 +30,22 @@ class ReferenceImport:
     """Folder for the reference files."""
     json: bool = False
     """Print one JSON object per reference instead of a table."""
+    strict: bool = False
+    """Refuse (before writing anything) when a recording is of an object without a simulation model;
+    by default such recordings are skipped and named."""
 
     def run(self) -> None:
         from exoglove.references.importing import import_references
 
         if not self.src:
-            raise ValueError("reference import needs at least one SRC file or folder")
-        for result in import_references(list(self.src), self.out, progress=not self.json):
+            raise UserError("reference import needs at least one SRC file or folder")
+        check_writable_folder(self.out)
+        results, skipped = import_references(list(self.src), self.out, progress=not self.json, strict=self.strict)
+        for skip in skipped:
+            print(skip.message, file=sys.stderr)
+        if not results:
+            raise UserError(f"nothing imported from {', '.join(map(str, self.src))}: no recording has a simulation model")
+        for result in results:
             summary = result.summary()
             if self.json:
                 print(json.dumps(summary), flush=True)
@@ -148,6 +157,7 @@ class _TrainRun:
     def run(self) -> None:
         from exoglove.training.train import train
 
+        check_writable_folder(self.out)
         config = None if self.resume and (self.out / "config.json").is_file() else self.run_config()
         folder = train(self.out, config or dataclasses.replace(RunFolder(self.out).load_config(), steps=self.steps),
                        resume=self.resume)
@@ -159,7 +169,7 @@ def _reference_files(sources: tuple[Path, ...]) -> tuple[str, ...]:
 
     references = tuple(str(path.resolve()) for path in expand_sources(list(sources)))
     if not references:
-        raise ValueError(f"no reference files in {', '.join(map(str, sources))}")
+        raise UserError(f"no reference files in {', '.join(map(str, sources))}")
     return references
 
 
@@ -253,6 +263,8 @@ class Evaluate:
     """Trials per reference (seeds 0..trials-1)."""
     conditions: str | None = None
     """For a glove run: comma-separated conditions among healthy, impaired, assisted."""
+    model: str = "final"
+    """Which policy: ``final``, ``latest`` (the newest intact checkpoint) or a checkpoint file."""
     json: bool = False
     """Print the result as one JSON object."""
 
@@ -260,15 +272,15 @@ class Evaluate:
         from exoglove.evaluation.evaluate import describe
 
         if self.trials < 1:
-            raise ValueError(f"--trials must be >= 1, got {self.trials}")
+            raise UserError(f"--trials must be >= 1, got {self.trials}")
         if self.conditions:
             from exoglove.evaluation.conditions import evaluate_conditions
 
-            result = evaluate_conditions(self.run_dir, self.trials, tuple(self.conditions.split(",")))
+            result = evaluate_conditions(self.run_dir, self.trials, tuple(self.conditions.split(",")), self.model)
         else:
             from exoglove.evaluation.evaluate import evaluate_run
 
-            result = evaluate_run(self.run_dir, self.trials)
+            result = evaluate_run(self.run_dir, self.trials, which=self.model)
         print(json.dumps(result) if self.json else "\n".join(describe(result)))
 
 
@@ -473,16 +485,21 @@ Command = Union[
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of ``exoglove``; user errors print one line and exit with status 2."""
+    """Entry point of ``exoglove``: a user error (:class:`exoglove.errors.UserError`) prints one line
+    and exits with status 2; anything else is a bug and shows its traceback (status 1)."""
     group = tyro.cli(Command, args=argv, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes))
     command = group
     while hasattr(command, "command"):
         command = command.command
+    logging.basicConfig(level=logging.WARNING, format="exoglove: warning: %(message)s")
     try:
         command.run()
-    except (ReferenceFormatError, UnknownObjectError, ImpairmentError, GloveError, ValueError, RuntimeError) as error:
+    except UserError as error:
         print(f"exoglove: error: {error}", file=sys.stderr)
         sys.exit(2)
+    except Exception:
+        print("exoglove: internal error (a bug: please report it with the traceback below)", file=sys.stderr)
+        raise
 
 
 if __name__ == "__main__":

@@ -11,20 +11,25 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import logging
 import shutil
-import os
 import time
 from pathlib import Path
 
 import yaml
 from tqdm import tqdm
 
+from exoglove.config import from_dict
+from exoglove.errors import UserError
+from exoglove.files import DamagedFileError, check_writable_folder, read_json, write_json, write_text
 from exoglove.envs.tracking import TrackingConfig, prior_config
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import Impairment, profile
 from exoglove.sim.objects import PAPER_OBJECTS, check_object_name
 from exoglove.training.ppo import PPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, provenance
+
+log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,10 +71,20 @@ class PipelineConfig:
     small_budget: bool = True
     """Say in the report that the budget is small."""
 
+    def __post_init__(self):
+        for label in ("prior_steps", "manipulation_steps", "glove_steps", "transfer_steps", "trials", "n_envs",
+                      "checkpoint_every"):
+            if getattr(self, label) < 1:
+                raise UserError(f"{label} must be >= 1, got {getattr(self, label)}")
+        if self.eval_every < 0:
+            raise UserError(f"eval_every must be >= 0 (0: start and end only), got {self.eval_every}")
+        if self.video_seconds <= 0:
+            raise UserError(f"video_seconds must be > 0, got {self.video_seconds}")
+
     def scaled(self, factor: float) -> PipelineConfig:
         """Every training budget and the trial count multiplied by ``factor``."""
         if factor <= 0:
-            raise ValueError(f"--budget-scale must be > 0, got {factor}")
+            raise UserError(f"--budget-scale must be > 0, got {factor}")
         steps = lambda n: max(int(n * factor), 1)  # noqa: E731
         return dataclasses.replace(self, prior_steps=steps(self.prior_steps), manipulation_steps=steps(self.manipulation_steps),
                                    glove_steps=steps(self.glove_steps), transfer_steps=steps(self.transfer_steps),
@@ -92,22 +107,12 @@ def load_config(name_or_file: str) -> PipelineConfig:
         return PRESETS[name_or_file]
     path = Path(name_or_file)
     if not path.is_file():
-        raise ValueError(f"unknown config {name_or_file!r}; give demo, paper or a YAML file")
-    values = yaml.safe_load(path.read_text()) or {}
-    fields = {f.name for f in dataclasses.fields(PipelineConfig)}
-    if not isinstance(values, dict) or set(values) - fields:
-        raise ValueError(f"{path}: unknown fields {sorted(set(values) - fields)}; valid fields: {', '.join(sorted(fields))}")
-    nested = {"glove": GloveConfig, "ppo": PPOConfig}
-    for key, cls in nested.items():
-        if key in values:
-            values[key] = cls(**values[key])
-    for key in ("objects", "prior_objects"):
-        if key in values:
-            values[key] = tuple(values[key])
+        raise UserError(f"unknown config {name_or_file!r}; give demo, paper or a YAML file")
     try:
-        return dataclasses.replace(PRESETS["demo"], **values)
-    except TypeError as error:
-        raise ValueError(f"{path}: {error}") from None
+        values = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise UserError(f"{path}: not valid YAML ({error})".replace("\n", " ")) from None
+    return from_dict(PipelineConfig, values or {}, where=str(path), base=PRESETS["demo"])
 
 
 def _reference_files(config: PipelineConfig) -> list[Path]:
@@ -121,36 +126,19 @@ def validate(config: PipelineConfig, out: Path) -> Impairment:
     for name in config.objects + config.prior_objects:
         check_object_name(name)
     if not config.objects:
-        raise ValueError("the config names no objects")
+        raise UserError("the config names no objects")
     if config.references != "synthetic":
         folder = Path(config.references)
         if not folder.is_dir():
-            raise ValueError(f"reference folder {folder} does not exist; give a folder of DexYCB-derived files "
+            raise UserError(f"reference folder {folder} does not exist; give a folder of DexYCB-derived files "
                              "(exoglove data fetch dexycb-subject01) or references: synthetic")
         files = _reference_files(config)
         missing = [o for o in config.objects if not any(o in p.name for p in files)]
         if missing:
-            raise ValueError(f"{folder} has no reference files for {', '.join(missing)}")
+            raise UserError(f"{folder} has no reference files for {', '.join(missing)}")
     impairment = profile(config.impairment)
-    for label, steps in (("prior_steps", config.prior_steps), ("manipulation_steps", config.manipulation_steps),
-                         ("glove_steps", config.glove_steps), ("transfer_steps", config.transfer_steps),
-                         ("trials", config.trials)):
-        if steps < 1:
-            raise ValueError(f"{label} must be >= 1, got {steps}")
-    _check_writable(out)
+    check_writable_folder(out)
     return impairment
-
-
-def _check_writable(out: Path) -> None:
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"output folder {out} is a file")
-    existing = out
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir():
-        raise ValueError(f"output folder {out} cannot be created: {existing} is a file")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise ValueError(f"output folder {out} is not writable (no write permission on {existing})")
 
 
 def _digest(*parts) -> str:
@@ -171,17 +159,28 @@ class _Stages:
     def run(self, name: str, key: str, work) -> dict:
         marker = self.out / name / "stage.json"
         self.bar.set_postfix_str(name)
-        if marker.is_file() and json.loads(marker.read_text()).get("key") == key:
-            self.record[name] = {**json.loads(marker.read_text()), "skipped": True}
+        done = _stage_record(marker)
+        if done is not None and done.get("key") == key:
+            self.record[name] = {**done, "skipped": True}
         else:
             start = time.perf_counter()
             info = work() or {}
             entry = {"key": key, "wall_clock_s": time.perf_counter() - start, **info}
-            marker.parent.mkdir(parents=True, exist_ok=True)
-            marker.write_text(json.dumps(entry, indent=2))
+            write_json(marker, entry)
             self.record[name] = {**entry, "skipped": False}
         self.bar.update()
         return self.record[name]
+
+
+def _stage_record(marker: Path) -> dict | None:
+    """A finished stage's record; a damaged one is named, and the stage runs again."""
+    if not marker.is_file():
+        return None
+    try:
+        return read_json(marker)
+    except DamagedFileError as error:
+        log.warning("%s; the stage runs again", error)
+        return None
 
 
 def _train_stage(run_dir: Path, run_config: RunConfig, key: str) -> dict:
@@ -191,7 +190,7 @@ def _train_stage(run_dir: Path, run_config: RunConfig, key: str) -> dict:
     if run_dir.exists() and (not marker_key.is_file() or marker_key.read_text() != key):
         shutil.rmtree(run_dir)  # settings changed: the old checkpoints do not belong to this stage
     run_dir.mkdir(parents=True, exist_ok=True)
-    marker_key.write_text(key)
+    write_text(marker_key, key)
     train(run_dir, run_config, resume=True)
     from stable_baselines3 import PPO
 
@@ -218,12 +217,12 @@ def run_pipeline(config: PipelineConfig, out: str | Path) -> dict:
     for name in config.objects:
         evaluations[name] = _object_stages(stages, config, out, name, references[name][0], prior_key, impairment)
     results = _results(config, stages.record, evaluations, impairment)
-    (out / "results.json").write_text(json.dumps(results, indent=2))
+    write_json(out / "results.json", results)
     stages.run("report", _digest(evaluations, dataclasses.asdict(config)),
                lambda: {"report": str(_stage_report(config, out, results))})
     stages.bar.close()
     results["stages"] = stages.record
-    (out / "results.json").write_text(json.dumps(results, indent=2))
+    write_json(out / "results.json", results)
     return results
 
 
@@ -254,7 +253,7 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
             for name in objects:
                 synthesize(name).save(folder / f"{name}-synthetic-power.npz")
         else:
-            list(import_references(_reference_files(config), folder, progress=False))
+            import_references(_reference_files(config), folder, progress=False)
         return {"files": len(list(folder.glob("*.npz")))}
 
     stages.run("references", key, work)
@@ -291,9 +290,8 @@ def _stage_impairment(out: Path, impairment: Impairment, glove: GloveConfig) -> 
     from exoglove.sim.glove_probe import probe_glove
 
     probe = probe_glove(impairment, glove)
-    (out / "impairment").mkdir(parents=True, exist_ok=True)
-    (out / "impairment" / "probe.json").write_text(json.dumps(probe, indent=2))
-    (out / "impairment" / "impairment.json").write_text(json.dumps(dataclasses.asdict(impairment), indent=2))
+    write_json(out / "impairment" / "probe.json", probe)
+    write_json(out / "impairment" / "impairment.json", dataclasses.asdict(impairment))
     return {}
 
 
@@ -315,7 +313,7 @@ def _object_stages(stages: _Stages, config: PipelineConfig, out: Path, name: str
     evaluation_key = _digest(glove_key, config.trials)
     stages.run(f"evaluation/{name}", evaluation_key,
                lambda: {"result": evaluate_conditions(glove_dir, config.trials)})
-    return json.loads((glove_dir / "conditions.json").read_text())
+    return read_json(glove_dir / "conditions.json")
 
 
 def _results(config: PipelineConfig, record: dict, evaluations: dict, impairment: Impairment) -> dict:

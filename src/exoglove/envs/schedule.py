@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from exoglove.errors import UserError
 from exoglove.references.motion import ReferenceMotion
 
 
@@ -78,7 +79,7 @@ def schedule_reference(reference: ReferenceMotion, dt_s: float) -> ReferenceSche
 def positional_encoding(steps: int, dim: int) -> np.ndarray:
     """(steps, dim) sinusoidal encoding of the step index (Vaswani et al.): sin/cos pairs."""
     if dim % 2:
-        raise ValueError(f"time_encoding_dim must be even, got {dim}")
+        raise UserError(f"time_encoding_dim must be even, got {dim}")
     frequencies = 1.0 / 10000.0 ** (np.arange(dim // 2) * 2.0 / dim)
     angles = np.arange(steps)[:, None] * frequencies[None, :]
     encoding = np.empty((steps, dim))

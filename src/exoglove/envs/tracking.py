@@ -27,6 +27,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from exoglove.envs import rewards
+from exoglove.errors import UserError
 from exoglove.envs.guard import PhysicsGuard
 from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.schedule import ReferenceSchedule, positional_encoding, schedule_reference
@@ -87,14 +88,21 @@ class TrackingConfig:
 
     def __post_init__(self):
         if self.time_encoding_dim % 2 or self.time_encoding_dim < 0:
-            raise ValueError(f"time_encoding_dim must be even and >= 0, got {self.time_encoding_dim}")
+            raise UserError(f"time_encoding_dim must be even and >= 0, got {self.time_encoding_dim}")
         if self.frame_skip < 1:
-            raise ValueError(f"frame_skip must be >= 1, got {self.frame_skip}")
+            raise UserError(f"frame_skip must be >= 1, got {self.frame_skip}")
 
 
 def prior_config(**overrides: Any) -> TrackingConfig:
     """The paper's behaviour-prior task: R_demo only, random phases, 3% observation noise."""
     return TrackingConfig(**{"mode": "prior", "start": "random_phase", "obs_noise_std": 0.03, **overrides})
+
+
+def paper_config(**overrides: Any) -> TrackingConfig:
+    """The paper's manipulation reward exactly: R_demo + R_obj, without MyoDex's lift bonus and without
+    the termination penalty or charge (the 25 cm terminations stay: the paper takes MyoDex's set-up)."""
+    paper_rewards = RewardConfig(lift_bonus_weight=0.0, termination_weight=0.0, charge_remaining_on_termination=False)
+    return TrackingConfig(**{"rewards": paper_rewards, **overrides})
 
 
 def myodex_config(**overrides: Any) -> TrackingConfig:
@@ -473,12 +481,12 @@ def make_tracking_env(object_name: str | None = None, reference: ReferenceMotion
     """
     if reference is None:
         if object_name is None:
-            raise ValueError("make_tracking_env needs an object_name or a reference")
+            raise UserError("make_tracking_env needs an object_name or a reference")
         from exoglove.references.synthetic import synthesize
 
         reference = synthesize(object_name)
     elif not isinstance(reference, ReferenceMotion):
         reference = ReferenceMotion.load(reference)
     if object_name is not None and reference.object_name != object_name:
-        raise ValueError(f"reference {reference.name!r} is of {reference.object_name!r}, not {object_name!r}")
+        raise UserError(f"reference {reference.name!r} is of {reference.object_name!r}, not {object_name!r}")
     return TrackingEnv(reference, config, **kwargs)

@@ -10,15 +10,16 @@ ratios of :mod:`exoglove.evaluation.recovery` (paper and normalised, with their 
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from exoglove.errors import UserError
 from exoglove.envs.glove import GloveEnv
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.evaluation.recovery import recovery
+from exoglove.files import atomic_path, write_json
 from exoglove.evaluation.trials import Policy, TrialResult, evaluation_config, floors, load_run_policy, run_trials, summarize
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import shared_scene
@@ -45,34 +46,38 @@ class GloveRun:
     setups: dict[str, EnvAndPolicy]
     """Per condition, a builder of (environment, deterministic policy), the task as evaluated."""
     glove_steps: int
+    glove_model: str
+    """Which glove policy: ``final`` or ``checkpoint N``."""
 
 
-def load_glove_run(glove_run: str | Path) -> GloveRun:
-    """The glove run's config, reference, glove policy and its hand run's policy, per condition."""
+def load_glove_run(glove_run: str | Path, which: str = "final") -> GloveRun:
+    """The glove run's config, reference, glove policy (``which``: final, latest or a checkpoint path)
+    and its hand run's final policy, per condition."""
     config = RunFolder(glove_run).load_config()
     if config.stage != "glove":
-        raise ValueError(f"{glove_run} is a {config.stage} run; --conditions needs a glove run")
+        raise UserError(f"{glove_run} is a {config.stage} run; --conditions needs a glove run")
     reference = ReferenceMotion.load(config.references[0])
     task = evaluation_config(config.tracking)
-    hand_policy, _ = load_run_policy(config.hand_run)
-    glove_policy, glove_steps = load_run_policy(glove_run)
+    hand_policy, _, _ = load_run_policy(config.hand_run)
+    glove_policy, glove_steps, glove_model = load_run_policy(glove_run, which)
     setups = {
         "healthy": lambda: (TrackingEnv(reference, task), hand_policy),
         "impaired": lambda: (TrackingEnv(reference, task, model=shared_scene(reference.object_name, config.impairment)),
                              hand_policy),
         "assisted": lambda: (GloveEnv(reference, task, hand_policy, config.impairment, config.glove), glove_policy),
     }
-    return GloveRun(config, reference, setups, glove_steps)
+    return GloveRun(config, reference, setups, glove_steps, glove_model)
 
 
-def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tuple[str, ...] = CONDITIONS) -> dict:
+def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tuple[str, ...] = CONDITIONS,
+                        which: str = "final") -> dict:
     """Evaluate ``conditions`` on the glove run's reference, each with its floors, and the recovery
     when all three are evaluated; writes ``conditions.json`` and the per-step series
     (``condition_series.npz``: ``<condition>/<series>`` arrays of shape trials × reference steps)."""
     unknown = [c for c in conditions if c not in CONDITIONS]
     if unknown:
-        raise ValueError(f"unknown conditions {unknown}; valid conditions are: {', '.join(CONDITIONS)}")
-    run = load_glove_run(glove_run)
+        raise UserError(f"unknown conditions {unknown}; valid conditions are: {', '.join(CONDITIONS)}")
+    run = load_glove_run(glove_run, which)
     config, reference, setups = run.config, run.reference, run.setups
     summaries, series = {}, {}
     for condition in conditions:
@@ -82,10 +87,11 @@ def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tup
         for key in results[0].series:
             series[f"{condition}/{key}"] = _stacked(results, key)
     result = {"object": reference.object_name, "reference": reference.name, "impairment": config.impairment.name,
-              "conditions": summaries, "env_steps": run.glove_steps, "dt_s": env.dt,
+              "conditions": summaries, "env_steps": run.glove_steps, "model": run.glove_model, "dt_s": env.dt,
               "recovery": (recovery(summaries, summaries["healthy"]["floors"]["zero_action"])
                            if set(CONDITIONS) <= set(summaries) else None)}
     folder = Path(glove_run)
-    (folder / "conditions.json").write_text(json.dumps(result, indent=2))
-    np.savez_compressed(folder / SERIES_FILE, **series)
+    write_json(folder / "conditions.json", result)
+    with atomic_path(folder / SERIES_FILE) as temporary, temporary.open("wb") as handle:
+        np.savez_compressed(handle, **series)
     return result

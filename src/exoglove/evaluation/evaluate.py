@@ -3,35 +3,36 @@ each success rate beside its floors (zero action, static object) on the same ref
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from exoglove.envs.tracking import TrackingEnv
+from exoglove.files import write_json
 from exoglove.evaluation.recovery import describe_recovery, percent
 from exoglove.evaluation.trials import evaluation_config, floors, load_run_policy, run_trials, summarize
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.runs import RunFolder
 
 
-def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0) -> dict:
+def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0, which: str = "final") -> dict:
     """Success rate and lift-phase success rate (mean, std, per trial) of the run's policy on each of
-    its references, with their ``floors`` (zero action, static object).
+    its references, with their ``floors`` (zero action, static object); ``which`` policy: ``final``
+    (the default; an unfinished run is refused), ``latest`` (newest intact checkpoint) or a checkpoint path.
 
     The result is also written to ``RUN_DIR/evaluation.json``. With one reference the object's
     summary is the top level; with several, they are listed under ``references``.
     """
     folder = RunFolder(run_dir)
     config = folder.load_config()
-    policy, env_steps = load_run_policy(folder.path)
+    policy, env_steps, model = load_run_policy(folder.path, which)
     summaries = []
     for path in config.references:
         reference = ReferenceMotion.load(path)
         env = TrackingEnv(reference, evaluation_config(config.tracking))
         summary = summarize(run_trials(env, policy, trials, first_seed))
         summaries.append({"object": reference.object_name, "reference": reference.name, **summary,
-                          "floors": floors(env, trials, first_seed), "env_steps": env_steps})
-    result = summaries[0] if len(summaries) == 1 else {"references": summaries, "env_steps": env_steps}
-    (folder.path / "evaluation.json").write_text(json.dumps(result, indent=2))
+                          "floors": floors(env, trials, first_seed), "env_steps": env_steps, "model": model})
+    result = summaries[0] if len(summaries) == 1 else {"references": summaries, "env_steps": env_steps, "model": model}
+    write_json(folder.path / "evaluation.json", result)
     return result
 
 
@@ -46,9 +47,11 @@ def _describe_summary(label: str, summary: dict) -> str:
 def describe(result: dict) -> list[str]:
     """Lines for a person: each success rate beside its floors; for a glove run, each condition and
     the recovery with its validity."""
+    header = f"policy: {result['model']}, {result['env_steps']} env steps"
     if "conditions" not in result:
-        return [_describe_summary(f"{e['object']} ({e['reference']})", e) for e in result.get("references", [result])]
-    lines = [_describe_summary(name, summary) for name, summary in result["conditions"].items()]
+        return [header] + [_describe_summary(f"{e['object']} ({e['reference']})", e)
+                           for e in result.get("references", [result])]
+    lines = [header] + [_describe_summary(name, summary) for name, summary in result["conditions"].items()]
     if result.get("recovery"):
         lines.append(describe_recovery(result["recovery"]))
     return lines

@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 from exoglove.evaluation.recovery import describe_recovery, percent
+from exoglove.files import write_text
 
 #: The paper's Table I (healthy success rates after 26M steps) and its recovery ratio.
 PAPER_SUCCESS = {"002_master_chef_can": 0.89, "004_sugar_box": 0.976, "005_tomato_soup_can": 0.938}
@@ -109,8 +110,4 @@ with action 0 (for <i>assisted</i>: the glove idle, no pull). Static floor: an o
 <h2>Configuration</h2><pre>{html.escape(json.dumps(config, indent=2))}</pre>
 <h2>Versions and machine</h2><pre>{html.escape(json.dumps(provenance, indent=2))}</pre>
 <pre id="media-check" hidden>pending</pre>{_MEDIA_CHECK}</body></html>"""
-    path = Path(path)
-    partial = path.with_suffix(".html.part")
-    partial.write_text(body)
-    partial.replace(path)
-    return path
+    return write_text(path, body)

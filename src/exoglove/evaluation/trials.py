@@ -75,16 +75,16 @@ def policy_from(model: BaseAlgorithm, normalizer: VecNormalize) -> Policy:
     return act
 
 
-def load_run_policy(run_dir: str | Path) -> tuple[Policy, int]:
-    """The deterministic policy of a trained run (its final policy, else the newest checkpoint) with
-    its normalisation, and the environment steps it was trained for."""
+def load_run_policy(run_dir: str | Path, which: str = "final") -> tuple[Policy, int, str]:
+    """The deterministic policy of a trained run with its normalisation, the environment steps it
+    was trained for, and which policy it is (``which``: ``final``, ``latest`` or a checkpoint path)."""
     from stable_baselines3 import PPO
 
     from exoglove.training.runs import RunFolder
 
-    model_file, stats = RunFolder(run_dir).policy_files()
+    model_file, stats, description = RunFolder(run_dir).policy_files(which)
     model = PPO.load(model_file, device="cpu")
-    return policy_from(model, load_normalizer(stats)), int(model.num_timesteps)
+    return policy_from(model, load_normalizer(stats)), int(model.num_timesteps), description
 
 
 def _record(records: dict[str, list[float]], info: dict) -> None:

@@ -12,10 +12,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from exoglove.errors import UserError
+
 DATASETS = ("dexycb-subject01",)
 
 
-class FetchError(RuntimeError):
+class FetchError(UserError):
     """A download that failed or did not match its pinned checksum."""
 
 

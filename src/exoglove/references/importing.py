@@ -12,8 +12,10 @@ from exoglove.references.importers.dexycb import is_dexycb_sequence, load_dexycb
 from exoglove.references.importers.myodex import is_myodex_file, load_myodex
 from exoglove.references.importers.vividex import is_vividex_file, load_vividex
 from exoglove.references.keypoints import TRACKED_KEYPOINTS
-from exoglove.references.motion import ReferenceFormatError, ReferenceMotion, is_reference_file
+from exoglove.references.motion import Demonstration, ReferenceFormatError, ReferenceMotion, is_reference_file
 from exoglove.references.retarget import RetargetConfig, Retargeter
+from exoglove.errors import UserError
+from exoglove.sim.objects import UnknownObjectError, catalogue
 
 FORMATS = ("dexycb-trajectory (ViViDex npz)", "dexycb-raw (sequence folder)", "myodex (npz)",
            "exoglove reference (npz, retargeted again)")
@@ -62,26 +64,57 @@ def expand_sources(sources: list[str | Path]) -> list[Path]:
     return out
 
 
-def _load(source: Path, retargeter: Retargeter) -> tuple[ReferenceMotion, str]:
+def _read(source: Path) -> tuple[Demonstration | ReferenceMotion, str]:
+    """The recording in ``source`` (a demonstration to retarget, or a MyoDex reference as it is)."""
     if is_dexycb_sequence(source):
-        return retargeter.retarget(load_dexycb(source)), "dexycb-raw"
+        return load_dexycb(source), "dexycb-raw"
     if is_vividex_file(source):
-        return retargeter.retarget(load_vividex(source)), "dexycb-trajectory"
+        return load_vividex(source), "dexycb-trajectory"
     if is_myodex_file(source):
         return load_myodex(source), "myodex"
     if is_reference_file(source):
-        return retargeter.retarget(ReferenceMotion.load(source).demonstration()), "exoglove-reference"
+        return ReferenceMotion.load(source).demonstration(), "exoglove-reference"
     raise ReferenceFormatError(f"{source}: format not recognised; supported: {'; '.join(FORMATS)}")
 
 
+@dataclasses.dataclass(frozen=True)
+class Skipped:
+    """A recording of an object the simulation has no model for."""
+
+    source: Path
+    object_name: str
+
+    @property
+    def message(self) -> str:
+        """The line a person reads."""
+        return (f"{self.source}: skipped: no simulation model for {self.object_name}; "
+                f"catalogued: {', '.join(catalogue())}")
+
+
+def read_recordings(sources: list[str | Path]) -> tuple[list[tuple[Path, Demonstration | ReferenceMotion, str]], list[Skipped]]:
+    """Every recording in ``sources``, read and checked (nothing written); recordings of objects
+    without a simulation model are set aside, any other problem raises naming its file."""
+    recordings, skipped = [], []
+    for source in expand_sources(sources):
+        try:
+            recordings.append((source, *_read(source)))
+        except UnknownObjectError as error:
+            skipped.append(Skipped(source, error.name))
+    return recordings, skipped
+
+
 def import_references(sources: list[str | Path], out_dir: str | Path, progress: bool = True,
-                      config: RetargetConfig = RetargetConfig()) -> list[ImportResult]:
-    """Import every recording in ``sources`` into ``out_dir/<name>.npz``."""
-    paths = expand_sources(sources)
+                      config: RetargetConfig = RetargetConfig(), strict: bool = False) -> tuple[list[ImportResult], list[Skipped]]:
+    """Import every recording in ``sources`` into ``out_dir/<name>.npz``; recordings of objects
+    without a simulation model are skipped (returned), or with ``strict`` refused before anything is
+    written."""
+    recordings, skipped = read_recordings(sources)
+    if strict and skipped:
+        raise UserError(f"{skipped[0].message} (--strict: a skipped recording is an error; nothing was written)")
     retargeter = Retargeter(config)
     results = []
-    for source in tqdm(paths, desc="import", unit="motion", disable=not progress):
-        reference, source_format = _load(source, retargeter)
+    for source, recording, source_format in tqdm(recordings, desc="import", unit="motion", disable=not progress):
+        reference = recording if isinstance(recording, ReferenceMotion) else retargeter.retarget(recording)
         path = reference.save(Path(out_dir) / f"{reference.name}.npz")
         results.append(ImportResult(reference, source_format, path))
-    return results
+    return results, skipped

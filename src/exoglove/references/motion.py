@@ -10,10 +10,12 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from exoglove.errors import UserError
+from exoglove.files import atomic_path, read_npz
 
 from exoglove.references.keypoints import TRACKED_KEYPOINTS
 from exoglove.sim.scene import HAND_QPOS_DIM
@@ -23,7 +25,7 @@ PROVENANCE_FIELDS = ("dataset", "subject", "sequence", "licence", "synthetic")
 _QUAT_NORM_TOLERANCE = 1e-3
 
 
-class ReferenceFormatError(ValueError):
+class ReferenceFormatError(UserError):
     """A reference file (or in-memory reference) that breaks the format; names the file and field."""
 
 
@@ -112,22 +114,20 @@ class ReferenceMotion(Demonstration):
             "hand_qpos": self.hand_qpos,
             "retarget_error_m": self.retarget_error_m,
         }
-        with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".npz.tmp", delete=False) as tmp:
-            np.savez(tmp, **arrays)
-        os.replace(tmp.name, path)
+        with atomic_path(path) as temporary, temporary.open("wb") as handle:
+            np.savez(handle, **arrays)
         return path
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "ReferenceMotion":
         """Read and validate a reference file; raise :class:`ReferenceFormatError` naming the problem."""
         path = Path(path)
+        if not path.is_file():
+            raise ReferenceFormatError(f"{path}: no such file")
         try:
-            with np.load(path, allow_pickle=False) as npz:
-                arrays = {key: npz[key] for key in npz.files}
-        except FileNotFoundError:
-            raise ReferenceFormatError(f"{path}: no such file") from None
-        except (OSError, ValueError) as error:
-            raise ReferenceFormatError(f"{path}: not a readable npz file ({error})") from None
+            arrays = read_npz(path)
+        except UserError as error:
+            raise ReferenceFormatError(str(error)) from None
         return _from_arrays(arrays, source=str(path))
 
 
@@ -139,8 +139,7 @@ def is_reference_file(path: Path) -> bool:
     """Whether ``path`` is an npz in this package's reference format (judged by its keys)."""
     if Path(path).suffix != ".npz" or not Path(path).is_file():
         return False
-    with np.load(path, allow_pickle=False) as npz:
-        return "format_version" in npz.files and "hand_qpos" in npz.files
+    return {"format_version", "hand_qpos"} <= set(read_npz(path))
 
 
 _ARRAY_KEYS = {

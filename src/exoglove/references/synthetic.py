@@ -11,6 +11,7 @@ from typing import Literal
 
 import numpy as np
 
+from exoglove.errors import UserError
 from exoglove.references.align import align_to_scene
 from exoglove.references.keypoints import TRACKED_KEYPOINTS
 from exoglove.references.motion import Demonstration, ReferenceMotion
@@ -75,7 +76,7 @@ def synthesize_demonstration(object_name: str, grasp: Grasp = "power") -> Demons
     """The scripted grasp of ``object_name`` as keypoints and object poses in the scene frame."""
     check_object_name(object_name)
     if grasp not in GRASPS:
-        raise ValueError(f"unknown grasp {grasp!r}; valid grasps are: {', '.join(GRASPS)}")
+        raise UserError(f"unknown grasp {grasp!r}; valid grasps are: {', '.join(GRASPS)}")
     radius, half_height = _object_size_m(object_name)
     held = _scaled(_POWER, radius, half_height) if grasp == "power" else _precision(radius, half_height)
     keyframes = [_scaled(_START, radius, half_height), _scaled(_OPEN, radius, half_height), held]

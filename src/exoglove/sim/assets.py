@@ -6,6 +6,8 @@ import functools
 import importlib.util
 from pathlib import Path
 
+from exoglove.errors import UserError
+
 
 @functools.cache
 def myosuite_root() -> Path:
@@ -16,7 +18,7 @@ def myosuite_root() -> Path:
     """
     spec = importlib.util.find_spec("myosuite")
     if spec is None or spec.origin is None:
-        raise RuntimeError("myosuite is not installed; install exoglove with `pip install -e .`")
+        raise UserError("myosuite is not installed; install exoglove with `pip install -e .`")
     return Path(spec.origin).parent
 
 

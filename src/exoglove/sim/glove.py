@@ -27,6 +27,8 @@ import functools
 import mujoco
 import numpy as np
 
+from exoglove.errors import UserError
+
 #: The glove's actuators in action order.
 GLOVE_ACTUATORS = ("glove_contraction", "glove_extension", "glove_thumb")
 #: The glove's tendons.
@@ -39,7 +41,7 @@ _FINGERS = {
 _GLOVE_RGBA = {"palmar": [0.1, 0.4, 0.9, 1.0], "dorsal": [0.95, 0.55, 0.1, 1.0], "thumb": [0.2, 0.8, 0.3, 1.0]}
 
 
-class GloveError(ValueError):
+class GloveError(UserError):
     """Glove settings outside their valid range."""
 
 

@@ -12,6 +12,8 @@ from collections.abc import Mapping
 
 import mujoco
 
+from exoglove.errors import UserError
+
 #: The MyoHand's 39 muscles by function.
 MUSCLE_GROUPS: dict[str, tuple[str, ...]] = {
     "wrist": ("ECRL", "ECRB", "ECU", "FCR", "FCU", "PL", "PT", "PQ"),
@@ -25,7 +27,7 @@ MUSCLES = tuple(m for group in MUSCLE_GROUPS.values() for m in group)
 SARCOPENIA_FACTOR = 0.5
 
 
-class ImpairmentError(ValueError):
+class ImpairmentError(UserError):
     """An impairment profile that names an unknown muscle or group or a factor outside [0, 1]."""
 
 

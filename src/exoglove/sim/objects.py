@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from exoglove.errors import UserError
 from exoglove.sim.assets import ycb_objects_xml
 
 #: The six object joints of myodm's ``myohand_object.xml``: three slides then three hinges.
@@ -27,13 +28,12 @@ PAPER_OBJECTS = (
 )
 
 
-class UnknownObjectError(ValueError):
+class UnknownObjectError(UserError):
     """An object name that is not in the YCB_sim catalogue."""
 
-    def __init__(self, name: str):
-        super().__init__(
-            f"unknown object {name!r}; valid objects are: {', '.join(catalogue())}"
-        )
+    def __init__(self, name: str, where: str = ""):
+        self.name = name
+        super().__init__(f"{where}unknown object {name!r}; valid objects are: {', '.join(catalogue())}")
 
 
 def _ycb_spec() -> mujoco.MjSpec:

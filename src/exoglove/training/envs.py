@@ -10,6 +10,7 @@ import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from exoglove.errors import UserError
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv
 from exoglove.envs.vector import BatchedTrackingVecEnv
 from exoglove.references.motion import ReferenceMotion
@@ -23,7 +24,7 @@ def tracking_env_fns(references: Sequence[ReferenceMotion], config: TrackingConf
                      n_envs: int) -> list[Callable[[], gym.Env]]:
     """``n_envs`` environment builders cycling through ``references`` (joint experience of all)."""
     if not references:
-        raise ValueError("training needs at least one reference motion")
+        raise UserError("training needs at least one reference motion")
     return [functools.partial(TrackingEnv, references[i % len(references)], config) for i in range(n_envs)]
 
 

@@ -7,6 +7,8 @@ from pathlib import Path
 
 from typing import TYPE_CHECKING
 
+from exoglove.errors import UserError
+
 if TYPE_CHECKING:  # torch and SB3 load only when a learner is built
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecEnv
@@ -43,10 +45,25 @@ class PPOConfig:
     torch_threads: int = 1
     """Torch threads (the physics has the cores while collecting)."""
 
+    def __post_init__(self):
+        for label in ("learning_rate", "clip_range", "max_grad_norm"):
+            if not getattr(self, label) > 0:
+                raise UserError(f"{label} must be > 0, got {getattr(self, label)}")
+        for label in ("gamma", "gae_lambda"):
+            if not 0 <= getattr(self, label) <= 1:
+                raise UserError(f"{label} must be in [0, 1], got {getattr(self, label)}")
+        for label in ("steps_per_update", "batch_size", "n_epochs", "torch_threads"):
+            if getattr(self, label) < 1:
+                raise UserError(f"{label} must be >= 1, got {getattr(self, label)}")
+        if not self.net_arch or min(self.net_arch) < 1:
+            raise UserError(f"net_arch must list layer sizes >= 1, got {self.net_arch}")
+        if self.ent_coef < 0 or self.vf_coef < 0:
+            raise UserError(f"ent_coef and vf_coef must be >= 0, got {self.ent_coef}, {self.vf_coef}")
+
     def n_steps(self, n_envs: int) -> int:
         """Steps per environment per update."""
         if self.steps_per_update % n_envs:
-            raise ValueError(f"steps_per_update ({self.steps_per_update}) must be a multiple of n_envs ({n_envs})")
+            raise UserError(f"steps_per_update ({self.steps_per_update}) must be a multiple of n_envs ({n_envs})")
         return self.steps_per_update // n_envs
 
 

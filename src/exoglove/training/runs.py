@@ -13,19 +13,25 @@ Layout::
 from __future__ import annotations
 
 import dataclasses
-import json
+import logging
+import pickle
 import platform
 import re
 import subprocess
+import zipfile
 from importlib import metadata
 from pathlib import Path
 from typing import Literal
 
-from exoglove.envs.rewards import RewardConfig
+from exoglove.config import from_dict
 from exoglove.envs.tracking import TrackingConfig
+from exoglove.errors import UserError
+from exoglove.files import read_json, write_json
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import Impairment
 from exoglove.training.ppo import PPOConfig
+
+log = logging.getLogger(__name__)
 
 Stage = Literal["prior", "manipulation", "glove"]
 PACKAGES = ("exoglove", "myosuite", "mujoco", "gymnasium", "stable-baselines3", "torch", "numpy", "mink")
@@ -68,20 +74,23 @@ class RunConfig:
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
+    def __post_init__(self):
+        for label in ("steps", "n_envs", "checkpoint_every", "eval_trials"):
+            if getattr(self, label) < 1:
+                raise UserError(f"{label} must be >= 1, got {getattr(self, label)}")
+        if self.eval_every < 0:
+            raise UserError(f"eval_every must be >= 0 (0: start and end only), got {self.eval_every}")
+        self.ppo.n_steps(self.n_envs)  # steps_per_update must split evenly over the environments
+
+    @property
+    def trained_steps(self) -> int:
+        """``steps`` rounded up to whole PPO updates: what training actually runs to."""
+        update = self.ppo.steps_per_update
+        return -(-self.steps // update) * update
+
     @classmethod
-    def from_dict(cls, values: dict) -> RunConfig:
-        tracking = dict(values["tracking"])
-        tracking["rewards"] = RewardConfig(**tracking["rewards"])
-        ppo = dict(values["ppo"])
-        ppo["net_arch"] = tuple(ppo["net_arch"])
-        impairment = values.get("impairment")
-        if impairment is not None:
-            impairment = Impairment(name=impairment["name"], everything=impairment["everything"],
-                                    groups=tuple(map(tuple, impairment["groups"])),
-                                    muscles=tuple(map(tuple, impairment["muscles"])))
-        glove = GloveConfig(**values["glove"]) if values.get("glove") is not None else None
-        return cls(**{**values, "references": tuple(values["references"]), "tracking": TrackingConfig(**tracking),
-                      "ppo": PPOConfig(**ppo), "impairment": impairment, "glove": glove})
+    def from_dict(cls, values: dict, where: str = "config.json") -> RunConfig:
+        return from_dict(cls, values, where)
 
 
 def _git_sha() -> str | None:
@@ -123,40 +132,55 @@ class RunFolder:
     def create(self, config: RunConfig) -> None:
         """Write config and provenance into a new folder (refuses to overwrite a run)."""
         if self.exists():
-            raise ValueError(f"{self.path} already holds a run; pass --resume to continue it or choose another --out")
+            raise UserError(f"{self.path} already holds a run; pass --resume to continue it or choose another --out")
         self.path.mkdir(parents=True, exist_ok=True)
-        _write_json(self.config_file, config.to_dict())
-        _write_json(self.path / "metadata.json", provenance())
+        write_json(self.config_file, config.to_dict())
+        write_json(self.path / "metadata.json", provenance())
 
     def load_config(self) -> RunConfig:
         if not self.exists():
-            raise ValueError(f"{self.path} is not a run folder (no config.json)")
-        return RunConfig.from_dict(json.loads(self.config_file.read_text()))
+            raise UserError(f"{self.path} is not a run folder (no config.json)")
+        return RunConfig.from_dict(read_json(self.config_file), where=str(self.config_file))
 
     def update_steps(self, steps: int) -> RunConfig:
-        """Raise or keep the total step budget of an existing run."""
+        """Set the total step budget of an existing run."""
         config = dataclasses.replace(self.load_config(), steps=steps)
-        _write_json(self.config_file, config.to_dict())
+        write_json(self.config_file, config.to_dict())
         return config
 
     def latest_checkpoint(self) -> tuple[Path, Path, int] | None:
-        """(model, normalisation, steps) of the newest checkpoint, if any."""
+        """(model, normalisation, steps) of the newest intact checkpoint, if any; damaged newer ones
+        (e.g. a kill during a save by an older version) are skipped with a warning."""
         found = [(int(m.group(1)), p) for p in self.checkpoints.glob("ckpt_*_steps.zip")
                  if (m := _CHECKPOINT.search(p.name))]
         for steps, model in sorted(found, reverse=True):
             stats = self.checkpoints / f"ckpt_vecnormalize_{steps}_steps.pkl"
-            if stats.is_file():
+            if stats.is_file() and _intact(model, stats):
                 return model, stats, steps
+            log.warning("%s: checkpoint at %d steps is damaged or incomplete; using an earlier one", self.path, steps)
         return None
 
-    def policy_files(self) -> tuple[Path, Path]:
-        """The final policy and its normalisation, else the latest checkpoint's."""
-        if self.final_model.is_file() and self.final_normalization.is_file():
-            return self.final_model, self.final_normalization
-        latest = self.latest_checkpoint()
-        if latest is None:
-            raise ValueError(f"{self.path} has no trained policy yet (no final/ and no checkpoints/)")
-        return latest[0], latest[1]
+    def policy_files(self, which: str = "final") -> tuple[Path, Path, str]:
+        """(policy, its normalisation, a description) of ``which``: ``final``, ``latest`` (the newest
+        intact checkpoint) or the path of a checkpoint zip (its normalisation beside it)."""
+        if which == "final":
+            if self.final_model.is_file() and self.final_normalization.is_file():
+                return self.final_model, self.final_normalization, "final"
+            latest = self.latest_checkpoint()
+            hint = f"; --model latest evaluates its checkpoint at {latest[2]} steps" if latest else ""
+            raise UserError(f"{self.path} has no final policy (final/model.zip; training unfinished?){hint}")
+        if which == "latest":
+            latest = self.latest_checkpoint()
+            if latest is None:
+                raise UserError(f"{self.path} has no intact checkpoint in {self.checkpoints}")
+            return latest[0], latest[1], f"checkpoint {latest[2]}"
+        model = Path(which)
+        match = _CHECKPOINT.search(model.name)
+        stats = model.with_name(f"ckpt_vecnormalize_{match.group(1)}_steps.pkl") if match else None
+        if stats is None or not model.is_file() or not stats.is_file():
+            raise UserError(f"--model {which}: give final, latest or a checkpoint ckpt_<steps>_steps.zip with its "
+                            "ckpt_vecnormalize_<steps>_steps.pkl beside it")
+        return model, stats, f"checkpoint {match.group(1)}"
 
     def new_session_log_dir(self) -> Path:
         sessions = sorted(self.path.glob("logs/session-*"))
@@ -165,7 +189,13 @@ class RunFolder:
         return folder
 
 
-def _write_json(path: Path, values: dict) -> None:
-    temporary = path.with_suffix(".json.part")
-    temporary.write_text(json.dumps(values, indent=2))
-    temporary.replace(path)
+def _intact(model: Path, stats: Path) -> bool:
+    try:
+        with zipfile.ZipFile(model) as archive:
+            if archive.testzip() is not None:
+                return False
+        with stats.open("rb") as handle:
+            pickle.load(handle)
+    except (zipfile.BadZipFile, EOFError, pickle.UnpicklingError, OSError, ValueError):
+        return False
+    return True

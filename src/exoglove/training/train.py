@@ -1,12 +1,16 @@
 """Train (or resume) a PPO run: behaviour prior, per-object manipulation, or glove controller.
 
-A run checkpoints every ``checkpoint_every`` steps with its observation statistics; started again with
-``resume=True`` it loads the newest checkpoint and continues the same step count.
+A run checkpoints every ``checkpoint_every`` steps (at the next whole PPO update) with its observation
+statistics, each file written atomically; started again with ``resume=True`` it loads the newest
+intact checkpoint and continues the same step count. Budgets are rounded up to whole PPO updates
+before training starts, and the rounded number is the one recorded. Everything the run needs (its
+references, the policy it starts from) is checked before its folder is created.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import functools
 import logging
 import shutil
@@ -16,11 +20,13 @@ from pathlib import Path
 
 import gymnasium as gym
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
+from exoglove.errors import UserError
 from exoglove.envs.tracking import TrackingEnv
+from exoglove.files import atomic_path
 from exoglove.evaluation.trials import evaluation_config, load_run_policy, policy_from, run_trial, summarize
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.envs import make_vec_env, normalized, tracking_env_fns
@@ -81,6 +87,39 @@ class LearningCurveCallback(BaseCallback):
         return True
 
 
+def save_checkpoint(folder: RunFolder, model: PPO, normalizer: VecNormalize) -> Path:
+    """Write ``ckpt_<steps>_steps.zip`` and its normalisation atomically (statistics first: a model
+    file is only ever beside complete statistics)."""
+    steps = model.num_timesteps
+    folder.checkpoints.mkdir(parents=True, exist_ok=True)
+    with atomic_path(folder.checkpoints / f"ckpt_vecnormalize_{steps}_steps.pkl") as temporary:
+        normalizer.save(str(temporary))
+    path = folder.checkpoints / f"ckpt_{steps}_steps.zip"
+    with atomic_path(path) as temporary, temporary.open("wb") as handle:
+        model.save(handle)
+    return path
+
+
+class CheckpointEveryCallback(BaseCallback):
+    """Checkpoints at the start of a rollout once ``every`` steps have passed since the last one: the
+    previous update is then complete and the step count a whole number of updates."""
+
+    def __init__(self, folder: RunFolder, normalizer: VecNormalize, every: int):
+        super().__init__()
+        self.folder, self.normalizer, self.every = folder, normalizer, every
+        self._last: int | None = None
+
+    def _on_rollout_start(self) -> None:
+        if self._last is None:
+            self._last = self.model.num_timesteps
+        elif self.model.num_timesteps - self._last >= self.every:
+            save_checkpoint(self.folder, self.model, self.normalizer)
+            self._last = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
+        return True
+
+
 def _last_row(path: Path) -> dict | None:
     if not path.is_file():
         return None
@@ -100,7 +139,7 @@ def glove_setup(config: RunConfig) -> tuple[list[Callable[[], gym.Env]], list[gy
     """Glove stage: GloveEnv on the hand run's references and task, hand policy frozen."""
     from exoglove.envs.glove import GloveEnv
 
-    hand_policy, _ = load_run_policy(config.hand_run)
+    hand_policy, _, _ = load_run_policy(config.hand_run)
     references = [ReferenceMotion.load(path) for path in config.references]
     env_fns = [functools.partial(GloveEnv, references[i % len(references)], config.tracking, hand_policy,
                                  config.impairment, config.glove) for i in range(config.n_envs)]
@@ -119,21 +158,20 @@ def _restore(folder: RunFolder, vec: VecEnv, config: RunConfig) -> tuple[PPO, Ve
         normalizer = normalized(vec, stats=latest[1])
         return PPO.load(latest[0], env=normalizer, device="cpu"), normalizer
     if config.init_from:
-        model_file, stats = RunFolder(config.init_from).policy_files()
+        model_file, stats, _ = RunFolder(config.init_from).policy_files()
         normalizer = normalized(vec, stats=stats)
         model = make_ppo(normalizer, config.ppo, config.seed)
         try:
             model.set_parameters(str(model_file), device="cpu")
         except (RuntimeError, ValueError) as error:
-            raise ValueError(f"--init-from {config.init_from}: its policy does not fit this task ({error})") from None
+            raise UserError(f"--init-from {config.init_from}: its policy does not fit this task ({error})") from None
         return model, normalizer
     normalizer = normalized(vec)
     return make_ppo(normalizer, config.ppo, config.seed), normalizer
 
 
 def _save_final(folder: RunFolder, model: PPO, normalizer: VecNormalize) -> None:
-    model.save(folder.checkpoints / f"ckpt_{model.num_timesteps}_steps.zip")
-    normalizer.save(str(folder.checkpoints / f"ckpt_vecnormalize_{model.num_timesteps}_steps.pkl"))
+    save_checkpoint(folder, model, normalizer)
     staging = folder.path / "final.part"
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir()
@@ -154,19 +192,24 @@ def train(run_dir: str | Path, config: RunConfig | None = None, resume: bool = F
         progress: Show a progress bar (steps/s, ETA).
     """
     folder = RunFolder(run_dir)
-    if resume and folder.exists():
-        config = folder.update_steps(config.steps) if config else folder.load_config()
+    resuming = resume and folder.exists()
+    if resuming:
+        config = folder.load_config() if config is None else \
+            dataclasses.replace(folder.load_config(), steps=config.steps)
     elif config is None:
-        raise ValueError(f"{run_dir} holds no run to resume")
+        raise UserError(f"{run_dir} holds no run to resume")
+    config = dataclasses.replace(config, steps=config.trained_steps)
+    env_fns, eval_envs = SETUPS[config.stage](config)  # references and policies are read before anything is written
+    if config.init_from and not resuming:
+        RunFolder(config.init_from).policy_files()
+    if resuming:
+        folder.update_steps(config.steps)
     else:
         folder.create(config)
-    env_fns, eval_envs = SETUPS[config.stage](config)
     vec = make_vec_env(env_fns, config.seed)
     model, normalizer = _restore(folder, vec, config)
     model.set_logger(configure(str(folder.new_session_log_dir()), ["csv", "tensorboard"]))
-    checkpoints = CheckpointCallback(save_freq=max(config.checkpoint_every // config.n_envs, 1),
-                                     save_path=str(folder.checkpoints), name_prefix="ckpt",
-                                     save_vecnormalize=True)
+    checkpoints = CheckpointEveryCallback(folder, normalizer, config.checkpoint_every)
     curve = LearningCurveCallback(folder.learning_curve, eval_envs, normalizer, config.eval_every,
                                   config.eval_trials)
     remaining = config.steps - model.num_timesteps
@@ -175,6 +218,8 @@ def train(run_dir: str | Path, config: RunConfig | None = None, resume: bool = F
                     progress_bar=progress)
         if curve.last_evaluated != model.num_timesteps:
             curve.evaluate()
+    if model.num_timesteps != config.steps:  # resumed from a checkpoint between updates (older runs)
+        folder.update_steps(model.num_timesteps)
     _save_final(folder, model, normalizer)
     vec.close()
     return folder

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from exoglove.files import read_npz
 from exoglove.references.align import pregrasp_from_object_motion
 from exoglove.references.keypoints import TRACKED_KEYPOINTS
 from exoglove.references.motion import ReferenceFormatError, ReferenceMotion
@@ -24,15 +25,14 @@ def is_myodex_file(path: Path) -> bool:
     """Whether ``path`` is an npz with MyoDex's ``robot`` and ``object`` arrays."""
     if path.suffix != ".npz" or not path.is_file():
         return False
-    with np.load(path, allow_pickle=False) as npz:
-        return {"time", "robot", "object"} <= set(npz.files)
+    return {"time", "robot", "object"} <= set(read_npz(path))
 
 
 def load_myodex(path: str | Path) -> ReferenceMotion:
     """Read a MyoDex motion; its MyoHand qpos is the retargeted hand, so the error is zero."""
     path = Path(path)
-    with np.load(path, allow_pickle=False) as npz:
-        time_s, robot, obj = (npz[k].astype(np.float64) for k in ("time", "robot", "object"))
+    arrays = read_npz(path)
+    time_s, robot, obj = (arrays[k].astype(np.float64) for k in ("time", "robot", "object"))
     frames = len(time_s)
     for key, value, shape in (("robot", robot, (frames, HAND_QPOS_DIM)), ("object", obj, (frames, 7))):
         if value.shape != shape:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from exoglove.files import read_npz
 from exoglove.references.align import align_to_scene, body_origin_from_centre
 from exoglove.references.keypoints import TRACKED_KEYPOINTS
 from exoglove.references.motion import Demonstration, ReferenceFormatError
@@ -28,8 +29,7 @@ def is_vividex_file(path: Path) -> bool:
     """Whether ``path`` looks like a ViViDex trajectory file (npz with ``robot_jpos``)."""
     if path.suffix != ".npz" or not path.is_file():
         return False
-    with np.load(path, allow_pickle=False) as npz:
-        return "robot_jpos" in npz.files
+    return "robot_jpos" in read_npz(path)
 
 
 def load_vividex(path: str | Path) -> Demonstration:
@@ -39,10 +39,10 @@ def load_vividex(path: str | Path) -> Demonstration:
     def fail(problem: str):
         raise ReferenceFormatError(f"{path}: {problem}")
 
-    with np.load(path, allow_pickle=False) as npz:
-        if missing := [k for k in REQUIRED_KEYS if k not in npz.files]:
-            fail(f"missing keys {missing}; a ViViDex trajectory file has {list(REQUIRED_KEYS)}")
-        data = {key: npz[key] for key in REQUIRED_KEYS}
+    arrays = read_npz(path)
+    if missing := [k for k in REQUIRED_KEYS if k not in arrays]:
+        fail(f"missing keys {missing}; a ViViDex trajectory file has {list(REQUIRED_KEYS)}")
+    data = {key: arrays[key] for key in REQUIRED_KEYS}
     frames = int(data["length"])
     shapes = {"robot_jpos": (frames, 6, 3), "object_translation": (frames, 3),
               "object_orientation": (frames, 4)}

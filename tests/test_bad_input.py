@@ -1,0 +1,187 @@
+"""Bad input and interrupted writes: one clear line and exit 2, nothing left behind, nothing that
+blocks a retry; damaged checkpoints and stage records are recovered from."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from stable_baselines3 import PPO
+
+from exoglove.references.synthetic import synthesize
+
+EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
+TINY_TRAIN = ("--n-envs", "4", "--steps-per-update", "256", "--batch-size", "128", "--checkpoint-every", "256")
+
+
+def exoglove(*args) -> subprocess.CompletedProcess:
+    return subprocess.run([EXOGLOVE, *map(str, args)], capture_output=True, text=True)
+
+
+def assert_user_error(result: subprocess.CompletedProcess, *fragments: str) -> None:
+    """Exit 2, one line on stderr naming the problem, no traceback."""
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.returncode == 2, result.stderr[-2000:]
+    assert len(lines) == 1 and lines[0].startswith("exoglove: error: "), result.stderr[-2000:]
+    assert "Traceback" not in result.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+
+
+@pytest.fixture(scope="module")
+def tomato(tmp_path_factory) -> Path:
+    return synthesize("005_tomato_soup_can").save(tmp_path_factory.mktemp("refs") / "tomato.npz")
+
+
+@pytest.fixture(scope="module")
+def damaged_npz(tmp_path_factory, tomato) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("damaged")
+    empty, half = folder / "empty.npz", folder / "half.npz"
+    empty.write_bytes(b"")
+    data = tomato.read_bytes()
+    half.write_bytes(data[: len(data) // 2])
+    return {"empty": empty, "half": half}
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, tomato) -> Path:
+    """A finished 512-step manipulation run with checkpoints at 256 and 512 steps."""
+    out = tmp_path_factory.mktemp("trained") / "run"
+    result = exoglove("train", "manipulation", "--references", tomato, "--steps", "512", "--out", out, *TINY_TRAIN)
+    assert result.returncode == 0, result.stderr[-2000:]
+    return out
+
+
+@pytest.mark.parametrize("which", ["empty", "half"])
+def test_an_invalid_npz_is_named_on_import_and_in_training(tmp_path, damaged_npz, which):
+    path = damaged_npz[which]
+    assert_user_error(exoglove("reference", "import", path, "--out", tmp_path / "refs"), f"{path}: not a valid npz")
+    assert_user_error(exoglove("train", "manipulation", "--references", path, "--steps", "256",
+                               "--out", tmp_path / "run", *TINY_TRAIN), f"{path}: not a valid npz")
+    assert not (tmp_path / "refs").exists() and not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("steps", ["0", "-5"])
+def test_a_step_budget_below_one_is_refused(tmp_path, tomato, steps):
+    assert_user_error(exoglove("train", "manipulation", "--references", tomato, "--steps", steps,
+                               "--out", tmp_path / "run", *TINY_TRAIN), f"steps must be >= 1, got {steps}")
+    assert not (tmp_path / "run").exists()
+
+
+def test_budgets_are_rounded_up_to_whole_updates_and_the_trained_number_recorded(tmp_path, tomato):
+    out = tmp_path / "run"
+    result = exoglove("train", "manipulation", "--references", tomato, "--steps", "300", "--out", out, *TINY_TRAIN)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "trained to 512 steps" in result.stdout
+    assert json.loads((out / "config.json").read_text())["steps"] == 512
+    assert PPO.load(out / "final" / "model.zip", device="cpu").num_timesteps == 512
+
+
+def test_an_invalid_reference_leaves_nothing_and_the_retry_works(tmp_path, tomato):
+    arrays = dict(np.load(tomato))
+    arrays["keypoints_m"] = arrays["keypoints_m"].copy()
+    arrays["keypoints_m"][3, 0, 0] = np.nan
+    bad = tmp_path / "nan.npz"
+    np.savez(bad, **arrays)
+    out = tmp_path / "run"
+    assert_user_error(exoglove("train", "manipulation", "--references", bad, "--steps", "256", "--out", out,
+                               *TINY_TRAIN), "nan.npz", "keypoints_m")
+    assert not out.exists()
+    retry = exoglove("train", "manipulation", "--references", tomato, "--steps", "256", "--out", out, *TINY_TRAIN)
+    assert retry.returncode == 0, retry.stderr[-2000:]
+
+
+@pytest.mark.parametrize("values, fragment", [
+    ({"ppo": {"learning_rate": "fast"}}, "ppo.learning_rate: 'fast' is not valid; expected float"),
+    ({"glove": {"bogus": 1}}, "glove.bogus: unknown key"),
+    ({"glove": 5}, "glove: expected a mapping of GloveConfig fields"),
+    ({"trials": "many"}, "trials: 'many' is not valid; expected int"),
+    ({"manipulation_steps": -100}, "manipulation_steps must be >= 1, got -100"),
+    ({"trials": 0}, "trials must be >= 1, got 0"),
+    ({"ppo": {"learning_rate": -1.0}}, "learning_rate must be > 0"),
+    ({"tracking": 1}, "tracking: unknown key"),
+])
+def test_bad_pipeline_config_fields_are_named_before_anything_is_written(tmp_path, values, fragment):
+    config = tmp_path / "c.yaml"
+    config.write_text(yaml.safe_dump(values))
+    out = tmp_path / "run"
+    assert_user_error(exoglove("run", "--config", config, "--out", out), str(config), fragment)
+    assert not out.exists()
+
+
+def test_unwritable_output_folders_are_refused_for_every_command(tomato):
+    target = Path("/proc/exoglove-test")
+    for args in (("run", "--out", target), ("reference", "import", tomato, "--out", target),
+                 ("train", "manipulation", "--references", tomato, "--steps", "256", "--out", target, *TINY_TRAIN)):
+        assert_user_error(exoglove(*args), f"--out {target} is not writable")
+    assert not target.exists()
+
+
+@pytest.mark.parametrize("trials", ["0", "-3"])
+def test_evaluate_refuses_fewer_than_one_trial(trained, trials):
+    assert_user_error(exoglove("evaluate", trained, "--trials", trials), f"--trials must be >= 1, got {trials}")
+
+
+def test_evaluate_names_its_policy_and_refuses_an_unfinished_run(trained, tmp_path):
+    result = json.loads(exoglove("evaluate", trained, "--trials", "1", "--json").stdout)
+    assert result["model"] == "final" and result["env_steps"] == 512
+    unfinished = tmp_path / "unfinished"
+    shutil.copytree(trained, unfinished)
+    (unfinished / "final" / "model.zip").unlink()
+    assert_user_error(exoglove("evaluate", unfinished, "--trials", "1"), "has no final policy",
+                      "--model latest evaluates its checkpoint at 512 steps")
+    latest = json.loads(exoglove("evaluate", unfinished, "--trials", "1", "--model", "latest", "--json").stdout)
+    assert latest["model"] == "checkpoint 512"
+    older = unfinished / "checkpoints" / "ckpt_256_steps.zip"
+    at_256 = json.loads(exoglove("evaluate", unfinished, "--trials", "1", "--model", older, "--json").stdout)
+    assert at_256["model"] == "checkpoint 256" and at_256["env_steps"] == 256
+
+
+def test_resume_skips_a_truncated_newest_checkpoint(trained, tmp_path, tomato):
+    run = tmp_path / "run"
+    shutil.copytree(trained, run)
+    newest = run / "checkpoints" / "ckpt_512_steps.zip"
+    newest.write_bytes(newest.read_bytes()[:1000])  # a kill during the save
+    result = exoglove("train", "manipulation", "--references", tomato, "--steps", "768", "--out", run, "--resume",
+                      *TINY_TRAIN)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "checkpoint at 512 steps is damaged" in result.stderr and "trained to 768 steps" in result.stdout
+    assert PPO.load(run / "final" / "model.zip", device="cpu").num_timesteps == 768
+
+
+def test_checkpoints_are_written_atomically_with_the_umask_permissions(trained):
+    files = list((trained / "checkpoints").iterdir()) + [trained / "config.json"]
+    assert not [f for f in files if f.name.endswith(".part")]
+    mask = os.umask(0)
+    os.umask(mask)
+    for path in files:
+        assert path.stat().st_mode & 0o777 == 0o666 & ~mask, path
+
+
+def test_imported_references_get_the_umask_permissions(tmp_path, tomato):
+    result = exoglove("reference", "import", tomato, "--out", tmp_path / "refs")
+    assert result.returncode == 0, result.stderr[-2000:]
+    mask = os.umask(0)
+    os.umask(mask)
+    [written] = (tmp_path / "refs").glob("*.npz")
+    assert written.stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def test_a_folder_import_skips_objects_without_a_model_and_strict_refuses(tmp_path, paper_sequences, shared_data):
+    folder = tmp_path / "recordings"
+    folder.mkdir()
+    banana = next(shared_data.glob("ycb-011_banana-*.npz"))
+    for source in (paper_sequences[4], banana):
+        (folder / source.name).symlink_to(source)
+    result = exoglove("reference", "import", folder, "--out", tmp_path / "refs", "--json")
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert f"{folder / banana.name}: skipped: no simulation model for 011_banana; catalogued: " in result.stderr
+    assert len(result.stdout.splitlines()) == 1 and len(list((tmp_path / "refs").glob("*.npz"))) == 1
+    assert_user_error(exoglove("reference", "import", folder, "--out", tmp_path / "strict", "--strict"),
+                      "no simulation model for 011_banana", "--strict")
+    assert not (tmp_path / "strict").exists()
