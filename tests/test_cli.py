@@ -48,7 +48,7 @@ def test_user_errors_are_one_line_with_exit_status_2(tmp_path):
     assert "unknown object 'banana'; valid objects are: 002_master_chef_can" in result.stderr
     (tmp_path / "bad.npz").write_text("x")
     result = exoglove("reference", "show", tmp_path / "bad.npz", "--png", tmp_path / "o.png", check=False)
-    assert result.returncode == 2 and "bad.npz: not a readable npz file" in result.stderr
+    assert result.returncode == 2 and "bad.npz: not a valid npz" in result.stderr
     assert not (tmp_path / "x.npz").exists() and not (tmp_path / "o.png").exists()
 
 

@@ -126,7 +126,7 @@ def test_glove_at_zero_action_leaves_the_impaired_hand_unchanged(reference):
 @pytest.mark.parametrize("step", [0, 60])
 def test_video_frames_show_the_hand_and_the_object(evaluated, step):
     from exoglove.evaluation.videos import EpisodeRenderer
-    from exoglove.sim.render import object_geoms
+    from exoglove.sim.scene import hand_geoms, subtree_geoms
 
     evaluated.reset(seed=0)
     for _ in range(step):
@@ -138,11 +138,8 @@ def test_video_frames_show_the_hand_and_the_object(evaluated, step):
         renderer.close()
     assert frame.shape == (480, 640, 3)
     model = evaluated.model
-    hand_bodies = {model.body(n).id for n in ("lunate", "thirdmc", "proxph2", "distph3")}
-    hand = np.isin(ids, [g for g in range(model.ngeom) if model.geom_bodyid[g] in hand_bodies or
-                         model.body_rootid[model.geom_bodyid[g]] == model.body_rootid[model.body("lunate").id]
-                         and g not in object_geoms(model, OBJECT)])
-    obj = np.isin(ids, object_geoms(model, OBJECT))
+    hand = np.isin(ids, hand_geoms(model, colliding=None))
+    obj = np.isin(ids, subtree_geoms(model, OBJECT))
     assert 0.05 < hand.mean() < 0.8, hand.mean()  # the hand is in the frame and takes a fair share of it
     assert obj.mean() > 0.005, obj.mean()
 

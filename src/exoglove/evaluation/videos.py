@@ -16,7 +16,8 @@ import numpy as np
 
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.evaluation.trials import Policy
-from exoglove.sim.render import add_ghost, all_groups_option, hand_and_object_camera, object_geoms, renderable
+from exoglove.sim.render import add_ghost, all_groups_option, hand_and_object_camera, renderable
+from exoglove.sim.scene import subtree_geoms
 
 
 class EpisodeRenderer:
@@ -31,7 +32,7 @@ class EpisodeRenderer:
         self.renderer = mujoco.Renderer(self.model, height=height, width=width)
         self.option = all_groups_option()
         self.ghost = mujoco.MjData(env.model)
-        self.object_geoms = object_geoms(env.model, env.reference.object_name)
+        self.object_geoms = subtree_geoms(env.model, env.reference.object_name)
 
     def _scene(self) -> None:
         env = self.env

@@ -54,19 +54,6 @@ def hand_and_object_camera(model: mujoco.MjModel, data: mujoco.MjData, object_bo
     return camera
 
 
-def object_geoms(model: mujoco.MjModel, object_body: str) -> np.ndarray:
-    """Ids of the geoms of ``object_body`` and its descendants."""
-    root = model.body(object_body).id
-    bodies = [b for b in range(model.nbody) if _descends(model, b, root)]
-    return np.flatnonzero(np.isin(model.geom_bodyid, bodies))
-
-
-def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:
-    while body != root and body != 0:
-        body = model.body_parentid[body]
-    return body == root
-
-
 def add_ghost(scene: mujoco.MjvScene, model: mujoco.MjModel, ghost: mujoco.MjData, geoms: np.ndarray) -> int:
     """Draw the visual ones of ``geoms`` (those without collisions) translucent at their poses in
     ``ghost`` (a data whose kinematics hold the reference object pose); returns how many were added."""

@@ -131,3 +131,26 @@ def pip_wrist_distance_m(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     """Distance from the middle finger's PIP joint to the wrist (the paper's Fig. 6), from kinematics."""
     pip = data.xanchor[model.joint(MIDDLE_PIP_JOINT).id]
     return float(np.linalg.norm(pip - data.xpos[model.body(WRIST_BODY).id]))
+
+
+def subtree_geoms(model: mujoco.MjModel, body: str | int, colliding: bool | None = None) -> np.ndarray:
+    """Ids of the geoms of ``body`` and its descendants; ``colliding`` True / False keeps only those
+    that can / cannot collide (contype or conaffinity set)."""
+    root = model.body(body).id
+    inside = np.zeros(model.nbody, dtype=bool)
+    inside[root] = True
+    for child in range(root + 1, model.nbody):  # MuJoCo numbers bodies depth-first: parents come first
+        inside[child] = inside[model.body_parentid[child]]
+    geoms = np.flatnonzero(inside[model.geom_bodyid])
+    if colliding is None:
+        return geoms
+    can_collide = (model.geom_contype[geoms] != 0) | (model.geom_conaffinity[geoms] != 0)
+    return geoms[can_collide == colliding]
+
+
+def hand_geoms(model: mujoco.MjModel, colliding: bool | None = True) -> np.ndarray:
+    """The geoms of the arm mount and the MyoHand (the body the first mount joint moves, and below)."""
+    return subtree_geoms(model, int(model.jnt_bodyid[model.joint(ARM_JOINTS[0]).id]), colliding)
+
+#: Flexion joints of the index to little finger (MCP, PIP, DIP); positive angles close the hand.
+FINGER_FLEXION_JOINTS = tuple(f"{joint}{finger}_flexion" for finger in range(2, 6) for joint in ("mcp", "pm", "md"))

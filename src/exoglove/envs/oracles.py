@@ -1,0 +1,149 @@
+"""Simple controllers that check a reference is physically executable before anything learns it.
+
+Each oracle drives the hand of a :class:`TrackingEnv` (terminations off, first frame, no noise) every
+2 ms physics substep and reads the environment's own metrics (the paper's success and the lift-phase
+success), so an oracle's number means what a policy's does:
+
+- ``replay``: kinematic replay — the arm mount and the 23 hand joints follow the reference's
+  ``hand_qpos`` (linear between control steps, velocities by finite difference), made truly kinematic
+  by a large armature on their degrees of freedom in a private model copy (with the model's finger
+  armature of 1e-4 a finger contact has the effective mass of a few grams and cannot carry an
+  object); the object is free.
+- ``torque_pd``: muscles off (actuation disabled: no active or passive muscle force); arm mount and
+  wrist kinematic as above; the 20 finger and thumb joints by a gravity-compensated joint-torque PD
+  ``qfrc_applied = kp (q_ref + squeeze − q) − kd q̇ + qfrc_bias`` with a small flexion offset
+  ``squeeze`` on the flexion joints while the reference hand touches the object (a grip needs its
+  targets slightly inside the object; before the contact the offset would push the object away).
+
+If a hand moved exactly along a reference cannot lift the object, no policy on that reference can.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.references.motion import ReferenceMotion
+from exoglove.references.penetration import measure_penetration
+from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM, shared_scene
+
+#: Armature (kg·m² or kg) that makes a degree of freedom follow its set trajectory regardless of contacts.
+KINEMATIC_ARMATURE = 100.0
+#: Degrees of freedom of the arm mount and the wrist (pro_sup, deviation, flexion): kinematic in ``torque_pd``.
+MOUNT_AND_WRIST_DOFS = len(ARM_JOINTS) + 3
+#: Flexion joints that get the squeeze offset in ``torque_pd`` (+ closes the fingers; the thumb's
+#: ``cmc_flexion`` closes with −).
+SQUEEZE_JOINTS = {"mcp2_flexion": 1, "pm2_flexion": 1, "md2_flexion": 1, "mcp3_flexion": 1, "pm3_flexion": 1,
+                  "md3_flexion": 1, "mcp4_flexion": 1, "pm4_flexion": 1, "md4_flexion": 1, "mcp5_flexion": 1,
+                  "pm5_flexion": 1, "md5_flexion": 1, "cmc_flexion": -1}
+
+
+def oracle_task(config: TrackingConfig = TrackingConfig()) -> TrackingConfig:
+    """The task an oracle is scored on: ``config`` from the first frame, no noise, no terminations."""
+    return dataclasses.replace(config, start="first_frame", obs_noise_std=0.0, reset_noise_std=0.0,
+                               terminate_object_error_m=None, terminate_wrist_object_m=None)
+
+
+def kinematic_model(model: mujoco.MjModel, dofs: int) -> mujoco.MjModel:
+    """A private copy of ``model`` whose first ``dofs`` degrees of freedom are kinematic (armature)."""
+    heavy = copy.copy(model)
+    heavy.dof_armature[:dofs] = KINEMATIC_ARMATURE
+    return heavy
+
+
+Substep = Callable[[mujoco.MjData, int, np.ndarray, np.ndarray], None]
+"""Sets a substep's controls from (data, control step, reference hand qpos at the substep, its velocity)."""
+
+
+def run_oracle(reference: ReferenceMotion, model: mujoco.MjModel, substep: Substep,
+               config: TrackingConfig = TrackingConfig()) -> dict:
+    """Play ``reference`` with ``substep`` on ``model``; the environment's success, lift-phase success,
+    largest object error and the wrist's tracking error."""
+    env = TrackingEnv(reference, oracle_task(config), model=model)
+    env.reset(seed=0)
+    sim, schedule, skip = mujoco.MjData(model), env.schedule, config.frame_skip
+    state_size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    state = np.empty(state_size)
+    done, info, errors, wrist = False, {}, [], []
+    while not done:
+        k = min(env.planned_reference_steps[env._episode_step] - 1, schedule.steps - 2)
+        mujoco.mj_getState(model, env.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        mujoco.mj_setState(model, sim, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        velocity = (schedule.hand_qpos[k + 1] - schedule.hand_qpos[k]) / schedule.dt_s
+        for i in range(skip):
+            target = schedule.hand_qpos[k] + (i + 1) / skip * (schedule.hand_qpos[k + 1] - schedule.hand_qpos[k])
+            substep(sim, k, target, velocity)
+            mujoco.mj_step(model, sim)
+        mujoco.mj_getState(model, sim, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        env.accept_stepped_state(state)
+        _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        errors.append(info["object_error_m"])
+        wrist.append(float(env.measure().keypoint_errors_m[0]))
+        done = terminated or truncated
+    return {"success_rate": float(info["success_rate"]), "lift_success_rate": _finite(info["lift_success_rate"]),
+            "object_error_max_m": float(max(errors)), "wrist_error_median_m": float(np.median(wrist)),
+            "physics_diverged": bool(info["physics_diverged"])}
+
+
+def _finite(value: float) -> float | None:
+    return None if np.isnan(value) else float(value)
+
+
+def _set_kinematic(data: mujoco.MjData, dofs: int, target: np.ndarray, velocity: np.ndarray) -> None:
+    data.qpos[:dofs] = target[:dofs]
+    data.qvel[:dofs] = velocity[:dofs]
+
+
+def replay(reference: ReferenceMotion, config: TrackingConfig = TrackingConfig(),
+           model: mujoco.MjModel | None = None) -> dict:
+    """Kinematic replay of the whole hand along the reference (see the module docstring)."""
+    model = kinematic_model(model if model is not None else shared_scene(reference.object_name), HAND_QPOS_DIM)
+    muscles = model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
+
+    def substep(data, step, target, velocity):
+        data.ctrl[muscles] = 0.0
+        data.ctrl[:len(ARM_JOINTS)] = target[:len(ARM_JOINTS)]
+        _set_kinematic(data, HAND_QPOS_DIM, target, velocity)
+
+    return run_oracle(reference, model, substep, config)
+
+
+def contact_steps(reference: ReferenceMotion, config: TrackingConfig = TrackingConfig()) -> np.ndarray:
+    """Per control step, whether the reference hand touches the object (nearest reference frame)."""
+    touching = measure_penetration(reference).in_contact
+    step_s = shared_scene(reference.object_name).opt.timestep * config.frame_skip
+    times = reference.time_s[0] + step_s * np.arange(int(np.floor((reference.time_s[-1] - reference.time_s[0]) / step_s)) + 2)
+    nearest = np.abs(reference.time_s[None, :] - times[:, None]).argmin(axis=1)
+    return touching[nearest]
+
+
+def squeeze_offsets(model: mujoco.MjModel, squeeze_rad: float) -> np.ndarray:
+    """(29,) joint offsets: ``squeeze_rad`` on each of :data:`SQUEEZE_JOINTS` in its closing direction."""
+    offsets = np.zeros(HAND_QPOS_DIM)
+    for name, sign in SQUEEZE_JOINTS.items():
+        offsets[model.jnt_qposadr[model.joint(name).id]] = sign * squeeze_rad
+    return offsets
+
+
+def torque_pd(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squeeze_rad: float = 0.1,
+              config: TrackingConfig = TrackingConfig(), model: mujoco.MjModel | None = None) -> dict:
+    """Fingers by joint-torque PD (N·m/rad, N·m·s/rad) toward the reference plus ``squeeze_rad``,
+    muscles off, arm mount and wrist kinematic; the gains are in the result."""
+    model = kinematic_model(model if model is not None else shared_scene(reference.object_name), MOUNT_AND_WRIST_DOFS)
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
+    offsets = squeeze_offsets(model, squeeze_rad)
+    fingers = slice(MOUNT_AND_WRIST_DOFS, HAND_QPOS_DIM)
+    touching = contact_steps(reference, config)
+
+    def substep(data, step, target, velocity):
+        _set_kinematic(data, MOUNT_AND_WRIST_DOFS, target, velocity)
+        goal = target + offsets * touching[step + 1]
+        data.qfrc_applied[fingers] = (kp * (goal[fingers] - data.qpos[fingers]) - kd * data.qvel[fingers]
+                                      + data.qfrc_bias[fingers])
+
+    return {**run_oracle(reference, model, substep, config), "kp": kp, "kd": kd, "squeeze_rad": squeeze_rad}

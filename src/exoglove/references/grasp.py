@@ -1,0 +1,268 @@
+"""Executable grasps: turn a retargeted reference into one a simulated hand can carry the object along.
+
+Keypoint IK alone gives a straight hand whose fingers pass through the object (the MyoHand's palm is
+longer than the subject's and six points leave the finger posture open). This stage, after the IK:
+
+1. **Grasp frame** ``g``: :attr:`GraspConfig.lead_frames` frames before the reference object first
+   moves more than :attr:`GraspConfig.motion_onset_m`.
+2. **Grasp posture** at ``g``: least squares (scipy) over the 29 arm-mount and hand joints, within
+   their ranges, with signed-distance residuals from ``mujoco.mj_geomDistance``: the phalanges of the
+   thumb and the four fingers onto the object surface at a small squeeze depth
+   (:attr:`GraspConfig.squeeze_m`), every other hand part no deeper than
+   :attr:`GraspConfig.max_other_depth_m`, all of the hand off the table, the wrist and fingertips as
+   close to the human keypoints as that allows, and a weak pull toward the IK posture. A touch
+   posture (contacts at :attr:`GraspConfig.touch_m` outside the surface) is solved the same way.
+3. **Approach** (frames before the closing): the IK frames, corrected where a hand part comes closer
+   to the object than :attr:`GraspConfig.approach_clearance_m` or to the table than
+   :attr:`GraspConfig.table_clearance_m` (otherwise a finger slides under the object and tips it).
+4. **Closing**: a cosine ramp from the last approach posture to the touch posture, then a linear one
+   to the grasp posture at ``g``.
+5. **Carry** (after ``g``): the hand moves rigidly with the object, i.e. the wrist (``lunate``) pose
+   is ``T_obj(t) · T_obj(g)⁻¹ · T_wrist(g)``, solved for the 6 arm-mount joints with the hand joints
+   frozen in the grasp posture.
+
+Where executability and keypoint accuracy conflict, executability wins; the new keypoint error is
+recorded per frame and keypoint (``retarget_error_m``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+from exoglove.references.motion import ReferenceMotion
+from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
+from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
+from exoglove.sim.scene import ARM_JOINTS, FINGER_FLEXION_JOINTS, HAND_QPOS_DIM, WRIST_BODY, hand_geoms, shared_scene
+from exoglove.sim.table import table_top_geom
+
+#: Bodies whose surfaces make a grasp's contacts: proximal and distal thumb, the proximal, middle and
+#: distal phalanges of the four fingers.
+CONTACT_BODIES = ("proximal_thumb", "distal_thumb", *(f"{part}ph{finger}" for finger in range(2, 6)
+                                                       for part in ("prox", "mid", "dist")))
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspConfig:
+    """Settings of the executable-grasp stage (metres, radians)."""
+
+    squeeze_m: float = 0.0025
+    """Depth of the grasp's contacts inside the object surface (hand geoms are soft; load needs depth)."""
+    touch_m: float = 0.0005
+    """Clearance of the contacts in the touch posture before the squeeze."""
+    max_other_depth_m: float = 0.0025
+    """Deepest any other hand part may sit inside the object at the grasp."""
+    approach_clearance_m: float = 0.005
+    """Clearance every hand part keeps from the object before the closing."""
+    table_clearance_m: float = 0.001
+    """Clearance every hand part keeps from the table."""
+    motion_onset_m: float = 0.003
+    """The grasp frame is set by the first frame whose object has moved this far."""
+    lead_frames: int = 2
+    """Frames between the grasp frame and the object's first motion."""
+    touch_frames: int = 2
+    """Frames from the touch posture to the grasp posture."""
+    closing_frames: int = 3
+    """Frames from the last approach posture to the touch posture."""
+    contact_weight: float = 10.0
+    """Weight of a contact residual (per metre)."""
+    clearance_weight: float = 20.0
+    """Weight of a clearance residual (per metre)."""
+    enclosure_weight: float = 10.0
+    """Weight (per metre) pulling the centroid of the grasp's contact points onto the object's centre of
+    mass: contacts all around the object (a wrap with the thumb opposed), not a flat hand on one side."""
+    wrist_weight: float = 0.3
+    """Weight (per metre) of the wrist keypoint (low: the MyoHand's palm is longer than a human's, so
+    its wrist must sit further back than the recorded one)."""
+    thumb_weight: float = 2.0
+    """Weight of the thumb-tip keypoint."""
+    fingertip_weight: float = 0.3
+    """Weight of each of the other four fingertip keypoints (low: the recorded tips lie inside the
+    object for the MyoHand; the contact and enclosure terms place the fingers)."""
+    posture_weight: float = 0.01
+    """Weight pulling each joint toward the IK posture (per radian)."""
+    carry_rotation_scale_m: float = 0.1
+    """Metres per radian of wrist orientation error in the carry's fit."""
+    max_evaluations: int = 80
+    """Residual evaluations per least-squares solve (times the number of joints for the Jacobian)."""
+    grasp_starts: tuple[float, ...] = (0.0, 0.35, 0.7)
+    """The grasp posture is solved from the approach posture with the finger flexion joints this share
+    of the way to their closing limit (a power-grasp prior against straight fingers); the best fit wins."""
+
+
+def grasp_frame(reference: ReferenceMotion, config: GraspConfig = GraspConfig()) -> int:
+    """The frame the hand holds the object in its grasp posture (see the module docstring)."""
+    moved = np.linalg.norm(reference.object_pos_m - reference.object_pos_m[0], axis=1) > config.motion_onset_m
+    first = int(np.argmax(moved)) if moved.any() else reference.frames - 1
+    return max(first - config.lead_frames, config.closing_frames + config.touch_frames)
+
+
+class _Scene:
+    """Hand, object and table of one reference, with the geom groups the residuals measure."""
+
+    def __init__(self, reference: ReferenceMotion):
+        self.model = shared_scene(reference.object_name)
+        self.data = mujoco.MjData(self.model)
+        self.object_geoms = object_collision_geoms(self.model, reference.object_name)
+        self.table = table_top_geom(self.model)
+        self.hand = hand_geoms(self.model)
+        bodies = {self.model.body(name).id for name in CONTACT_BODIES}
+        self.contact_groups = [[g for g in self.hand if self.model.geom_bodyid[g] == b] for b in sorted(bodies)]
+        contact = {g for group in self.contact_groups for g in group}
+        self.other = [g for g in self.hand if g not in contact]
+        self.object_adr = int(self.model.jnt_qposadr[self.model.joint(OBJECT_JOINTS[0]).id])
+        self.wrist = self.model.body(WRIST_BODY).id
+        self.object_body = self.model.body(reference.object_name).id
+        self.low, self.high = self._ranges()
+        self.flexion = np.array([self.model.jnt_qposadr[self.model.joint(j).id] for j in FINGER_FLEXION_JOINTS])
+
+    def _ranges(self) -> tuple[np.ndarray, np.ndarray]:
+        low, high = np.full(HAND_QPOS_DIM, -np.inf), np.full(HAND_QPOS_DIM, np.inf)
+        for joint in range(self.model.njnt):
+            adr = self.model.jnt_qposadr[joint]
+            if adr < HAND_QPOS_DIM and self.model.jnt_limited[joint]:
+                low[adr], high[adr] = self.model.jnt_range[joint]
+        return low, high
+
+    def place(self, hand_qpos: np.ndarray, object_pose: np.ndarray) -> None:
+        self.data.qpos[:HAND_QPOS_DIM] = hand_qpos
+        self.data.qpos[self.object_adr:self.object_adr + 6] = object_pose
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def distance(self, geom: int, others: np.ndarray | list[int], distmax: float = 0.05) -> float:
+        return min(mujoco.mj_geomDistance(self.model, self.data, int(geom), int(o), distmax, None) for o in others)
+
+    def nearest(self, geoms: list[int], others: np.ndarray) -> tuple[float, np.ndarray]:
+        """The smallest signed distance between ``geoms`` and ``others`` and the point of ``others`` it is at."""
+        best, point, fromto = np.inf, np.zeros(3), np.zeros(6)
+        for geom in geoms:
+            for other in others:
+                distance = mujoco.mj_geomDistance(self.model, self.data, int(geom), int(other), 0.05, fromto)
+                if distance < best:
+                    best, point = distance, fromto[3:].copy()
+        return best, point
+
+
+def _solve(residuals, start: np.ndarray, low: np.ndarray, high: np.ndarray, evaluations: int):
+    start = np.clip(start, low + 1e-9, high - 1e-9)
+    return least_squares(residuals, start, bounds=(low, high), max_nfev=evaluations, x_scale=1.0, diff_step=1e-4)
+
+
+class ExecutableGrasp:
+    """Builds the executable version of one retargeted reference (see the module docstring)."""
+
+    def __init__(self, reference: ReferenceMotion, config: GraspConfig = GraspConfig()):
+        self.reference, self.config = reference, config
+        self.scene = _Scene(reference)
+        self.poses = object_qpos(reference.object_pos_m, reference.object_quat_wxyz)
+        self.targets = reference.tracked_keypoints_m()
+        self.weights = np.array([config.wrist_weight, config.thumb_weight, *[config.fingertip_weight] * 4])[:, None]
+
+    def _keypoint_residuals(self, frame: int) -> np.ndarray:
+        points = tracked_points_m(self.scene.model, self.scene.data)
+        return (self.weights * (points - self.targets[frame])).ravel()
+
+    def _clearance(self, geoms, others, clearance: float) -> list[float]:
+        weight = self.config.clearance_weight
+        return [weight * max(0.0, clearance - self.scene.distance(g, others)) for g in geoms]
+
+    def posture(self, frame: int, start: np.ndarray, contact_m: float | None):
+        """Hand qpos at ``frame``: with ``contact_m``, the phalanges at that signed distance from the
+        object (a grasp); without, every part at the approach clearance (an approach). Returns scipy's
+        least-squares result (``x``: the posture, ``cost``: its residual)."""
+        scene, config, anchor = self.scene, self.config, self.reference.hand_qpos[frame]
+
+        def residuals(x):
+            scene.place(x, self.poses[frame])
+            parts = [self._keypoint_residuals(frame), config.posture_weight * (x - anchor)[len(ARM_JOINTS):]]
+            if contact_m is None:
+                parts.append(self._clearance(scene.hand, scene.object_geoms, config.approach_clearance_m))
+            else:
+                nearest = [scene.nearest(group, scene.object_geoms) for group in scene.contact_groups]
+                parts.append([config.contact_weight * (distance - contact_m) for distance, _ in nearest])
+                centre = scene.data.xipos[scene.object_body]
+                parts.append(config.enclosure_weight * (np.mean([p for _, p in nearest], axis=0) - centre))
+                parts.append(self._clearance(scene.other, scene.object_geoms, -config.max_other_depth_m))
+            parts.append(self._clearance(scene.hand, [scene.table], config.table_clearance_m))
+            return np.concatenate([np.ravel(p) for p in parts])
+
+        return _solve(residuals, start, scene.low, scene.high, config.max_evaluations)
+
+    def flexed(self, hand_qpos: np.ndarray, share: float) -> np.ndarray:
+        """``hand_qpos`` with the finger flexion joints ``share`` of the way to their closing limit."""
+        out = hand_qpos.copy()
+        out[self.scene.flexion] += share * (self.scene.high[self.scene.flexion] - out[self.scene.flexion])
+        return out
+
+    def grasp(self, frame: int, start: np.ndarray, contact_m: float) -> np.ndarray:
+        """The best grasp posture from :attr:`GraspConfig.grasp_starts`."""
+        fits = [self.posture(frame, self.flexed(start, share), contact_m) for share in self.config.grasp_starts]
+        return min(fits, key=lambda fit: fit.cost).x
+
+    def _approach_is_clear(self, frame: int, hand_qpos: np.ndarray) -> bool:
+        scene = self.scene
+        scene.place(hand_qpos, self.poses[frame])
+        return all(scene.distance(g, scene.object_geoms) >= self.config.approach_clearance_m and
+                   scene.distance(g, [scene.table]) >= self.config.table_clearance_m for g in scene.hand)
+
+    def approach(self, last_frame: int) -> np.ndarray:
+        """Hand qpos of frames 0..``last_frame``: the IK frames, corrected where they come too close."""
+        out = self.reference.hand_qpos[:last_frame + 1].copy()
+        previous = out[0]
+        for frame in range(last_frame + 1):
+            if not self._approach_is_clear(frame, out[frame]):
+                out[frame] = self.posture(frame, 0.5 * (previous + out[frame]), contact_m=None).x
+            previous = out[frame]
+        return out
+
+    def _wrist_pose(self, hand_qpos: np.ndarray, frame: int) -> tuple[np.ndarray, Rotation]:
+        self.scene.place(hand_qpos, self.poses[frame])
+        data = self.scene.data
+        return data.xpos[self.scene.wrist].copy(), Rotation.from_matrix(data.xmat[self.scene.wrist].reshape(3, 3))
+
+    def carry(self, grasp: np.ndarray, g: int) -> np.ndarray:
+        """Hand qpos of frames g+1..end: the grasp carried rigidly with the reference object."""
+        reference, scene, arm = self.reference, self.scene, len(ARM_JOINTS)
+        wrist_g, wrist_rotation_g = self._wrist_pose(grasp, g)
+        object_rotation = Rotation.from_quat(reference.object_quat_wxyz[:, [1, 2, 3, 0]])
+        relative = object_rotation[g].inv()
+        out, current = [], grasp.copy()
+        for frame in range(g + 1, reference.frames):
+            change = object_rotation[frame] * relative
+            target_position = reference.object_pos_m[frame] + change.apply(wrist_g - reference.object_pos_m[g])
+            target_rotation = change * wrist_rotation_g
+
+            def residuals(mount, frame=frame, target_position=target_position, target_rotation=target_rotation):
+                position, rotation = self._wrist_pose(np.concatenate([mount, grasp[arm:]]), frame)
+                turn = (target_rotation * rotation.inv()).as_rotvec() * self.config.carry_rotation_scale_m
+                return np.concatenate([position - target_position, turn])
+
+            mount = _solve(residuals, current[:arm], scene.low[:arm], scene.high[:arm], self.config.max_evaluations).x
+            current = np.concatenate([mount, grasp[arm:]])
+            out.append(current)
+        return np.array(out).reshape(-1, HAND_QPOS_DIM)
+
+    def build(self) -> ReferenceMotion:
+        """The executable reference: approach, closing, grasp at ``g``, carry."""
+        config, reference = self.config, self.reference
+        g = grasp_frame(reference, config)
+        touch_at, approach_end = g - config.touch_frames, g - config.touch_frames - config.closing_frames
+        approach = self.approach(approach_end)
+        grasp = self.grasp(g, approach[-1], contact_m=-config.squeeze_m)
+        touch = self.posture(touch_at, grasp, contact_m=config.touch_m).x
+        ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(1, config.closing_frames + 1) / config.closing_frames)
+        closing = [approach[-1] + s * (touch - approach[-1]) for s in ramp]
+        squeeze = [touch + s * (grasp - touch) for s in np.arange(1, config.touch_frames + 1) / config.touch_frames]
+        hand_qpos = np.concatenate([approach, closing, squeeze, self.carry(grasp, g)])
+        error = np.linalg.norm(forward_keypoints_m(hand_qpos) - self.targets, axis=2)
+        provenance = {**reference.provenance, "executable_grasp": {**dataclasses.asdict(config), "grasp_frame": g}}
+        return dataclasses.replace(reference, hand_qpos=hand_qpos, retarget_error_m=error, provenance=provenance)
+
+
+def make_executable(reference: ReferenceMotion, config: GraspConfig = GraspConfig()) -> ReferenceMotion:
+    """The executable version of ``reference`` (see the module docstring)."""
+    return ExecutableGrasp(reference, config).build()
