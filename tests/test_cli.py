@@ -7,7 +7,7 @@ import pytest
 
 from exoglove.references.motion import ReferenceMotion
 
-SUMMARY_FIELDS = {"name", "object", "frames", "fps", "source", "retarget_error_m", "path"}
+SUMMARY_FIELDS = {"name", "object", "frames", "fps", "source", "retarget_error_m", "penetration_m", "executable_grasp", "path"}
 
 
 def exoglove(*args, check=True):

@@ -33,6 +33,9 @@ class ReferenceImport:
     strict: bool = False
     """Refuse (before writing anything) when a recording is of an object without a simulation model;
     by default such recordings are skipped and named."""
+    executable: bool = False
+    """Make each grasp executable after the keypoint IK (fingers on the object, not through it; see
+    ``exoglove.references.grasp``)."""
 
     def run(self) -> None:
         from exoglove.references.importing import import_references
@@ -40,9 +43,18 @@ class ReferenceImport:
         if not self.src:
             raise UserError("reference import needs at least one SRC file or folder")
         check_writable_folder(self.out)
-        results, skipped = import_references(list(self.src), self.out, progress=not self.json, strict=self.strict)
+        from exoglove.references.grasp import GraspConfig
+        from exoglove.references.penetration import MAX_PENETRATION_M
+
+        results, skipped = import_references(list(self.src), self.out, progress=not self.json, strict=self.strict,
+                                             grasp=GraspConfig() if self.executable else None)
         for skip in skipped:
             print(skip.message, file=sys.stderr)
+        for result in results:
+            if result.penetrates:
+                print(f"{result.path}: warning: the hand sits {result.penetration.max_m * 1000:.1f} mm inside the object "
+                      f"(a checked reference: <= {MAX_PENETRATION_M * 1000:.0f} mm); see `exoglove reference check`, "
+                      "or import with --executable", file=sys.stderr)
         if not results:
             raise UserError(f"nothing imported from {', '.join(map(str, self.src))}: no recording has a simulation model")
         for result in results:
@@ -53,6 +65,39 @@ class ReferenceImport:
                 error = summary["retarget_error_m"]
                 print(f"{summary['name']}: {summary['frames']} frames, retarget error median "
                       f"{error['median'] * 100:.2f} cm, p95 {error['p95'] * 100:.2f} cm -> {summary['path']}")
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceCheck:
+    """Check that references are executable: hand–object penetration, and the kinematic-replay and
+    joint-torque PD oracles' success and lift-phase success (see ``exoglove.envs.oracles``)."""
+
+    files: tyro.conf.Positional[tuple[Path, ...]]
+    """Reference npz files or folders of them."""
+    json: bool = False
+    """Print one JSON object per reference."""
+    kp: float = 5.0
+    """Finger stiffness of the torque-PD oracle (N·m/rad)."""
+    kd: float = 0.02
+    """Finger damping of the torque-PD oracle (N·m·s/rad)."""
+    squeeze_rad: float = 0.1
+    """Flexion offset of the torque-PD oracle's targets while the reference touches the object."""
+
+    def run(self) -> None:
+        from exoglove.envs.oracles import check_reference
+        from exoglove.evaluation.recovery import percent
+        from exoglove.references.motion import ReferenceMotion
+
+        for path in _reference_files(self.files):
+            result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad)
+            if self.json:
+                print(json.dumps(result), flush=True)
+                continue
+            replay, pd = result["oracles"]["replay"], result["oracles"]["torque_pd"]
+            print(f"{result['name']}: penetration max {result['penetration_m']['max'] * 1000:.1f} mm, p95 "
+                  f"{result['penetration_m']['p95'] * 1000:.1f} mm, {result['contacts_per_step']:.1f} contacts; replay "
+                  f"{percent(replay['success_rate'])} (lift-phase {percent(replay['lift_success_rate'])}); torque PD "
+                  f"{percent(pd['success_rate'])} (lift-phase {percent(pd['lift_success_rate'])})", flush=True)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -457,6 +502,7 @@ class ReferenceCommands:
 
     command: Union[
         Annotated[ReferenceImport, tyro.conf.subcommand("import")],
+        Annotated[ReferenceCheck, tyro.conf.subcommand("check")],
         Annotated[ReferenceSynth, tyro.conf.subcommand("synth")],
         Annotated[ReferenceShow, tyro.conf.subcommand("show")],
     ]

@@ -42,6 +42,8 @@ class PipelineConfig:
     """Objects whose manipulation, glove and evaluation stages run."""
     references: str = "synthetic"
     """``synthetic`` (offline: a scripted grasp per object) or a folder of DexYCB-derived files."""
+    executable_grasps: bool = False
+    """Make every reference's grasp executable after the IK (``exoglove.references.grasp``)."""
     prior_objects: tuple[str, ...] = ()
     """Objects whose references train the prior (default: ``objects``)."""
     prior_steps: int = 16_384
@@ -240,20 +242,23 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
     folder = out / "references"
     objects = tuple(dict.fromkeys(config.objects + config.prior_objects))
     if config.references == "synthetic":
-        key = _digest("synthetic", objects)
+        key = _digest("synthetic", objects, config.executable_grasps)
     else:
-        key = _digest(_file_digest(_reference_files(config)), objects)
+        key = _digest(_file_digest(_reference_files(config)), objects, config.executable_grasps)
 
     def work():
+        from exoglove.references.grasp import GraspConfig, make_executable
         from exoglove.references.importing import import_references
         from exoglove.references.synthetic import synthesize
 
+        grasp = GraspConfig() if config.executable_grasps else None
         shutil.rmtree(folder, ignore_errors=True)
         if config.references == "synthetic":
             for name in objects:
-                synthesize(name).save(folder / f"{name}-synthetic-power.npz")
+                reference = synthesize(name)
+                (make_executable(reference, grasp) if grasp else reference).save(folder / f"{name}-synthetic-power.npz")
         else:
-            import_references(_reference_files(config), folder, progress=False)
+            import_references(_reference_files(config), folder, progress=False, grasp=grasp)
         return {"files": len(list(folder.glob("*.npz")))}
 
     stages.run("references", key, work)

@@ -147,3 +147,13 @@ def torque_pd(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squ
                                       + data.qfrc_bias[fingers])
 
     return {**run_oracle(reference, model, substep, config), "kp": kp, "kd": kd, "squeeze_rad": squeeze_rad}
+
+
+def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squeeze_rad: float = 0.1) -> dict:
+    """Penetration and both oracles of one reference (what ``exoglove reference check`` prints)."""
+    penetration = measure_penetration(reference)
+    return {"name": reference.name, "object": reference.object_name, "penetration_m": penetration.summary(),
+            "contacts_per_step": penetration.contacts_per_step,
+            "retarget_error_m": {"median": float(np.median(reference.retarget_error_m)),
+                                 "p95": float(np.percentile(reference.retarget_error_m, 95))},
+            "oracles": {"replay": replay(reference), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad)}}

@@ -15,8 +15,10 @@ longer than the subject's and six points leave the finger posture open). This st
 3. **Approach** (frames before the closing): the IK frames, corrected where a hand part comes closer
    to the object than :attr:`GraspConfig.approach_clearance_m` or to the table than
    :attr:`GraspConfig.table_clearance_m` (otherwise a finger slides under the object and tips it).
-4. **Closing**: a cosine ramp from the last approach posture to the touch posture, then a linear one
-   to the grasp posture at ``g``.
+4. **Closing**: postures solved like the grasp with the contact target moving on a cosine ramp from
+   the approach clearance to the touch posture's, then linearly to the squeeze of the grasp at ``g``
+   (each solve starts from the blend of its neighbours, so the fingers close without passing through
+   the object).
 5. **Carry** (after ``g``): the hand moves rigidly with the object, i.e. the wrist (``lunate``) pose
    is ``T_obj(t) · T_obj(g)⁻¹ · T_wrist(g)``, solved for the 6 arm-mount joints with the hand joints
    frozen in the grasp posture.
@@ -28,6 +30,7 @@ recorded per frame and keypoint (``retarget_error_m``).
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal
 
 import mujoco
 import numpy as np
@@ -50,11 +53,12 @@ CONTACT_BODIES = ("proximal_thumb", "distal_thumb", *(f"{part}ph{finger}" for fi
 class GraspConfig:
     """Settings of the executable-grasp stage (metres, radians)."""
 
-    squeeze_m: float = 0.0025
-    """Depth of the grasp's contacts inside the object surface (hand geoms are soft; load needs depth)."""
+    squeeze_m: float = 0.001
+    """Depth of the grasp's contacts inside the object surface (hand geoms are soft; load needs depth;
+    the solved contacts scatter about a millimetre around it)."""
     touch_m: float = 0.0005
     """Clearance of the contacts in the touch posture before the squeeze."""
-    max_other_depth_m: float = 0.0025
+    max_other_depth_m: float = 0.0015
     """Deepest any other hand part may sit inside the object at the grasp."""
     approach_clearance_m: float = 0.005
     """Clearance every hand part keeps from the object before the closing."""
@@ -72,9 +76,13 @@ class GraspConfig:
     """Weight of a contact residual (per metre)."""
     clearance_weight: float = 20.0
     """Weight of a clearance residual (per metre)."""
-    enclosure_weight: float = 10.0
-    """Weight (per metre) pulling the centroid of the grasp's contact points onto the object's centre of
-    mass: contacts all around the object (a wrap with the thumb opposed), not a flat hand on one side."""
+    enclosure: Literal["normals", "centroid"] = "normals"
+    """What makes the contacts surround the object (a wrap or pinch with the thumb opposed, not a flat
+    hand on one side): ``normals``, the mean of the unit vectors from the object's centre of mass to
+    the contact points is pulled to zero (balanced contact directions); ``centroid``, the contacts'
+    centroid is pulled onto the centre of mass (a power wrap)."""
+    enclosure_weight: float = 0.3
+    """Weight of the enclosure residual (per unit vector; per metre with ``centroid``)."""
     wrist_weight: float = 0.3
     """Weight (per metre) of the wrist keypoint (low: the MyoHand's palm is longer than a human's, so
     its wrist must sit further back than the recorded one)."""
@@ -166,6 +174,13 @@ class ExecutableGrasp:
         points = tracked_points_m(self.scene.model, self.scene.data)
         return (self.weights * (points - self.targets[frame])).ravel()
 
+    def _enclosure(self, points: list[np.ndarray]) -> np.ndarray:
+        config, centre = self.config, self.scene.data.xipos[self.scene.object_body]
+        if config.enclosure == "centroid":
+            return config.enclosure_weight * (np.mean(points, axis=0) - centre)
+        outward = [(p - centre) / max(np.linalg.norm(p - centre), 1e-9) for p in points]
+        return config.enclosure_weight * np.mean(outward, axis=0)
+
     def _clearance(self, geoms, others, clearance: float) -> list[float]:
         weight = self.config.clearance_weight
         return [weight * max(0.0, clearance - self.scene.distance(g, others)) for g in geoms]
@@ -184,8 +199,7 @@ class ExecutableGrasp:
             else:
                 nearest = [scene.nearest(group, scene.object_geoms) for group in scene.contact_groups]
                 parts.append([config.contact_weight * (distance - contact_m) for distance, _ in nearest])
-                centre = scene.data.xipos[scene.object_body]
-                parts.append(config.enclosure_weight * (np.mean([p for _, p in nearest], axis=0) - centre))
+                parts.append(self._enclosure([point for _, point in nearest]))
                 parts.append(self._clearance(scene.other, scene.object_geoms, -config.max_other_depth_m))
             parts.append(self._clearance(scene.hand, [scene.table], config.table_clearance_m))
             return np.concatenate([np.ravel(p) for p in parts])
@@ -254,9 +268,14 @@ class ExecutableGrasp:
         approach = self.approach(approach_end)
         grasp = self.grasp(g, approach[-1], contact_m=-config.squeeze_m)
         touch = self.posture(touch_at, grasp, contact_m=config.touch_m).x
-        ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(1, config.closing_frames + 1) / config.closing_frames)
-        closing = [approach[-1] + s * (touch - approach[-1]) for s in ramp]
-        squeeze = [touch + s * (grasp - touch) for s in np.arange(1, config.touch_frames + 1) / config.touch_frames]
+        ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(1, config.closing_frames) / config.closing_frames)
+        closing = [self.posture(approach_end + 1 + i, approach[-1] + s * (touch - approach[-1]),
+                                config.approach_clearance_m + s * (config.touch_m - config.approach_clearance_m)).x
+                   for i, s in enumerate(ramp)] + [touch]
+        shares = np.arange(1, config.touch_frames) / config.touch_frames
+        squeeze = [self.posture(touch_at + 1 + i, touch + s * (grasp - touch),
+                                config.touch_m + s * (-config.squeeze_m - config.touch_m)).x
+                   for i, s in enumerate(shares)] + [grasp]
         hand_qpos = np.concatenate([approach, closing, squeeze, self.carry(grasp, g)])
         error = np.linalg.norm(forward_keypoints_m(hand_qpos) - self.targets, axis=2)
         provenance = {**reference.provenance, "executable_grasp": {**dataclasses.asdict(config), "grasp_frame": g}}

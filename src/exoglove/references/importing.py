@@ -13,6 +13,8 @@ from exoglove.references.importers.myodex import is_myodex_file, load_myodex
 from exoglove.references.importers.vividex import is_vividex_file, load_vividex
 from exoglove.references.keypoints import TRACKED_KEYPOINTS
 from exoglove.references.motion import Demonstration, ReferenceFormatError, ReferenceMotion, is_reference_file
+from exoglove.references.grasp import GraspConfig, make_executable
+from exoglove.references.penetration import MAX_PENETRATION_M, Penetration, measure_penetration
 from exoglove.references.retarget import RetargetConfig, Retargeter
 from exoglove.errors import UserError
 from exoglove.sim.objects import UnknownObjectError, catalogue
@@ -28,6 +30,12 @@ class ImportResult:
     reference: ReferenceMotion
     source_format: str
     path: Path
+    penetration: Penetration
+
+    @property
+    def penetrates(self) -> bool:
+        """Whether the hand sits deeper in the object than a checked reference may."""
+        return self.penetration.max_m > MAX_PENETRATION_M
 
     def summary(self) -> dict:
         """The JSON line printed by ``exoglove reference import --json``."""
@@ -44,6 +52,8 @@ class ImportResult:
                 "per_keypoint": {name: float(np.median(error[:, k]))
                                  for k, name in enumerate(TRACKED_KEYPOINTS)},
             },
+            "penetration_m": self.penetration.summary(),
+            "executable_grasp": "executable_grasp" in self.reference.provenance,
             "path": str(self.path),
         }
 
@@ -104,10 +114,12 @@ def read_recordings(sources: list[str | Path]) -> tuple[list[tuple[Path, Demonst
 
 
 def import_references(sources: list[str | Path], out_dir: str | Path, progress: bool = True,
-                      config: RetargetConfig = RetargetConfig(), strict: bool = False) -> tuple[list[ImportResult], list[Skipped]]:
+                      config: RetargetConfig = RetargetConfig(), strict: bool = False,
+                      grasp: GraspConfig | None = None) -> tuple[list[ImportResult], list[Skipped]]:
     """Import every recording in ``sources`` into ``out_dir/<name>.npz``; recordings of objects
     without a simulation model are skipped (returned), or with ``strict`` refused before anything is
-    written."""
+    written. With ``grasp``, each retargeted reference is made executable
+    (:mod:`exoglove.references.grasp`); every result carries its hand–object penetration."""
     recordings, skipped = read_recordings(sources)
     if strict and skipped:
         raise UserError(f"{skipped[0].message} (--strict: a skipped recording is an error; nothing was written)")
@@ -115,6 +127,8 @@ def import_references(sources: list[str | Path], out_dir: str | Path, progress: 
     results = []
     for source, recording, source_format in tqdm(recordings, desc="import", unit="motion", disable=not progress):
         reference = recording if isinstance(recording, ReferenceMotion) else retargeter.retarget(recording)
+        if grasp is not None:
+            reference = make_executable(reference, grasp)
         path = reference.save(Path(out_dir) / f"{reference.name}.npz")
-        results.append(ImportResult(reference, source_format, path))
+        results.append(ImportResult(reference, source_format, path, measure_penetration(reference)))
     return results, skipped

@@ -1,0 +1,99 @@
+"""Executable references: penetration, the replay and torque-PD oracles, and the executable-grasp stage
+on the subject-01 tomato-can sequence whose grasp it makes executable."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from exoglove.envs.oracles import oracle_task, replay, torque_pd
+from exoglove.references.grasp import GraspConfig, grasp_frame, make_executable
+from exoglove.references.importing import import_references
+from exoglove.references.penetration import MAX_PENETRATION_M, measure_penetration
+
+EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
+TOMATO = "20200709_142853"
+
+
+@pytest.fixture(scope="module")
+def retargeted(paper_sequences, tmp_path_factory):
+    """The keypoint-IK reference (fingers through the can) and its executable version."""
+    [source] = [p for p in paper_sequences if TOMATO in p.name]
+    folder = tmp_path_factory.mktemp("executable")
+    [plain], _ = import_references([source], folder / "plain", progress=False)
+    [executable], _ = import_references([source], folder / "executable", progress=False, grasp=GraspConfig())
+    return plain, executable
+
+
+def test_keypoint_ik_puts_the_fingers_through_the_can(retargeted):
+    plain, _ = retargeted
+    assert plain.penetration.max_m > 0.009 and plain.penetrates
+    assert "executable_grasp" not in plain.reference.provenance
+
+
+def test_the_executable_grasp_touches_without_passing_through(retargeted):
+    _, executable = retargeted
+    reference = executable.reference
+    g = reference.provenance["executable_grasp"]["grasp_frame"]
+    assert g == grasp_frame(reference)
+    depth = executable.penetration
+    assert depth.max_m <= MAX_PENETRATION_M  # the 1 mm squeeze target plus the solver's slack
+    assert depth.contacts[g] >= 10  # fingers and thumb on the can: a wrap, not a fingertip touch
+    assert not depth.in_contact[:g - 5].any()  # the approach keeps its clearance
+    # executability costs keypoint accuracy (the MyoHand's palm is longer): recorded, bounded
+    assert np.median(reference.retarget_error_m) < 0.035
+
+
+def test_replay_oracle_carries_a_checked_reference_and_drops_a_penetrating_one(retargeted):
+    plain, executable = retargeted
+    carried, dropped = replay(executable.reference), replay(plain.reference)
+    assert carried["lift_success_rate"] >= 0.9 and carried["object_error_max_m"] < 0.025
+    assert dropped["lift_success_rate"] <= 0.1
+    assert not carried["physics_diverged"]
+
+
+def test_torque_pd_oracle_lifts_the_executable_grasp(retargeted):
+    plain, executable = retargeted
+    result = torque_pd(executable.reference, kp=5.0, kd=0.02, squeeze_rad=0.1)
+    assert result["lift_success_rate"] >= 0.8 and (result["kp"], result["kd"]) == (5.0, 0.02)
+    assert torque_pd(plain.reference)["lift_success_rate"] <= 0.1
+
+
+def test_oracle_task_has_no_terminations_and_no_noise():
+    task = oracle_task()
+    assert task.terminate_object_error_m is None and task.terminate_wrist_object_m is None
+    assert task.obs_noise_std == 0.0 and task.start == "first_frame"
+
+
+def test_penetration_matches_a_hand_computed_contact(retargeted):
+    _, executable = retargeted
+    reference = executable.reference
+    g = reference.provenance["executable_grasp"]["grasp_frame"]
+    import mujoco
+
+    from exoglove.references.plot import scene_qpos
+    from exoglove.sim.objects import object_collision_geoms
+    from exoglove.sim.scene import hand_geoms, shared_scene
+
+    model = shared_scene(reference.object_name)
+    data = mujoco.MjData(model)
+    data.qpos[:] = scene_qpos(reference, g)
+    mujoco.mj_kinematics(model, data)
+    deepest = -min(mujoco.mj_geomDistance(model, data, int(h), int(o), 0.05, None)
+                   for h in hand_geoms(model) for o in object_collision_geoms(model, reference.object_name))
+    assert measure_penetration(reference).depth_m[g] == pytest.approx(deepest, abs=2e-4)
+
+
+def test_reference_check_prints_penetration_and_both_oracles(retargeted):
+    _, executable = retargeted
+    out = subprocess.run([EXOGLOVE, "reference", "check", str(executable.path), "--json"], capture_output=True,
+                         text=True, check=True).stdout
+    result = json.loads(out)
+    assert set(result) >= {"name", "object", "penetration_m", "contacts_per_step", "oracles"}
+    assert result["penetration_m"]["max"] == pytest.approx(executable.penetration.max_m)
+    assert result["oracles"]["replay"]["lift_success_rate"] >= 0.9
+    assert set(result["oracles"]["torque_pd"]) >= {"success_rate", "lift_success_rate", "kp", "kd"}
+    assert MAX_PENETRATION_M == 0.003
