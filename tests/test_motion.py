@@ -58,7 +58,7 @@ CORRUPTIONS = {
     "provenance incomplete": ({"provenance_json": np.str_('{"dataset": "x"}')}, "provenance lacks fields"),
     "provenance not json": ({"provenance_json": np.str_("{")}, "provenance_json is not valid JSON"),
     "wrong version": ({"format_version": np.int64(7)}, "format_version is 7, expected 1"),
-    "pickled object array": ({"name": np.array([{"a": 1}], dtype=object)}, "not a readable npz file"),
+    "pickled object array": ({"name": np.array([{"a": 1}], dtype=object)}, r"not a valid npz \(ValueError: Object arrays cannot be loaded"),
 }
 
 
@@ -77,7 +77,7 @@ def test_messages_are_distinct():
 
 def test_not_an_npz_and_missing_file(tmp_path):
     (tmp_path / "junk.npz").write_text("not a zip")
-    with pytest.raises(ReferenceFormatError, match="not a readable npz"):
+    with pytest.raises(ReferenceFormatError, match="junk.npz: not a valid npz"):
         ReferenceMotion.load(tmp_path / "junk.npz")
     with pytest.raises(ReferenceFormatError, match="no such file"):
         ReferenceMotion.load(tmp_path / "absent.npz")

@@ -72,7 +72,8 @@ def test_save_then_load_gives_identical_deterministic_actions(hold_reference, tm
     config = RunConfig(stage="prior", references=(str(hold_reference),), steps=2048, n_envs=4,
                        tracking=prior_config(obs_noise_std=0.0), ppo=QUICK_PPO)
     folder = train(tmp_path / "run", config, progress=False)
-    model_file, stats = folder.policy_files()
+    model_file, stats, which = folder.policy_files()
+    assert which == "final"
     env = TrackingEnv(synthesize("005_tomato_soup_can"), evaluation_config(config.tracking))
     observations = [env.reset(seed=seed)[0] for seed in range(5)]
     first = policy_from(PPO.load(model_file, device="cpu"), load_normalizer(stats))

@@ -52,9 +52,10 @@ class ReferenceImport:
             print(skip.message, file=sys.stderr)
         for result in results:
             if result.penetrates:
+                hint = "" if self.executable else ", or import with --executable"
                 print(f"{result.path}: warning: the hand sits {result.penetration.max_m * 1000:.1f} mm inside the object "
-                      f"(a checked reference: <= {MAX_PENETRATION_M * 1000:.0f} mm); see `exoglove reference check`, "
-                      "or import with --executable", file=sys.stderr)
+                      f"(a checked reference: <= {MAX_PENETRATION_M * 1000:.0f} mm); see `exoglove reference check`{hint}",
+                      file=sys.stderr)
         if not results:
             raise UserError(f"nothing imported from {', '.join(map(str, self.src))}: no recording has a simulation model")
         for result in results:

@@ -68,6 +68,7 @@ def add_ghost(scene: mujoco.MjvScene, model: mujoco.MjModel, ghost: mujoco.MjDat
         if model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_MESH:
             target.dataid = 2 * int(model.geom_dataid[geom])  # mjvGeom mesh ids: 2·mesh (2·mesh + 1: its hull)
         target.category = mujoco.mjtCatBit.mjCAT_DECOR
+        target.segid = -1  # not an object of the model: no segmentation id
         scene.ngeom += 1
         added += 1
     return added

@@ -69,19 +69,6 @@ def stiffen_arm_mount(spec: mujoco.MjSpec) -> None:
         actuator.gainprm, actuator.biasprm = gain, bias
 
 
-def widen_arm_mount_range(spec: mujoco.MjSpec) -> None:
-    """Give each arm-mount joint the range of its position actuator's control range.
-
-    myodm limits the mount's joints more tightly than its actuators (e.g. ARTz ±0.1 m against
-    [−0.5, 0.3] m, ARRy ±0.5 rad against ±1.75 rad): a hand that holds an object from the side, with
-    the MyoHand's wrist further back than a human's, then cannot follow DexYCB's 18–27 cm lifts or
-    the object's tilt (the mount binds). The mount stands for the human arm; its range is not what
-    the study is about.
-    """
-    for joint_name in ARM_JOINTS:
-        spec.joint(joint_name).range = list(spec.actuator(f"A_{joint_name}").ctrlrange)
-
-
 def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
     """Give every body carried by the arm mount full gravity compensation; returns how many.
 
@@ -104,9 +91,8 @@ def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
 def build_scene_spec(object_name: str | None, impairment: Impairment | None = None,
                      glove: GloveConfig | None = None) -> mujoco.MjSpec:
     """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``),
-    the arm mount gravity-compensated, freed of the skeleton mesh's mass, stiffened and given its
-    actuators' range (:func:`compensate_arm_gravity`, :func:`make_full_body_massless`,
-    :func:`stiffen_arm_mount`, :func:`widen_arm_mount_range`), the
+    the arm mount gravity-compensated, freed of the skeleton mesh's mass and stiffened
+    (:func:`compensate_arm_gravity`, :func:`make_full_body_massless`, :func:`stiffen_arm_mount`), the
     muscles weakened by
     ``impairment`` and the exoglove added if ``glove`` is given."""
     spec = mujoco.MjSpec.from_file(str(tabletop_xml()))
@@ -114,7 +100,6 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
     make_full_body_massless(spec)
     compensate_arm_gravity(spec)
     stiffen_arm_mount(spec)
-    widen_arm_mount_range(spec)
     if impairment is not None:
         apply_impairment(spec, impairment)
     if glove is not None:
