@@ -97,3 +97,67 @@ def test_reference_check_prints_penetration_and_both_oracles(retargeted):
     assert result["oracles"]["replay"]["lift_success_rate"] >= 0.9
     assert set(result["oracles"]["torque_pd"]) >= {"success_rate", "lift_success_rate", "kp", "kd"}
     assert MAX_PENETRATION_M == 0.003
+
+
+def _free_hand_flexion(frames: int = 30):
+    """A reference in which the hand, away from the object, closes all four fingers together (0.6 rad
+    on each flexion joint on a cosine ramp over one second): a motion muscles can make."""
+    import dataclasses
+
+    from exoglove.references.synthetic import synthesize
+    from exoglove.sim.scene import FINGER_FLEXION_JOINTS, shared_scene
+
+    reference = synthesize("005_tomato_soup_can")
+    model = shared_scene(None)
+    flexion = [model.jnt_qposadr[model.joint(j).id] for j in FINGER_FLEXION_JOINTS]
+    qpos = np.repeat(reference.hand_qpos[:1], frames, axis=0)
+    qpos[:, flexion] += 0.6 * (0.5 - 0.5 * np.cos(np.pi * np.arange(frames) / (frames - 1)))[:, None]
+    hold = lambda values: np.repeat(values[:1], frames, axis=0)  # noqa: E731
+    return dataclasses.replace(reference, name="free-hand-flexion", time_s=reference.time_s[:frames],
+                               keypoints_m=hold(reference.keypoints_m), object_pos_m=hold(reference.object_pos_m),
+                               object_quat_wxyz=hold(reference.object_quat_wxyz), hand_qpos=qpos,
+                               retarget_error_m=np.zeros((frames, 6)), pregrasp_frame=0)
+
+
+def test_cmc_tracks_a_free_hand_closing_far_better_than_no_excitation():
+    from exoglove.envs.cmc import cmc
+    from exoglove.envs.oracles import run_oracle
+    from exoglove.sim.scene import shared_scene
+
+    reference = _free_hand_flexion()
+    tracked = cmc(reference)["hand_joint_error_rad"]
+
+    def no_excitation(data, step, target, velocity):
+        data.ctrl[:6], data.ctrl[6:] = target[:6], 0.0
+
+    passive = run_oracle(reference, shared_scene(reference.object_name), no_excitation)["hand_joint_error_rad"]
+    # stated bound: median joint error under 0.03 rad; the DIP joints lag most (up to ~0.4 rad: FDP
+    # also flexes PIP and MCP, the weakest direction of the MyoHand's finger torques)
+    assert tracked["median"] < 0.03
+    assert tracked["p95"] < 0.6 * passive["p95"]
+
+
+def test_cmc_excitations_supply_the_torque_they_promise():
+    """The static optimisation's torque model is MuJoCo's own: with the activation set to the
+    solution, the muscles' joint torques equal desired − unmet."""
+    import mujoco
+
+    from exoglove.envs.cmc import HAND_DOFS, ComputedMuscleControl
+    from exoglove.references.synthetic import synthesize
+    from exoglove.sim.scene import shared_scene
+
+    model = shared_scene("005_tomato_soup_can")
+    data = mujoco.MjData(model)
+    reference = synthesize("005_tomato_soup_can")
+    data.qpos[:29] = reference.hand_qpos[0]
+    mujoco.mj_forward(model, data)
+    control = ComputedMuscleControl(model)
+    target = reference.hand_qpos[0].copy()
+    target[HAND_DOFS] += 0.05
+    desired = control.desired_torque(data, target, np.zeros(29))
+    excitation = control.excitations(data, target, np.zeros(29))
+    assert excitation.shape == (39,) and excitation.min() >= 0.0 and excitation.max() <= 1.0
+    activation = control.last_activation
+    data.act[control.act_index] = activation
+    mujoco.mj_fwdActuation(model, data)
+    np.testing.assert_allclose(data.qfrc_actuator[HAND_DOFS], desired - control.unmet_torque_nm, atol=1e-9)

@@ -84,3 +84,28 @@ def test_zero_action_follows_a_recorded_reach_with_the_wrist(paper_sequences):
         env.step(np.zeros(45, np.float32))
         wrist_errors.append(env.measure().keypoint_errors_m[0])
     assert np.median(wrist_errors) < 0.03 and max(wrist_errors) < 0.08
+
+
+def _mount_lag_m(mount: str) -> float:
+    """Largest distance of the mount's slides from the reference arm pose, zero action, synthetic grasp."""
+    from exoglove.envs.oracles import oracle_task
+    from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+    from exoglove.references.synthetic import synthesize
+
+    env = TrackingEnv(synthesize("005_tomato_soup_can"), oracle_task(TrackingConfig(mount=mount)))
+    env.reset(seed=0)
+    lag, done = [], False
+    while not done:
+        _, _, terminated, truncated, info = env.step(np.zeros(45, dtype=np.float32))
+        lag.append(np.linalg.norm(env.data.qpos[:3] - env.schedule.hand_qpos[info["reference_step"], :3]))
+        done = terminated or truncated
+    return max(lag)
+
+
+def test_the_positioner_mount_follows_the_reference_arm_pose_within_millimetres():
+    from exoglove.sim.scene import POSITIONER_ARMATURE, shared_scene
+
+    model = shared_scene("005_tomato_soup_can", mount="positioner")
+    np.testing.assert_array_equal(model.dof_armature[:6], POSITIONER_ARMATURE)
+    positioner, actuated = _mount_lag_m("positioner"), _mount_lag_m("actuated")
+    assert positioner < 0.01 and positioner < 0.5 * actuated, (positioner, actuated)

@@ -70,8 +70,9 @@ class ReferenceImport:
 
 @dataclasses.dataclass(frozen=True)
 class ReferenceCheck:
-    """Check that references are executable: hand–object penetration, and the kinematic-replay and
-    joint-torque PD oracles' success and lift-phase success (see ``exoglove.envs.oracles``)."""
+    """Check that references are executable: hand–object penetration, and the success and lift-phase
+    success of the kinematic-replay, joint-torque PD and computed-muscle-control oracles (healthy and
+    sarcopenic hand; see ``exoglove.envs.oracles``, ``exoglove.envs.cmc``)."""
 
     files: tyro.conf.Positional[tuple[Path, ...]]
     """Reference npz files or folders of them."""
@@ -94,11 +95,11 @@ class ReferenceCheck:
             if self.json:
                 print(json.dumps(result), flush=True)
                 continue
-            replay, pd = result["oracles"]["replay"], result["oracles"]["torque_pd"]
+            oracles = "; ".join(f"{name} {percent(o['success_rate'])} (lift-phase {percent(o['lift_success_rate'])})"
+                                for name, o in result["oracles"].items())
             print(f"{result['name']}: penetration max {result['penetration_m']['max'] * 1000:.1f} mm, p95 "
-                  f"{result['penetration_m']['p95'] * 1000:.1f} mm, {result['contacts_per_step']:.1f} contacts; replay "
-                  f"{percent(replay['success_rate'])} (lift-phase {percent(replay['lift_success_rate'])}); torque PD "
-                  f"{percent(pd['success_rate'])} (lift-phase {percent(pd['lift_success_rate'])})", flush=True)
+                  f"{result['penetration_m']['p95'] * 1000:.1f} mm, {result['contacts_per_step']:.1f} contacts; {oracles}",
+                  flush=True)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -40,7 +40,7 @@ class GloveEnv(TrackingEnv):
 
     def __init__(self, reference: ReferenceMotion, config: TrackingConfig, hand_policy: HandPolicy,
                  impairment: Impairment, glove: GloveConfig = GloveConfig(), model: mujoco.MjModel | None = None):
-        model = model if model is not None else shared_scene(reference.object_name, impairment, glove)
+        model = model if model is not None else shared_scene(reference.object_name, impairment, glove, config.mount)
         super().__init__(reference, config, model=model)
         if len(self._index.glove) != len(GLOVE_ACTUATORS):
             raise ValueError("GloveEnv needs a scene with the exoglove's three actuators")

@@ -69,7 +69,7 @@ def run_oracle(reference: ReferenceMotion, model: mujoco.MjModel, substep: Subst
     sim, schedule, skip = mujoco.MjData(model), env.schedule, config.frame_skip
     state_size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     state = np.empty(state_size)
-    done, info, errors, wrist = False, {}, [], []
+    done, info, errors, wrist, joints = False, {}, [], [], []
     while not done:
         k = min(env.planned_reference_steps[env._episode_step] - 1, schedule.steps - 2)
         mujoco.mj_getState(model, env.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -83,10 +83,12 @@ def run_oracle(reference: ReferenceMotion, model: mujoco.MjModel, substep: Subst
         env.accept_stepped_state(state)
         _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
         errors.append(info["object_error_m"])
+        joints.append(np.abs(env.data.qpos[len(ARM_JOINTS):HAND_QPOS_DIM] - schedule.hand_qpos[k + 1, len(ARM_JOINTS):]))
         wrist.append(float(env.measure().keypoint_errors_m[0]))
         done = terminated or truncated
     return {"success_rate": float(info["success_rate"]), "lift_success_rate": _finite(info["lift_success_rate"]),
             "object_error_max_m": float(max(errors)), "wrist_error_median_m": float(np.median(wrist)),
+            "hand_joint_error_rad": {"median": float(np.median(joints)), "p95": float(np.percentile(joints, 95))},
             "physics_diverged": bool(info["physics_diverged"])}
 
 
@@ -150,10 +152,15 @@ def torque_pd(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squ
 
 
 def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squeeze_rad: float = 0.1) -> dict:
-    """Penetration and both oracles of one reference (what ``exoglove reference check`` prints)."""
+    """Penetration and the oracles of one reference (what ``exoglove reference check`` prints): replay,
+    torque PD, and computed muscle control on the healthy and the sarcopenic hand."""
+    from exoglove.envs.cmc import cmc
+    from exoglove.sim.impairment import SARCOPENIA
+
     penetration = measure_penetration(reference)
     return {"name": reference.name, "object": reference.object_name, "penetration_m": penetration.summary(),
             "contacts_per_step": penetration.contacts_per_step,
             "retarget_error_m": {"median": float(np.median(reference.retarget_error_m)),
                                  "p95": float(np.percentile(reference.retarget_error_m, 95))},
-            "oracles": {"replay": replay(reference), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad)}}
+            "oracles": {"replay": replay(reference), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad),
+                        "cmc": cmc(reference), "cmc_sarcopenia": cmc(reference, SARCOPENIA)}}

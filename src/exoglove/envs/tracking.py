@@ -34,7 +34,7 @@ from exoglove.envs.schedule import ReferenceSchedule, positional_encoding, sched
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.objects import OBJECT_JOINTS, object_qpos
 from exoglove.sim.glove import GLOVE_ACTUATORS
-from exoglove.sim.scene import ARM_JOINTS, FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, pip_wrist_distance_m, shared_scene
+from exoglove.sim.scene import ARM_JOINTS, FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, Mount, pip_wrist_distance_m, shared_scene
 
 _INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "lift_bonus", "termination")}
 
@@ -56,6 +56,9 @@ class TrackingConfig:
     (reference state initialisation: the retargeted hand and the reference object pose at that step)."""
     min_episode_steps: int = 10
     """With ``random_phase``, the latest start leaves at least this many steps of reference."""
+    mount: Mount = "actuated"
+    """The arm mount of the default scene: ``actuated`` (stiffened myodm position actuators) or
+    ``positioner`` (follows its targets within millimetres; see ``exoglove.sim.scene.Mount``)."""
     arm_action: Literal["reference_offset", "absolute"] = "reference_offset"
     """Arm-mount actions as offsets from the reference arm pose (faster learning) or absolute targets
     (MyoSuite)."""
@@ -196,7 +199,8 @@ class TrackingEnv(gym.Env):
     Args:
         reference: The motion to follow.
         config: Task settings.
-        model: Compiled scene; by default the shared scene of ``reference.object_name`` (never modified).
+        model: Compiled scene; by default the shared scene of ``reference.object_name`` with
+            ``config.mount`` (never modified).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -204,7 +208,7 @@ class TrackingEnv(gym.Env):
     def __init__(self, reference: ReferenceMotion, config: TrackingConfig = TrackingConfig(),
                  model: mujoco.MjModel | None = None, render_mode: str | None = None):
         self.reference, self.config, self.render_mode = reference, config, render_mode
-        self.model = model if model is not None else shared_scene(reference.object_name)
+        self.model = model if model is not None else shared_scene(reference.object_name, mount=config.mount)
         self.data = mujoco.MjData(self.model)
         self._index = _SceneIndex(self.model, reference.object_name)
         self.schedule: ReferenceSchedule = schedule_reference(reference, self.model.opt.timestep * config.frame_skip)

@@ -62,7 +62,8 @@ def load_glove_run(glove_run: str | Path, which: str = "final") -> GloveRun:
     glove_policy, glove_steps, glove_model = load_run_policy(glove_run, which)
     setups = {
         "healthy": lambda: (TrackingEnv(reference, task), hand_policy),
-        "impaired": lambda: (TrackingEnv(reference, task, model=shared_scene(reference.object_name, config.impairment)),
+        "impaired": lambda: (TrackingEnv(reference, task, model=shared_scene(reference.object_name, config.impairment,
+                                                                           mount=task.mount)),
                              hand_policy),
         "assisted": lambda: (GloveEnv(reference, task, hand_policy, config.impairment, config.glove), glove_policy),
     }

@@ -19,7 +19,8 @@ def read_curve(path: Path) -> dict[str, np.ndarray]:
     """A run's ``learning_curve.csv`` as arrays."""
     with Path(path).open() as handle:
         rows = list(csv.DictReader(handle))
-    return {key: np.array([float(row[key]) for row in rows]) for key in rows[0]} if rows else {}
+    return {key: np.array([float(row[key]) if row[key] not in ("", None) else np.nan for row in rows])
+            for key in rows[0]} if rows else {}
 
 
 def _save(figure, png: Path) -> Path:
@@ -32,14 +33,19 @@ def _save(figure, png: Path) -> Path:
 
 
 def learning_curves(curves: dict[str, Path], png: Path) -> Path:
-    """Evaluation success rate vs environment steps for each run (wall-clock in the legend)."""
+    """Evaluation success rate (solid) and lift-phase success rate (dashed, where recorded) vs
+    environment steps for each run (wall-clock in the legend)."""
     figure, axis = plt.subplots(figsize=(6, 3.6))
     for label, path in curves.items():
         curve = read_curve(path)
         if curve:
-            axis.plot(curve["env_steps"], 100 * curve["success_rate_mean"], marker="o",
-                      label=f"{label} ({curve['wall_clock_s'][-1] / 60:.1f} min)")
-    axis.set(xlabel="environment steps", ylabel="success rate (%)", ylim=(-2, 102), title="Learning curves")
+            line, = axis.plot(curve["env_steps"], 100 * curve["success_rate_mean"], marker="o",
+                              label=f"{label} ({curve['wall_clock_s'][-1] / 60:.1f} min)")
+            if "lift_success_rate_mean" in curve:
+                axis.plot(curve["env_steps"], 100 * curve["lift_success_rate_mean"], marker="x", linestyle="--",
+                          color=line.get_color())
+    axis.set(xlabel="environment steps", ylabel="success rate (%)", ylim=(-2, 102),
+             title="Learning curves (dashed: lift phase)")
     axis.legend(fontsize=8)
     return _save(figure, png)
 

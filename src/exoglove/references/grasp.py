@@ -7,7 +7,8 @@ longer than the subject's and six points leave the finger posture open). This st
    moves more than :attr:`GraspConfig.motion_onset_m`.
 2. **Grasp posture** at ``g``: least squares (scipy) over the 29 arm-mount and hand joints, within
    their ranges, with signed-distance residuals from ``mujoco.mj_geomDistance``: the phalanges of the
-   thumb and the four fingers onto the object surface at a small squeeze depth
+   thumb and the four fingers the human used (those the keypoint-IK hand has on or in the object)
+   onto the object surface at a small squeeze depth
    (:attr:`GraspConfig.squeeze_m`), every other hand part no deeper than
    :attr:`GraspConfig.max_other_depth_m`, all of the hand off the table, the wrist and fingertips as
    close to the human keypoints as that allows, and a weak pull toward the IK posture. A touch
@@ -64,6 +65,9 @@ class GraspConfig:
     """Clearance every hand part keeps from the object before the closing."""
     table_clearance_m: float = 0.001
     """Clearance every hand part keeps from the table."""
+    human_contact_m: float = 0.02
+    """A phalanx gets a contact target when, in the keypoint-IK posture at the grasp frame, it is this
+    close to the object or inside it (the phalanges the human used); the others only keep clear."""
     motion_onset_m: float = 0.003
     """The grasp frame is set by the first frame whose object has moved this far."""
     lead_frames: int = 2
@@ -169,6 +173,17 @@ class ExecutableGrasp:
         self.poses = object_qpos(reference.object_pos_m, reference.object_quat_wxyz)
         self.targets = reference.tracked_keypoints_m()
         self.weights = np.array([config.wrist_weight, config.thumb_weight, *[config.fingertip_weight] * 4])[:, None]
+        self.contact_groups, self.other_geoms = self.scene.contact_groups, self.scene.other
+
+    def choose_contacts(self, frame: int) -> None:
+        """Contact targets for the phalanges the human used at ``frame`` (see :attr:`GraspConfig.human_contact_m`);
+        every other hand part only keeps clear of the object."""
+        scene = self.scene
+        scene.place(self.reference.hand_qpos[frame], self.poses[frame])
+        used = [min(scene.distance(g, scene.object_geoms) for g in group) <= self.config.human_contact_m
+                for group in scene.contact_groups]
+        self.contact_groups = [group for group, use in zip(scene.contact_groups, used) if use]
+        self.other_geoms = scene.other + [g for group, use in zip(scene.contact_groups, used) if not use for g in group]
 
     def _keypoint_residuals(self, frame: int) -> np.ndarray:
         points = tracked_points_m(self.scene.model, self.scene.data)
@@ -197,10 +212,10 @@ class ExecutableGrasp:
             if contact_m is None:
                 parts.append(self._clearance(scene.hand, scene.object_geoms, config.approach_clearance_m))
             else:
-                nearest = [scene.nearest(group, scene.object_geoms) for group in scene.contact_groups]
+                nearest = [scene.nearest(group, scene.object_geoms) for group in self.contact_groups]
                 parts.append([config.contact_weight * (distance - contact_m) for distance, _ in nearest])
                 parts.append(self._enclosure([point for _, point in nearest]))
-                parts.append(self._clearance(scene.other, scene.object_geoms, -config.max_other_depth_m))
+                parts.append(self._clearance(self.other_geoms, scene.object_geoms, -config.max_other_depth_m))
             parts.append(self._clearance(scene.hand, [scene.table], config.table_clearance_m))
             return np.concatenate([np.ravel(p) for p in parts])
 
@@ -266,6 +281,7 @@ class ExecutableGrasp:
         g = grasp_frame(reference, config)
         touch_at, approach_end = g - config.touch_frames, g - config.touch_frames - config.closing_frames
         approach = self.approach(approach_end)
+        self.choose_contacts(g)
         grasp = self.grasp(g, approach[-1], contact_m=-config.squeeze_m)
         touch = self.posture(touch_at, grasp, contact_m=config.touch_m).x
         ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(1, config.closing_frames) / config.closing_frames)
@@ -278,7 +294,9 @@ class ExecutableGrasp:
                    for i, s in enumerate(shares)] + [grasp]
         hand_qpos = np.concatenate([approach, closing, squeeze, self.carry(grasp, g)])
         error = np.linalg.norm(forward_keypoints_m(hand_qpos) - self.targets, axis=2)
-        provenance = {**reference.provenance, "executable_grasp": {**dataclasses.asdict(config), "grasp_frame": g}}
+        bodies = [self.scene.model.body(int(self.scene.model.geom_bodyid[group[0]])).name for group in self.contact_groups]
+        provenance = {**reference.provenance,
+                      "executable_grasp": {**dataclasses.asdict(config), "grasp_frame": g, "contact_bodies": bodies}}
         return dataclasses.replace(reference, hand_qpos=hand_qpos, retarget_error_m=error, provenance=provenance)
 
 

@@ -7,6 +7,7 @@ extended in memory.
 from __future__ import annotations
 
 import functools
+from typing import Literal
 
 import mujoco
 import numpy as np
@@ -69,6 +70,30 @@ def stiffen_arm_mount(spec: mujoco.MjSpec) -> None:
         actuator.gainprm, actuator.biasprm = gain, bias
 
 
+#: How the arm mount moves the hand: ``actuated``, the stiffened myodm position actuators (they lag a
+#: fast reference by centimetres); ``positioner``, a heavy, very stiff positioner that follows its
+#: targets within millimetres and that contacts cannot push (it stands in for a human arm that
+#: carries the hand where the recording says; the study is about the hand).
+Mount = Literal["actuated", "positioner"]
+#: Armature of each mount joint as a positioner (kg; kg·m² for the hinges).
+POSITIONER_ARMATURE = 100.0
+#: Position gain of each mount joint as a positioner (N/m; N·m/rad): ω = √(kp / armature) = 100 rad/s.
+POSITIONER_KP = 1.0e6
+
+
+def make_mount_a_positioner(spec: mujoco.MjSpec) -> None:
+    """Turn the arm mount into a heavy, critically damped positioner (see :data:`Mount`)."""
+    damping = 2.0 * np.sqrt(POSITIONER_KP * POSITIONER_ARMATURE)
+    for joint_name in ARM_JOINTS:
+        joint = spec.joint(joint_name)
+        joint.armature, joint.damping = POSITIONER_ARMATURE, damping
+        actuator = spec.actuator(f"A_{joint_name}")
+        gain, bias = list(actuator.gainprm), list(actuator.biasprm)
+        gain[0], bias[1] = POSITIONER_KP, -POSITIONER_KP
+        actuator.gainprm, actuator.biasprm = gain, bias
+        actuator.forcelimited = False
+
+
 def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
     """Give every body carried by the arm mount full gravity compensation; returns how many.
 
@@ -89,17 +114,20 @@ def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
 
 
 def build_scene_spec(object_name: str | None, impairment: Impairment | None = None,
-                     glove: GloveConfig | None = None) -> mujoco.MjSpec:
+                     glove: GloveConfig | None = None, mount: Mount = "actuated") -> mujoco.MjSpec:
     """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``),
     the arm mount gravity-compensated, freed of the skeleton mesh's mass and stiffened
     (:func:`compensate_arm_gravity`, :func:`make_full_body_massless`, :func:`stiffen_arm_mount`), the
     muscles weakened by
-    ``impairment`` and the exoglove added if ``glove`` is given."""
+    ``impairment``, the exoglove added if ``glove`` is given, and the mount made a positioner with
+    ``mount="positioner"`` (:func:`make_mount_a_positioner`)."""
     spec = mujoco.MjSpec.from_file(str(tabletop_xml()))
     spec.modelname = f"exoglove {object_name or 'hand only'}"
     make_full_body_massless(spec)
     compensate_arm_gravity(spec)
     stiffen_arm_mount(spec)
+    if mount == "positioner":
+        make_mount_a_positioner(spec)
     if impairment is not None:
         apply_impairment(spec, impairment)
     if glove is not None:
@@ -113,18 +141,18 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
 
 
 def build_scene(object_name: str | None, impairment: Impairment | None = None,
-                glove: GloveConfig | None = None) -> mujoco.MjModel:
+                glove: GloveConfig | None = None, mount: Mount = "actuated") -> mujoco.MjModel:
     """Compile the scene for ``object_name``: 35 qpos (29 without object), 45 actuators (+3 with the
     glove), 39 muscles."""
-    return build_scene_spec(object_name, impairment, glove).compile()
+    return build_scene_spec(object_name, impairment, glove, mount).compile()
 
 
 @functools.cache
 def shared_scene(object_name: str | None, impairment: Impairment | None = None,
-                 glove: GloveConfig | None = None) -> mujoco.MjModel:
+                 glove: GloveConfig | None = None, mount: Mount = "actuated") -> mujoco.MjModel:
     """A compiled scene shared by read-only users (geometry queries, kinematics, environments):
     never modify it."""
-    return build_scene(object_name, impairment, glove)
+    return build_scene(object_name, impairment, glove, mount)
 
 
 def pip_wrist_distance_m(model: mujoco.MjModel, data: mujoco.MjData) -> float:

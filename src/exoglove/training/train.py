@@ -35,8 +35,8 @@ from exoglove.training.runs import RunConfig, RunFolder
 
 log = logging.getLogger(__name__)
 
-CURVE_FIELDS = ("env_steps", "wall_clock_s", "success_rate_mean", "success_rate_std", "demo_error",
-                "episode_return")
+CURVE_FIELDS = ("env_steps", "wall_clock_s", "success_rate_mean", "success_rate_std", "lift_success_rate_mean",
+                "demo_error", "episode_return")
 
 
 class LearningCurveCallback(BaseCallback):
@@ -63,10 +63,12 @@ class LearningCurveCallback(BaseCallback):
                "wall_clock_s": round(self._clock_offset + time.perf_counter() - self._start, 2),
                "success_rate_mean": summary["success_rate"]["mean"],
                "success_rate_std": summary["success_rate"]["std"],
+               "lift_success_rate_mean": summary["lift_success_rate"]["mean"],
                "demo_error": summary["demo_error"], "episode_return": summary["episode_return"]}
         new_file = not self.path.is_file()
+        fields = CURVE_FIELDS if new_file else _header(self.path)  # a curve begun by an older version keeps its columns
         with self.path.open("a", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=CURVE_FIELDS)
+            writer = csv.DictWriter(handle, fieldnames=fields, extrasaction="ignore")
             if new_file:
                 writer.writeheader()
             writer.writerow(row)
@@ -118,6 +120,11 @@ class CheckpointEveryCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+def _header(path: Path) -> list[str]:
+    with path.open() as handle:
+        return next(csv.reader(handle))
 
 
 def _last_row(path: Path) -> dict | None:

@@ -1,0 +1,157 @@
+"""Computed muscle control (CMC): the 39 muscle excitations that drive the MyoHand along a reference.
+
+The method of MyoSuite's tutorials "Inverse dynamics" and "Computed muscle control" (Thelen and
+Anderson's CMC, static optimisation per step):
+
+1. desired joint torques on the 23 hand joints: a PD toward the reference plus gravity and Coriolis
+   compensation, ``τ = Kp (q_ref − q) + Kd (q̇_ref − q̇) + qfrc_bias``;
+2. muscle forces are linear in activation at the current state, ``F = G ∘ a + b`` (``G`` and ``b``
+   from MuJoCo's own muscle model by ``mj_fwdActuation`` at activation 1 and 0), their joint torques
+   ``Rᵀ F`` with the moment arms ``R``;
+3. a bounded least-squares problem (scipy's ``lsq_linear``), ``min ‖W (Rᵀ (G ∘ a + b) − τ)‖² +
+   λ ‖a‖²`` with each row weighted ``1 / Kp`` of its joint and ``a`` within what MuJoCo's activation
+   dynamics (10 ms up, 40 ms down) can reach in one control step;
+4. the excitation that takes the activation to ``a`` in one control step.
+
+The arm mount follows the reference on its position actuators, as in the environment with action 0.
+What the muscles cannot supply (e.g. an independent torque per finger joint, supination) stays
+unmet: ``unmet_torque_nm`` reports it. This is the muscle-level oracle of ``reference check`` and the
+feed-forward a residual policy can build on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from exoglove.envs.tracking import TrackingConfig
+from exoglove.references.motion import ReferenceMotion
+from exoglove.sim.impairment import Impairment
+from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM, shared_scene
+
+#: The hand's degrees of freedom (after the arm mount), which the muscles move.
+HAND_DOFS = slice(len(ARM_JOINTS), HAND_QPOS_DIM)
+#: The wrist's three joints (pro_sup, deviation, flexion), first among the hand's.
+WRIST_JOINTS = 3
+
+
+@dataclasses.dataclass(frozen=True)
+class CMCConfig:
+    """Gains and regularisation of computed muscle control (N·m/rad, N·m·s/rad)."""
+
+    finger_kp: float = 5.0
+    """Stiffness of the finger and thumb joints' desired torque."""
+    finger_kd: float = 0.02
+    """Damping of the finger and thumb joints."""
+    wrist_kp: float = 50.0
+    """Stiffness of the three wrist joints."""
+    wrist_kd: float = 1.0
+    """Damping of the wrist joints."""
+    activation_cost: float = 1e-4
+    """λ: weight of ‖a‖² (the muscles' effort), against the torque error weighted 1/Kp."""
+
+
+class ComputedMuscleControl:
+    """CMC on one model: call :meth:`excitations` each control step with the reference's target.
+
+    Args:
+        model: The scene (healthy or impaired: the muscle model is read from it).
+        config: Gains and regularisation.
+        control_dt_s: The control step the excitation is held for.
+    """
+
+    def __init__(self, model: mujoco.MjModel, config: CMCConfig = CMCConfig(), control_dt_s: float = 0.02):
+        self.model, self.config, self.dt = model, config, control_dt_s
+        self.muscles = np.flatnonzero(model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE)
+        self.act_index = model.actuator_actadr[self.muscles]
+        hand = HAND_QPOS_DIM - len(ARM_JOINTS)
+        self.kp = np.r_[np.full(WRIST_JOINTS, config.wrist_kp), np.full(hand - WRIST_JOINTS, config.finger_kp)]
+        self.kd = np.r_[np.full(WRIST_JOINTS, config.wrist_kd), np.full(hand - WRIST_JOINTS, config.finger_kd)]
+        self.tau_act, self.tau_deact = model.actuator_dynprm[self.muscles, 0], model.actuator_dynprm[self.muscles, 1]
+        self._moment = np.zeros((model.nu, model.nv))
+        self.unmet_torque_nm = np.zeros(hand)
+        """The desired hand torque the last solution could not supply."""
+        self.last_activation = np.zeros(len(self.muscles))
+        """The activation the last solution asks for by the end of the control step."""
+
+    def _linear_forces(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """(G, b): muscle force = G · activation + b at the current state."""
+        saved = data.act.copy()
+        data.act[self.act_index] = 0.0
+        mujoco.mj_fwdActuation(self.model, data)
+        bias = data.actuator_force[self.muscles].copy()
+        data.act[self.act_index] = 1.0
+        mujoco.mj_fwdActuation(self.model, data)
+        gain = data.actuator_force[self.muscles] - bias
+        data.act[:] = saved
+        mujoco.mj_fwdActuation(self.model, data)
+        return gain, bias
+
+    def _reachable(self, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Activation bounds one control step ahead (full excitation / none, MuJoCo's time constants)."""
+        up = self.tau_act * (0.5 + 1.5 * act)
+        down = self.tau_deact / (0.5 + 1.5 * act)
+        high = 1.0 - (1.0 - act) * np.exp(-self.dt / up)
+        low = act * np.exp(-self.dt / down)
+        return low, np.maximum(high, low + 1e-9)
+
+    def desired_torque(self, data: mujoco.MjData, q_ref: np.ndarray, qvel_ref: np.ndarray) -> np.ndarray:
+        """PD + bias torque on the hand joints toward ``q_ref`` (29,) moving at ``qvel_ref`` (29,)."""
+        hand = HAND_DOFS
+        return (self.kp * (q_ref[hand] - data.qpos[hand]) + self.kd * (qvel_ref[hand] - data.qvel[hand])
+                + data.qfrc_bias[hand])
+
+    def excitations(self, data: mujoco.MjData, q_ref: np.ndarray, qvel_ref: np.ndarray) -> np.ndarray:
+        """The 39 muscle excitations (controls in [0, 1]) for the next control step (needs ``mj_forward``)."""
+        tau = self.desired_torque(data, q_ref, qvel_ref)
+        gain, bias = self._linear_forces(data)
+        mujoco.mju_sparse2dense(self._moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr,
+                                data.moment_colind)
+        moment = self._moment[self.muscles][:, HAND_DOFS].T  # (23, 39): joint torque per unit muscle force
+        weight = 1.0 / self.kp
+        rows = weight[:, None] * moment * gain[None, :]
+        target = weight * (tau - moment @ bias)
+        regular = np.sqrt(self.config.activation_cost) * np.eye(len(self.muscles))
+        act = data.act[self.act_index]
+        low, high = self._reachable(act)
+        solution = lsq_linear(np.vstack([rows, regular]), np.r_[target, np.zeros(len(self.muscles))],
+                              bounds=(low, high), method="bvls").x
+        self.unmet_torque_nm = tau - moment @ (gain * solution + bias)
+        self.last_activation = solution
+        return self._excitation_for(act, solution)
+
+    def _excitation_for(self, act: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Excitation that takes ``act`` to ``goal`` in one control step (first-order dynamics)."""
+        rising = goal > act
+        tau = np.where(rising, self.tau_act * (0.5 + 1.5 * act), self.tau_deact / (0.5 + 1.5 * act))
+        fraction = 1.0 - np.exp(-self.dt / tau)
+        return np.clip(act + (goal - act) / fraction, 0.0, 1.0)
+
+
+def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, config: CMCConfig = CMCConfig(),
+        task: TrackingConfig = TrackingConfig()) -> dict:
+    """The muscle-level oracle: CMC drives the hand (healthy, or weakened by ``impairment``) along
+    ``reference`` with the object present; the arm mount (``task.mount``, as in the environment)
+    follows the reference on its actuators."""
+    from exoglove.envs.oracles import run_oracle
+
+    model = shared_scene(reference.object_name, impairment, mount=task.mount)
+    control = ComputedMuscleControl(model, config, model.opt.timestep * task.frame_skip)
+    arm, unmet = len(ARM_JOINTS), []
+    held = {"step": None}
+
+    def substep(data, step, target, velocity):
+        data.ctrl[:arm] = target[:arm]
+        if held["step"] != step:  # one solve per control step, at its first substep
+            mujoco.mj_forward(model, data)
+            end = target + velocity * (control.dt - model.opt.timestep)  # the step's end target
+            data.ctrl[control.muscles] = control.excitations(data, end, velocity)
+            unmet.append(np.abs(control.unmet_torque_nm).max())
+            held["step"] = step
+
+    result = run_oracle(reference, model, substep, task)
+    return {**result, "impairment": impairment.name if impairment else "healthy",
+            "unmet_torque_nm_median": float(np.median(unmet)) if unmet else 0.0}
