@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from exoglove.envs.oracles import oracle_task, replay, torque_pd
-from exoglove.references.grasp import GraspConfig, grasp_frame, make_executable
+from exoglove.references.grasp import GraspConfig, grasp_frame
 from exoglove.references.importing import import_references
 from exoglove.references.penetration import MAX_PENETRATION_M, measure_penetration
 

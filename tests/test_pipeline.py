@@ -111,3 +111,30 @@ def test_an_output_folder_that_cannot_be_created_is_refused(tmp_path):
     blocker.write_text("")
     result = exoglove_run("--config", str(write_config(tmp_path)), "--out", str(blocker / "run"))
     assert result.returncode == 2 and "is a file" in result.stderr
+
+
+def test_a_training_stage_key_covers_its_whole_config_and_its_upstream(tmp_path):
+    """The stale-results bug: the scratch transfer stage's key once left out ppo and n_envs."""
+    import dataclasses
+
+    from exoglove.pipeline import PRESETS, _run_config, run_key
+    from exoglove.references.synthetic import synthesize
+    from exoglove.training.ppo import PPOConfig
+
+    reference = synthesize("005_tomato_soup_can").save(tmp_path / "tomato.npz")
+    config = PRESETS["demo"]
+    scratch = _run_config(config, "manipulation", [reference], 512)
+    key = run_key(scratch, None)
+    assert run_key(_run_config(config, "manipulation", [reference], 512), None) == key
+    changes = {
+        "ppo": dataclasses.replace(config, ppo=PPOConfig(learning_rate=1e-3, steps_per_update=2048)),
+        "n_envs": dataclasses.replace(config, n_envs=4),
+        "tracking": dataclasses.replace(config, tracking=dataclasses.replace(config.tracking, success_threshold_m=0.01)),
+        "eval_every": dataclasses.replace(config, eval_every=256),
+    }
+    for field, changed in changes.items():
+        assert run_key(_run_config(changed, "manipulation", [reference], 512), None) != key, field
+    assert run_key(dataclasses.replace(scratch, seed=1), None) != key
+    assert run_key(scratch, "another-prior") != key
+    moved = synthesize("005_tomato_soup_can").save(tmp_path / "elsewhere.npz")
+    assert run_key(_run_config(config, "manipulation", [moved], 512), None) == key  # same file content, same key

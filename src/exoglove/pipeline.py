@@ -22,7 +22,7 @@ from tqdm import tqdm
 from exoglove.config import from_dict
 from exoglove.errors import UserError
 from exoglove.files import DamagedFileError, check_writable_folder, read_json, write_json, write_text
-from exoglove.envs.tracking import TrackingConfig, prior_config
+from exoglove.envs.tracking import PRIOR_TASK, TrackingConfig
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import Impairment, profile
 from exoglove.sim.objects import PAPER_OBJECTS, check_object_name
@@ -60,6 +60,9 @@ class PipelineConfig:
     """Impairment profile name."""
     glove: GloveConfig = GloveConfig()
     """The glove design."""
+    tracking: TrackingConfig = TrackingConfig()
+    """The task of the manipulation, transfer and glove stages and of the evaluation; the prior's is the
+    same with ``PRIOR_TASK`` (R_demo only, random phases, 3% observation noise)."""
     ppo: PPOConfig = PPOConfig(learning_rate=3e-4, steps_per_update=2048)
     """PPO hyperparameters of every stage."""
     n_envs: int = 8
@@ -82,6 +85,7 @@ class PipelineConfig:
             raise UserError(f"eval_every must be >= 0 (0: start and end only), got {self.eval_every}")
         if self.video_seconds <= 0:
             raise UserError(f"video_seconds must be > 0, got {self.video_seconds}")
+        self.ppo.n_steps(self.n_envs)  # steps_per_update must split evenly over the environments
 
     def scaled(self, factor: float) -> PipelineConfig:
         """Every training budget and the trial count multiplied by ``factor``."""
@@ -207,11 +211,8 @@ def run_pipeline(config: PipelineConfig, out: str | Path) -> dict:
     stages = _Stages(out, total=6 + 3 * len(config.objects))
     references = _stage_references(stages, config, out)
     prior_refs = _prior_references(config, references)
-    prior_key = _digest(_file_digest(prior_refs), config.prior_steps, dataclasses.asdict(config.ppo), config.n_envs)
-    stages.run("prior", prior_key, lambda: _train_stage(out / "prior", RunConfig(
-        stage="prior", references=tuple(map(str, prior_refs)), steps=config.prior_steps, tracking=prior_config(),
-        ppo=config.ppo, n_envs=config.n_envs, checkpoint_every=config.checkpoint_every,
-        eval_every=config.eval_every), prior_key))
+    prior_key = _train(stages, "prior", out / "prior", _run_config(
+        config, "prior", prior_refs, config.prior_steps, tracking=dataclasses.replace(config.tracking, **PRIOR_TASK)))
     stages.run("impairment", _digest(dataclasses.asdict(impairment), dataclasses.asdict(config.glove)),
                lambda: _stage_impairment(out, impairment, config.glove))
     _stage_transfer(stages, config, out, prior_key)
@@ -280,15 +281,34 @@ def _transfer_reference(config: PipelineConfig, out: Path) -> Path:
     return path
 
 
+def _run_config(config: PipelineConfig, stage: str, references: list[Path], steps: int, **fields) -> RunConfig:
+    """A training stage's run config: the pipeline's task, learner and intervals unless ``fields`` say otherwise."""
+    values = {"tracking": config.tracking, "ppo": config.ppo, "n_envs": config.n_envs,
+              "checkpoint_every": config.checkpoint_every, "eval_every": config.eval_every, **fields}
+    return RunConfig(stage=stage, references=tuple(map(str, references)), steps=steps, **values)
+
+
+def run_key(run_config: RunConfig, upstream: str | None) -> str:
+    """A training stage's key: its whole resolved config (reference paths replaced by the files'
+    digests, the run it starts from by that stage's key ``upstream``): any changed setting reruns it."""
+    fields = dataclasses.asdict(run_config)
+    fields.update(references=_file_digest(run_config.references), init_from=None, hand_run=None)
+    return _digest(fields, upstream)
+
+
+def _train(stages: _Stages, name: str, run_dir: Path, run_config: RunConfig, upstream: str | None = None) -> str:
+    """Run (or skip, or resume) one training stage; returns its key."""
+    key = run_key(run_config, upstream)
+    stages.run(name, key, lambda: _train_stage(run_dir, run_config, key))
+    return key
+
+
 def _stage_transfer(stages: _Stages, config: PipelineConfig, out: Path, prior_key: str) -> None:
     reference = _transfer_reference(config, out)
     for variant, init_from in (("with-prior", str(out / "prior")), ("scratch", None)):
-        key = _digest(prior_key if init_from else None, _file_digest([reference]), config.transfer_steps)
-        run_config = RunConfig(stage="manipulation", references=(str(reference),), steps=config.transfer_steps,
-                               tracking=TrackingConfig(), ppo=config.ppo, n_envs=config.n_envs,
-                               checkpoint_every=config.checkpoint_every,
-                               eval_every=max(config.transfer_steps // 4, 1), init_from=init_from)
-        stages.run(f"transfer/{variant}", key, lambda d=out / "transfer" / variant, c=run_config, k=key: _train_stage(d, c, k))
+        run_config = _run_config(config, "manipulation", [reference], config.transfer_steps,
+                                 eval_every=max(config.transfer_steps // 4, 1), init_from=init_from)
+        _train(stages, f"transfer/{variant}", out / "transfer" / variant, run_config, prior_key if init_from else None)
 
 
 def _stage_impairment(out: Path, impairment: Impairment, glove: GloveConfig) -> dict:
@@ -305,16 +325,11 @@ def _object_stages(stages: _Stages, config: PipelineConfig, out: Path, name: str
     from exoglove.evaluation.conditions import evaluate_conditions
 
     manipulation_dir, glove_dir = out / "manipulation" / name, out / "glove" / name
-    manip_key = _digest(prior_key, _file_digest([reference]), config.manipulation_steps)
-    stages.run(f"manipulation/{name}", manip_key, lambda: _train_stage(manipulation_dir, RunConfig(
-        stage="manipulation", references=(str(reference),), steps=config.manipulation_steps, tracking=TrackingConfig(),
-        ppo=config.ppo, n_envs=config.n_envs, checkpoint_every=config.checkpoint_every, eval_every=config.eval_every,
-        init_from=str(out / "prior")), manip_key))
-    glove_key = _digest(manip_key, config.glove_steps, dataclasses.asdict(impairment), dataclasses.asdict(config.glove))
-    stages.run(f"glove/{name}", glove_key, lambda: _train_stage(glove_dir, RunConfig(
-        stage="glove", references=(str(reference),), steps=config.glove_steps, tracking=TrackingConfig(),
-        ppo=config.ppo, n_envs=config.n_envs, checkpoint_every=config.checkpoint_every, eval_every=config.eval_every,
-        hand_run=str(manipulation_dir), impairment=impairment, glove=config.glove), glove_key))
+    manip_key = _train(stages, f"manipulation/{name}", manipulation_dir, _run_config(
+        config, "manipulation", [reference], config.manipulation_steps, init_from=str(out / "prior")), prior_key)
+    glove_key = _train(stages, f"glove/{name}", glove_dir, _run_config(
+        config, "glove", [reference], config.glove_steps, hand_run=str(manipulation_dir), impairment=impairment,
+        glove=config.glove), manip_key)
     evaluation_key = _digest(glove_key, config.trials)
     stages.run(f"evaluation/{name}", evaluation_key,
                lambda: {"result": evaluate_conditions(glove_dir, config.trials)})

@@ -96,9 +96,13 @@ class TrackingConfig:
             raise UserError(f"frame_skip must be >= 1, got {self.frame_skip}")
 
 
+#: What makes a task the paper's behaviour-prior task: R_demo only, random phases, 3% observation noise.
+PRIOR_TASK = {"mode": "prior", "start": "random_phase", "obs_noise_std": 0.03}
+
+
 def prior_config(**overrides: Any) -> TrackingConfig:
-    """The paper's behaviour-prior task: R_demo only, random phases, 3% observation noise."""
-    return TrackingConfig(**{"mode": "prior", "start": "random_phase", "obs_noise_std": 0.03, **overrides})
+    """The paper's behaviour-prior task (:data:`PRIOR_TASK`)."""
+    return TrackingConfig(**{**PRIOR_TASK, **overrides})
 
 
 def paper_config(**overrides: Any) -> TrackingConfig:
