@@ -104,7 +104,8 @@ def test_an_invalid_reference_leaves_nothing_and_the_retry_works(tmp_path, tomat
     ({"manipulation_steps": -100}, "manipulation_steps must be >= 1, got -100"),
     ({"trials": 0}, "trials must be >= 1, got 0"),
     ({"ppo": {"learning_rate": -1.0}}, "learning_rate must be > 0"),
-    ({"tracking": 1}, "tracking: unknown key"),
+    ({"tracking": {"success_threshold": 0.01}}, "tracking.success_threshold: unknown key"),
+    ({"tracking": {"success_threshold_m": "near"}}, "tracking.success_threshold_m: 'near' is not valid"),
 ])
 def test_bad_pipeline_config_fields_are_named_before_anything_is_written(tmp_path, values, fragment):
     config = tmp_path / "c.yaml"
@@ -185,3 +186,13 @@ def test_a_folder_import_skips_objects_without_a_model_and_strict_refuses(tmp_pa
     assert_user_error(exoglove("reference", "import", folder, "--out", tmp_path / "strict", "--strict"),
                       "no simulation model for 011_banana", "--strict")
     assert not (tmp_path / "strict").exists()
+
+
+def test_a_run_committed_without_checkpoints_resumes_from_its_final_policy(trained, tmp_path, tomato):
+    run = tmp_path / "model"
+    shutil.copytree(trained, run)
+    shutil.rmtree(run / "checkpoints")  # what models/ keeps: final/, config, metadata, learning curve
+    result = exoglove("train", "manipulation", "--references", tomato, "--steps", "768", "--out", run, "--resume",
+                      *TINY_TRAIN)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert PPO.load(run / "final" / "model.zip", device="cpu").num_timesteps == 768

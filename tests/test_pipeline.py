@@ -97,7 +97,7 @@ def test_report_images_and_videos_load_in_headless_chromium(tiny_run):
     ({"references": "/nonexistent/dexycb"}, [], "reference folder /nonexistent/dexycb does not exist"),
     ({"impairment": "tired"}, [], "valid impairments are: healthy, sarcopenia"),
     ({"glove": {"contraction_force_limit_n": -5}}, [], "contraction_force_limit_n = -5"),
-    ({"colour": "red"}, [], "colour: unknown key; valid keys of"),
+    ({"colour": "red"}, [], "colour: unknown key; valid keys here: name, objects"),
 ])
 def test_bad_input_fails_before_any_stage(tmp_path, changes, args, message):
     out = tmp_path / "run"

@@ -241,3 +241,12 @@ def test_termination_charges_the_lost_steps_at_the_current_demo_reward(env):
     plain = dataclasses.replace(RewardConfig(), charge_remaining_on_termination=False)
     assert rewards.termination_penalty(True, terms["demo"], remaining, plain) == -2.0
     assert rewards.termination_penalty(False, terms["demo"], remaining, RewardConfig()) == 0.0
+
+
+def test_importing_the_package_registers_the_tasks():
+    import subprocess
+    import sys
+
+    code = "import exoglove, gymnasium as gym; print(gym.make('exoglove/Track-005_tomato_soup_can-v0').observation_space.shape)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "(93,)"

@@ -6,3 +6,5 @@ The package is laid out as the pipeline it implements:
 """
 
 __version__ = "0.1.0"
+
+from exoglove import envs as _envs  # noqa: E402,F401  (registers exoglove/Track-<object>-v0, as `import myosuite` does)

@@ -70,7 +70,7 @@ def _convert(annotation: Any, value: Any, where: str, base: Any = None) -> Any:
     if dataclasses.is_dataclass(annotation):
         if isinstance(value, annotation):
             return value
-        return from_dict(annotation, value, where, base if isinstance(base, annotation) else None)
+        return _from_dict(annotation, value, where, base if isinstance(base, annotation) else None)
     return _scalar(annotation, value, where)
 
 
@@ -104,31 +104,44 @@ def _wrong(where: str, annotation: Any, value: Any) -> ConfigError:
     return ConfigError(f"{where}: {value!r} is not valid; expected {_describe(annotation)}")
 
 
-def from_dict(cls: type[T], values: Any, where: str = "config", base: T | None = None) -> T:
+def from_dict(cls: type[T], values: Any, where: str = "", base: T | None = None, source: str = "") -> T:
     """An instance of the dataclass ``cls`` from ``values``; missing keys take ``base``'s values
     (nested dataclasses too), else the defaults.
 
     Args:
         cls: A dataclass type.
         values: A mapping of its field names to values (nested dataclasses as mappings).
-        where: The key path of ``values`` in the file, used in error messages.
+        where: The key path of ``values`` in the file (``""``: the top level), used in error messages.
         base: The instance the values are laid over (default: the class defaults).
+        source: The file the values come from; errors start with it.
     """
+    try:
+        return _from_dict(cls, values, where, base)
+    except ConfigError as error:
+        raise ConfigError(f"{source}: {error}" if source else str(error)) from None
+
+
+def _key(where: str, name: str) -> str:
+    return f"{where}.{name}" if where else name
+
+
+def _from_dict(cls: type[T], values: Any, where: str, base: T | None) -> T:
+    label = where or f"the {cls.__name__} mapping"
     if not isinstance(values, Mapping):
-        raise ConfigError(f"{where}: expected a mapping of {cls.__name__} fields, got {values!r}")
+        raise ConfigError(f"{label}: expected a mapping of {cls.__name__} fields, got {values!r}")
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(values) - set(fields))
     if unknown:
-        raise ConfigError(f"{where}.{unknown[0]}: unknown key; valid keys of {where}: {', '.join(fields)}")
+        raise ConfigError(f"{_key(where, unknown[0])}: unknown key; valid keys here: {', '.join(fields)}")
     hints = _hints(cls)
-    converted = {name: _convert(hints[name], value, f"{where}.{name}", getattr(base, name, None))
+    converted = {name: _convert(hints[name], value, _key(where, name), getattr(base, name, None))
                  for name, value in values.items()}
     try:
         return dataclasses.replace(base, **converted) if base is not None else cls(**converted)
     except UserError as error:
-        raise ConfigError(f"{where}: {error}") from None
+        raise ConfigError(f"{label}: {error}") from None
     except TypeError as error:  # a required field without a value
-        raise ConfigError(f"{where}: {error}") from None
+        raise ConfigError(f"{label}: {error}") from None
 
 
 def to_dict(config: Any) -> dict:

@@ -118,7 +118,7 @@ def load_config(name_or_file: str) -> PipelineConfig:
         values = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
         raise UserError(f"{path}: not valid YAML ({error})".replace("\n", " ")) from None
-    return from_dict(PipelineConfig, values or {}, where=str(path), base=PRESETS["demo"])
+    return from_dict(PipelineConfig, values or {}, base=PRESETS["demo"], source=str(path))
 
 
 def _reference_files(config: PipelineConfig) -> list[Path]:

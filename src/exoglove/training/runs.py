@@ -90,7 +90,7 @@ class RunConfig:
 
     @classmethod
     def from_dict(cls, values: dict, where: str = "config.json") -> RunConfig:
-        return from_dict(cls, values, where)
+        return from_dict(cls, values, source=where)
 
 
 def _git_sha() -> str | None:

@@ -159,8 +159,11 @@ SETUPS = {"prior": _tracking_setup, "manipulation": _tracking_setup, "glove": gl
 
 
 def _restore(folder: RunFolder, vec: VecEnv, config: RunConfig) -> tuple[PPO, VecNormalize]:
-    """Latest checkpoint of this run, else the policy of ``init_from``, else a new learner."""
+    """Latest checkpoint of this run, else its final policy (a run folder committed without its
+    checkpoints, e.g. under ``models/``), else the policy of ``init_from``, else a new learner."""
     latest = folder.latest_checkpoint()
+    if latest is None and folder.final_model.is_file() and folder.final_normalization.is_file():
+        latest = (folder.final_model, folder.final_normalization)
     if latest is not None:
         normalizer = normalized(vec, stats=latest[1])
         return PPO.load(latest[0], env=normalizer, device="cpu"), normalizer
