@@ -15,7 +15,7 @@ import json
 
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv
 from exoglove.evaluation.recovery import percent
-from exoglove.evaluation.trials import evaluation_config, floors
+from exoglove.envs.trials import evaluation_config, floors
 from exoglove.references.motion import ReferenceMotion
 
 

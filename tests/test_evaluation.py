@@ -9,7 +9,7 @@ import pytest
 from exoglove.envs.glove import GloveEnv
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv
 from exoglove.evaluation.recovery import MIN_MARGIN, clearly_above, mean_recovery, recovery
-from exoglove.evaluation.trials import evaluation_config, floors, run_trials, summarize, zero_action
+from exoglove.envs.trials import evaluation_config, floors, run_trials, summarize, zero_action
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.synthetic import synthesize
 from exoglove.sim.glove import GloveConfig

@@ -15,7 +15,8 @@ import pytest
 from stable_baselines3 import PPO
 
 from exoglove.envs.tracking import TrackingEnv, prior_config
-from exoglove.evaluation.trials import evaluation_config, load_normalizer, policy_from
+from exoglove.envs.trials import evaluation_config
+from exoglove.training.policies import load_normalizer, policy_from
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.synthetic import synthesize
 from exoglove.training.ppo import PPOConfig

@@ -7,4 +7,4 @@ The package is laid out as the pipeline it implements:
 
 __version__ = "0.1.0"
 
-from exoglove import envs as _envs  # noqa: E402,F401  (registers exoglove/Track-<object>-v0, as `import myosuite` does)
+import exoglove.envs  # noqa: E402,F401  (registers exoglove/Track-<object>-v0, as `import myosuite` does)

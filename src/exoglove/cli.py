@@ -86,7 +86,7 @@ class ReferenceCheck:
     """Flexion offset of the torque-PD oracle's targets while the reference touches the object."""
 
     def run(self) -> None:
-        from exoglove.envs.oracles import check_reference
+        from exoglove.envs.check import check_reference
         from exoglove.evaluation.recovery import percent
         from exoglove.references.motion import ReferenceMotion
 

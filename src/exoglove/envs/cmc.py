@@ -27,6 +27,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import lsq_linear
 
+from exoglove.envs.oracles import run_oracle
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.impairment import Impairment
@@ -136,8 +137,6 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, config
     """The muscle-level oracle: CMC drives the hand (healthy, or weakened by ``impairment``) along
     ``reference`` with the object present; the arm mount (``task.mount``, as in the environment)
     follows the reference on its actuators."""
-    from exoglove.envs.oracles import run_oracle
-
     model = shared_scene(reference.object_name, impairment, mount=task.mount)
     control = ComputedMuscleControl(model, config, model.opt.timestep * task.frame_skip)
     arm, unmet = len(ARM_JOINTS), []

@@ -150,17 +150,3 @@ def torque_pd(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squ
 
     return {**run_oracle(reference, model, substep, config), "kp": kp, "kd": kd, "squeeze_rad": squeeze_rad}
 
-
-def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squeeze_rad: float = 0.1) -> dict:
-    """Penetration and the oracles of one reference (what ``exoglove reference check`` prints): replay,
-    torque PD, and computed muscle control on the healthy and the sarcopenic hand."""
-    from exoglove.envs.cmc import cmc
-    from exoglove.sim.impairment import SARCOPENIA
-
-    penetration = measure_penetration(reference)
-    return {"name": reference.name, "object": reference.object_name, "penetration_m": penetration.summary(),
-            "contacts_per_step": penetration.contacts_per_step,
-            "retarget_error_m": {"median": float(np.median(reference.retarget_error_m)),
-                                 "p95": float(np.percentile(reference.retarget_error_m, 95))},
-            "oracles": {"replay": replay(reference), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad),
-                        "cmc": cmc(reference), "cmc_sarcopenia": cmc(reference, SARCOPENIA)}}

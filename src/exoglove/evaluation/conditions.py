@@ -20,7 +20,8 @@ from exoglove.envs.glove import GloveEnv
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.evaluation.recovery import recovery
 from exoglove.files import atomic_path, write_json
-from exoglove.evaluation.trials import Policy, TrialResult, evaluation_config, floors, load_run_policy, run_trials, summarize
+from exoglove.envs.trials import Policy, TrialResult, evaluation_config, floors, run_trials, summarize
+from exoglove.training.policies import load_run_policy
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import shared_scene
 from exoglove.training.runs import RunConfig, RunFolder

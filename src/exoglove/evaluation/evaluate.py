@@ -8,7 +8,8 @@ from pathlib import Path
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.files import write_json
 from exoglove.evaluation.recovery import describe_recovery, percent
-from exoglove.evaluation.trials import evaluation_config, floors, load_run_policy, run_trials, summarize
+from exoglove.envs.trials import evaluation_config, floors, run_trials, summarize
+from exoglove.training.policies import load_run_policy
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.runs import RunFolder
 

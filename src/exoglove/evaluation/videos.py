@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.evaluation.trials import Policy
+from exoglove.envs.trials import Policy
 from exoglove.sim.render import add_ghost, all_groups_option, hand_and_object_camera, renderable
 from exoglove.sim.scene import subtree_geoms
 

@@ -22,7 +22,6 @@ routing sites sit ``sheath_offset_m`` from the bone axis. Actuator forces are li
 from __future__ import annotations
 
 import dataclasses
-import functools
 
 import mujoco
 import numpy as np
@@ -80,25 +79,22 @@ class _Frame:
         return list(self.rotation.T @ (world_point - self.pos))
 
 
-@functools.cache
-def _hand_kinematics() -> tuple[mujoco.MjModel, mujoco.MjData]:
-    from exoglove.sim.scene import build_scene
+class _Hand:
+    """The rest-pose kinematics of the hand in a spec, read from a compiled copy of it."""
 
-    model = build_scene(None)
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    return model, data
+    def __init__(self, spec: mujoco.MjSpec):
+        self.model = spec.copy().compile()
+        self.data = mujoco.MjData(self.model)
+        mujoco.mj_kinematics(self.model, self.data)
 
-
-def _frame(body: str) -> _Frame:
-    model, data = _hand_kinematics()
-    i = model.body(body).id
-    return _Frame(data.xpos[i].copy(), data.xmat[i].reshape(3, 3).copy())
+    def frame(self, body: str) -> _Frame:
+        i = self.model.body(body).id
+        return _Frame(self.data.xpos[i].copy(), self.data.xmat[i].reshape(3, 3).copy())
 
 
-def _palmar_direction(tip_site: str, joint: str) -> np.ndarray:
+def _palmar_direction(hand: _Hand, tip_site: str, joint: str) -> np.ndarray:
     """World direction the fingertip moves when the finger flexes, across the finger's axis."""
-    model, data = _hand_kinematics()
+    model, data = hand.model, hand.data
     probe = mujoco.MjData(model)
     probe.qpos[:] = data.qpos
     probe.qpos[model.jnt_qposadr[model.joint(joint).id]] += 0.3
@@ -111,24 +107,25 @@ def _palmar_direction(tip_site: str, joint: str) -> np.ndarray:
     return palmar / np.linalg.norm(palmar)
 
 
-def _add_site(spec: mujoco.MjSpec, body: str, name: str, world_point: np.ndarray, rgba: list[float]) -> str:
-    spec.body(body).add_site(name=name, pos=_frame(body).local(world_point), size=[0.003, 0, 0], rgba=rgba)
+def _add_site(spec: mujoco.MjSpec, hand: _Hand, body: str, name: str, world_point: np.ndarray,
+              rgba: list[float]) -> str:
+    spec.body(body).add_site(name=name, pos=hand.frame(body).local(world_point), size=[0.003, 0, 0], rgba=rgba)
     return name
 
 
-def _finger_sites(spec: mujoco.MjSpec, finger: str, side: str, config: GloveConfig) -> list[str]:
-    model, data = _hand_kinematics()
+def _finger_sites(spec: mujoco.MjSpec, hand: _Hand, finger: str, side: str, config: GloveConfig) -> list[str]:
+    model, data = hand.model, hand.data
     *bodies, tip, joint = _FINGERS[finger]
     sign = 1.0 if side == "palmar" else -1.0
-    offset = sign * config.sheath_offset_m * _palmar_direction(tip, joint)
-    ends = [_frame(b).pos for b in bodies[1:]] + [data.site_xpos[model.site(tip).id]]
+    offset = sign * config.sheath_offset_m * _palmar_direction(hand, tip, joint)
+    ends = [hand.frame(b).pos for b in bodies[1:]] + [data.site_xpos[model.site(tip).id]]
     sites = []
     for body, end in zip(bodies, ends):
         if body != bodies[0]:  # over the joint (knuckle), so the cable keeps its moment arm when flexed
-            sites.append(_add_site(spec, body, f"glove_{side}_{finger}_{body}_joint", _frame(body).pos + offset,
+            sites.append(_add_site(spec, hand, body, f"glove_{side}_{finger}_{body}_joint", hand.frame(body).pos + offset,
                                    _GLOVE_RGBA[side]))
-        sites.append(_add_site(spec, body, f"glove_{side}_{finger}_{body}", (_frame(body).pos + end) / 2 + offset,
-                               _GLOVE_RGBA[side]))
+        sites.append(_add_site(spec, hand, body, f"glove_{side}_{finger}_{body}",
+                               (hand.frame(body).pos + end) / 2 + offset, _GLOVE_RGBA[side]))
     return sites
 
 
@@ -154,23 +151,26 @@ def _add_pull_actuator(spec: mujoco.MjSpec, name: str, tendon: str, force_limit_
 
 
 def add_glove(spec: mujoco.MjSpec, config: GloveConfig = GloveConfig()) -> None:
-    """Add the exoglove's sites, cables and three actuators to a MyoHand scene ``spec``."""
-    wrist, forearm = _frame("lunate").pos, _frame("radius").pos
-    palmar = _palmar_direction("MFtip", "mcp3_flexion")
+    """Add the exoglove's sites, cables and three actuators to a MyoHand scene ``spec`` (its routing is
+    placed on the hand's rest pose, read from a compiled copy of ``spec``)."""
+    hand = _Hand(spec)
+    wrist, forearm = hand.frame("lunate").pos, hand.frame("radius").pos
+    palmar = _palmar_direction(hand, "MFtip", "mcp3_flexion")
     for side, sign in (("palmar", 1.0), ("dorsal", -1.0)):
         offset = sign * (config.sheath_offset_m + 0.006) * palmar
         toward_forearm = (forearm - wrist) / np.linalg.norm(forearm - wrist)
-        exit_site = _add_site(spec, "lunate", f"glove_{side}_exit", wrist + 0.015 * toward_forearm + offset,
+        exit_site = _add_site(spec, hand, "lunate", f"glove_{side}_exit", wrist + 0.015 * toward_forearm + offset,
                               _GLOVE_RGBA[side])
-        split_site = _add_site(spec, "lunate", f"glove_{side}_split", wrist + offset, _GLOVE_RGBA[side])
-        branches = [_finger_sites(spec, finger, side, config) for finger in _FINGERS]
+        split_site = _add_site(spec, hand, "lunate", f"glove_{side}_split", wrist + offset, _GLOVE_RGBA[side])
+        branches = [_finger_sites(spec, hand, finger, side, config) for finger in _FINGERS]
         kind = "contraction" if side == "palmar" else "extension"
         _add_cable(spec, f"glove_{kind}_cable", branches, [exit_site, split_site], config, _GLOVE_RGBA[side])
     thumb_offset = config.sheath_offset_m * palmar
-    thumb_site = _add_site(spec, "firstmc", "glove_thumb_metacarpal",
-                           (_frame("firstmc").pos + _frame("proximal_thumb").pos) / 2 + thumb_offset, _GLOVE_RGBA["thumb"])
-    palm_site = _add_site(spec, "fifthmc", "glove_thumb_palm",
-                          (_frame("fifthmc").pos + _frame("proxph5").pos) / 2 + thumb_offset, _GLOVE_RGBA["thumb"])
+    thumb_site = _add_site(spec, hand, "firstmc", "glove_thumb_metacarpal",
+                           (hand.frame("firstmc").pos + hand.frame("proximal_thumb").pos) / 2 + thumb_offset,
+                           _GLOVE_RGBA["thumb"])
+    palm_site = _add_site(spec, hand, "fifthmc", "glove_thumb_palm",
+                          (hand.frame("fifthmc").pos + hand.frame("proxph5").pos) / 2 + thumb_offset, _GLOVE_RGBA["thumb"])
     _add_cable(spec, "glove_thumb_cable", [[palm_site]], [thumb_site], config, _GLOVE_RGBA["thumb"])
     _add_pull_actuator(spec, "glove_contraction", "glove_contraction_cable", config.contraction_force_limit_n)
     _add_pull_actuator(spec, "glove_extension", "glove_extension_cable", config.extension_force_limit_n)

@@ -27,7 +27,8 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from exoglove.errors import UserError
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.files import atomic_path
-from exoglove.evaluation.trials import evaluation_config, load_run_policy, policy_from, run_trial, summarize
+from exoglove.envs.trials import evaluation_config, run_trial, summarize
+from exoglove.training.policies import load_run_policy, policy_from
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.envs import make_vec_env, normalized, tracking_env_fns
 from exoglove.training.ppo import make_ppo

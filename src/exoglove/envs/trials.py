@@ -1,4 +1,4 @@
-"""Evaluation trials: deterministic policy, one seed per trial, per-step metrics kept for figures.
+"""Trials: episodes of a policy, one seed per trial, per-step metrics kept for figures.
 
 Success rate of a trial = successful steps / steps (object centre of mass within 2.5 cm of the
 reference), as in the paper's Table I; the lift-phase success rate counts only the steps where the
@@ -14,14 +14,10 @@ trials for the whole reference, and lost steps count as failures, as in the succ
 from __future__ import annotations
 
 import dataclasses
-import pickle
 from collections.abc import Callable
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.vec_env import VecNormalize
 
 from exoglove.envs.tracking import TrackingConfig
 
@@ -32,6 +28,7 @@ SERIES = ("object_error_m", "accumulated_error_m", "pip_wrist_m", "mean_activati
 OPTIONAL_SERIES = ("glove_force_n", "glove_power_w")
 
 Policy = Callable[[np.ndarray], np.ndarray]
+"""observation -> action."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,34 +54,6 @@ class TrialResult:
 def evaluation_config(config: TrackingConfig, reset_noise_std: float = 0.01) -> TrackingConfig:
     """The task as evaluated: no observation noise, from the first frame, distinct trials by seed."""
     return dataclasses.replace(config, obs_noise_std=0.0, start="first_frame", reset_noise_std=reset_noise_std)
-
-
-def load_normalizer(path: str | Path) -> VecNormalize:
-    """The observation statistics saved with a policy (frozen: no further updates)."""
-    with open(path, "rb") as handle:
-        normalizer: VecNormalize = pickle.load(handle)
-    normalizer.training = False
-    return normalizer
-
-
-def policy_from(model: BaseAlgorithm, normalizer: VecNormalize) -> Policy:
-    """The deterministic action of ``model`` on normalised observations."""
-    def act(observation: np.ndarray) -> np.ndarray:
-        normalized = normalizer.normalize_obs(observation[None].astype(np.float32))
-        return model.predict(normalized, deterministic=True)[0][0]
-    return act
-
-
-def load_run_policy(run_dir: str | Path, which: str = "final") -> tuple[Policy, int, str]:
-    """The deterministic policy of a trained run with its normalisation, the environment steps it
-    was trained for, and which policy it is (``which``: ``final``, ``latest`` or a checkpoint path)."""
-    from stable_baselines3 import PPO
-
-    from exoglove.training.runs import RunFolder
-
-    model_file, stats, description = RunFolder(run_dir).policy_files(which)
-    model = PPO.load(model_file, device="cpu")
-    return policy_from(model, load_normalizer(stats)), int(model.num_timesteps), description
 
 
 def _record(records: dict[str, list[float]], info: dict) -> None:

@@ -1,0 +1,1 @@
+"""Training: PPO runs (behaviour prior, manipulation, glove) as resumable run folders, and their policies."""
