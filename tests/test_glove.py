@@ -106,7 +106,7 @@ def test_probe_command_prints_json():
     assert result["tendon_force_n"]["contraction"]["1.0"]["contraction"] == pytest.approx(-30.0)
     assert result["impairment"] == "sarcopenia"
     bad = subprocess.run([EXOGLOVE, "glove", "probe", "--impairment", "weak"], capture_output=True, text=True)
-    assert bad.returncode == 2 and "give one of healthy, sarcopenia or a YAML file" in bad.stderr
+    assert bad.returncode == 2 and "valid impairments are: healthy, sarcopenia or a YAML file" in bad.stderr
 
 
 def test_glove_env_drives_the_hand_with_the_frozen_policy_and_the_glove_with_its_action():

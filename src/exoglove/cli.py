@@ -15,6 +15,7 @@ from exoglove.errors import UserError
 from exoglove.envs.tracking import TrackingConfig, prior_config
 from exoglove.files import check_writable_folder
 from exoglove.sim.glove import GloveConfig
+from exoglove.sim.impairment import load_impairment
 from exoglove.training.ppo import PPOConfig
 from exoglove.training.runs import RunConfig, RunFolder
 
@@ -172,6 +173,10 @@ class DataVerify:
         print(f"{len(verify(self.dataset, self.folder))} files verified in {self.folder}")
 
 
+#: The training commands' defaults are RunConfig's (one definition).
+_RUN_DEFAULTS = {f.name: f.default for f in dataclasses.fields(RunConfig) if f.default is not dataclasses.MISSING}
+
+
 @dataclasses.dataclass(frozen=True)
 class _TrainRun:
     steps: int
@@ -180,17 +185,17 @@ class _TrainRun:
     """Run folder."""
     resume: bool = False
     """Continue the run in --out from its newest checkpoint."""
-    n_envs: int = 16
+    n_envs: int = _RUN_DEFAULTS["n_envs"]
     """Parallel environments."""
-    seed: int = 0
+    seed: int = _RUN_DEFAULTS["seed"]
     """Seed of environments and learner."""
-    checkpoint_every: int = 50_000
+    checkpoint_every: int = _RUN_DEFAULTS["checkpoint_every"]
     """Checkpoint interval (environment steps)."""
-    eval_every: int = 0
+    eval_every: int = _RUN_DEFAULTS["eval_every"]
     """Learning-curve evaluation interval (environment steps; 0: start and end only)."""
-    eval_trials: int = 5
+    eval_trials: int = _RUN_DEFAULTS["eval_trials"]
     """Trials per learning-curve evaluation."""
-    ppo: PPOConfig = PPOConfig()
+    ppo: PPOConfig = _RUN_DEFAULTS["ppo"]
     """PPO hyperparameters."""
 
     def run_config(self) -> RunConfig:
@@ -248,27 +253,6 @@ class TrainManipulation(_TrainRun):
         init_from = str(self.init_from.resolve()) if self.init_from else None
         return self._config(stage="manipulation", references=_reference_files(self.references),
                             tracking=self.tracking, init_from=init_from)
-
-
-def load_impairment(name_or_file: str):
-    """A named profile (healthy, sarcopenia) or a YAML/JSON file with name, everything, groups, muscles."""
-    from exoglove.sim.impairment import Impairment, ImpairmentError, PROFILES, profile
-
-    if name_or_file in PROFILES:
-        return profile(name_or_file)
-    path = Path(name_or_file)
-    if not path.is_file():
-        raise ImpairmentError(f"unknown impairment {name_or_file!r}; give one of {', '.join(PROFILES)} "
-                              "or a YAML file with name, everything, groups, muscles")
-    import yaml
-
-    values = yaml.safe_load(path.read_text())
-    if not isinstance(values, dict):
-        raise ImpairmentError(f"{path}: an impairment file holds a mapping (name, everything, groups, muscles)")
-    try:
-        return Impairment.from_mapping(values)
-    except ImpairmentError as error:
-        raise ImpairmentError(f"{path}: {error}") from None
 
 
 @dataclasses.dataclass(frozen=True)

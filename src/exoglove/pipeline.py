@@ -24,7 +24,7 @@ from exoglove.errors import UserError
 from exoglove.files import DamagedFileError, check_writable_folder, read_json, write_json, write_text
 from exoglove.envs.tracking import PRIOR_TASK, TrackingConfig
 from exoglove.sim.glove import GloveConfig
-from exoglove.sim.impairment import Impairment, profile
+from exoglove.sim.impairment import Impairment, load_impairment
 from exoglove.sim.objects import PAPER_OBJECTS, check_object_name
 from exoglove.training.ppo import PPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, provenance
@@ -57,7 +57,7 @@ class PipelineConfig:
     trials: int = 10
     """Evaluation trials per object and condition."""
     impairment: str = "sarcopenia"
-    """Impairment profile name."""
+    """Impairment profile name (healthy, sarcopenia) or a YAML file (name, everything, groups, muscles)."""
     glove: GloveConfig = GloveConfig()
     """The glove design."""
     tracking: TrackingConfig = TrackingConfig()
@@ -142,7 +142,7 @@ def validate(config: PipelineConfig, out: Path) -> Impairment:
         missing = [o for o in config.objects if not any(o in p.name for p in files)]
         if missing:
             raise UserError(f"{folder} has no reference files for {', '.join(missing)}")
-    impairment = profile(config.impairment)
+    impairment = load_impairment(config.impairment)
     check_writable_folder(out)
     return impairment
 

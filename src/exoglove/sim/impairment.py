@@ -8,6 +8,7 @@ do these profiles. A profile may weaken muscle groups or single muscles by their
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 from collections.abc import Mapping
 
 import mujoco
@@ -93,6 +94,26 @@ def profile(name: str) -> Impairment:
     if name not in PROFILES:
         raise ImpairmentError(f"unknown impairment {name!r}; valid impairments are: {', '.join(PROFILES)}")
     return PROFILES[name]
+
+
+def load_impairment(name_or_file: str) -> Impairment:
+    """A named profile (:data:`PROFILES`) or a YAML/JSON file with name, everything, groups, muscles:
+    what every command and config that takes an impairment accepts."""
+    if name_or_file in PROFILES:
+        return profile(name_or_file)
+    path = Path(name_or_file)
+    if not path.is_file():
+        raise ImpairmentError(f"unknown impairment {name_or_file!r}; valid impairments are: {', '.join(PROFILES)} "
+                              "or a YAML file with name, everything, groups, muscles")
+    import yaml
+
+    values = yaml.safe_load(path.read_text())
+    if not isinstance(values, dict):
+        raise ImpairmentError(f"{path}: an impairment file holds a mapping (name, everything, groups, muscles)")
+    try:
+        return Impairment.from_mapping(values)
+    except ImpairmentError as error:
+        raise ImpairmentError(f"{path}: {error}") from None
 
 
 def apply_impairment(spec: mujoco.MjSpec, impairment: Impairment) -> None:

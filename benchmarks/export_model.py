@@ -1,0 +1,54 @@
+"""Copy a trained run folder into ``models/`` (small, committed): its final policy with its
+normalisation, config, metadata and learning curve — not its checkpoints (``--resume`` continues from
+``final/``). Paths in the config become relative to the repository root, so that the folder works on
+another machine once the references are imported again (see models/README.md).
+
+    .venv/bin/python benchmarks/export_model.py RUN models/manipulation/005_tomato_soup_can \\
+        [--init-from models/prior] [--hand-run models/manipulation/005_tomato_soup_can]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+from pathlib import Path
+
+from exoglove.files import read_json, write_json
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _relative(path: str) -> str:
+    return os.path.relpath(Path(path).resolve(), ROOT)
+
+
+def export(run: Path, destination: Path, init_from: str | None, hand_run: str | None) -> Path:
+    """Copy ``run`` to ``destination`` (replacing it) and return it."""
+    config = read_json(run / "config.json")
+    config["references"] = [_relative(p) for p in config["references"]]
+    config["init_from"] = init_from if init_from is not None else (config["init_from"] and _relative(config["init_from"]))
+    config["hand_run"] = hand_run if hand_run is not None else (config["hand_run"] and _relative(config["hand_run"]))
+    staging = destination.with_name(destination.name + ".part")
+    shutil.rmtree(staging, ignore_errors=True)
+    (staging / "final").mkdir(parents=True)
+    for name in ("final/model.zip", "final/vecnormalize.pkl", "metadata.json", "learning_curve.csv"):
+        shutil.copy2(run / name, staging / name)
+    write_json(staging / "config.json", config)
+    shutil.rmtree(destination, ignore_errors=True)
+    staging.replace(destination)
+    return destination
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", type=Path)
+    parser.add_argument("destination", type=Path)
+    parser.add_argument("--init-from")
+    parser.add_argument("--hand-run")
+    args = parser.parse_args()
+    print(export(args.run, args.destination, args.init_from, args.hand_run))
+
+
+if __name__ == "__main__":
+    main()
