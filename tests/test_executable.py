@@ -161,3 +161,26 @@ def test_cmc_excitations_supply_the_torque_they_promise():
     data.act[control.act_index] = activation
     mujoco.mj_fwdActuation(model, data)
     np.testing.assert_allclose(data.qfrc_actuator[HAND_DOFS], desired - control.unmet_torque_nm, atol=1e-9)
+
+
+def test_grip_contacts_are_an_elliptic_cone_with_impratio_10():
+    import mujoco
+
+    from exoglove.sim.scene import GRIP_IMPRATIO, shared_scene
+
+    grip, plain = shared_scene("005_tomato_soup_can", contact="grip"), shared_scene("005_tomato_soup_can")
+    assert grip.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and grip.opt.impratio == GRIP_IMPRATIO
+    assert plain.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL and plain.opt.impratio == 1.0
+
+
+def test_with_grip_contacts_the_chef_can_grasp_no_longer_slips(paper_sequences, tmp_path):
+    """The executable chef-can grasp 141754 holds until lift-off and slips with MyoSuite's soft
+    friction; with friction constraints as hard as MuJoCo advises for grasping, it carries the can."""
+    from exoglove.envs.tracking import TrackingConfig
+
+    [source] = [p for p in paper_sequences if "141754" in p.name]
+    [result], _ = import_references([source], tmp_path, progress=False, grasp=GraspConfig())
+    slips = replay(result.reference)
+    grips = replay(result.reference, TrackingConfig(contact="grip"))
+    assert slips["lift_success_rate"] < 0.3
+    assert grips["lift_success_rate"] >= 0.9 and grips["object_error_max_m"] < 0.025

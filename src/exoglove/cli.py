@@ -85,6 +85,10 @@ class ReferenceCheck:
     """Finger damping of the torque-PD oracle (N·m·s/rad)."""
     squeeze_rad: float = 0.1
     """Flexion offset of the torque-PD oracle's targets while the reference touches the object."""
+    mount: Literal["actuated", "positioner"] = "actuated"
+    """The arm mount CMC runs on (replay and torque PD make it kinematic)."""
+    contact: Literal["myodm", "grip"] = "myodm"
+    """Contact friction: MyoSuite's, or ``grip`` (elliptic cone, impratio 10)."""
 
     def run(self) -> None:
         from exoglove.envs.check import check_reference
@@ -92,7 +96,8 @@ class ReferenceCheck:
         from exoglove.references.motion import ReferenceMotion
 
         for path in _reference_files(self.files):
-            result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad)
+            task = TrackingConfig(mount=self.mount, contact=self.contact)
+            result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad, task)
             if self.json:
                 print(json.dumps(result), flush=True)
                 continue

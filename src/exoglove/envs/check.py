@@ -6,19 +6,22 @@ import numpy as np
 
 from exoglove.envs.cmc import cmc
 from exoglove.envs.oracles import replay, torque_pd
+from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import measure_penetration
 from exoglove.sim.impairment import SARCOPENIA
 
 
-def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squeeze_rad: float = 0.1) -> dict:
+def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squeeze_rad: float = 0.1,
+                    task: TrackingConfig = TrackingConfig()) -> dict:
     """Penetration and the oracles of one reference (what ``exoglove reference check`` prints): replay,
-    torque PD, and computed muscle control on the healthy and the sarcopenic hand."""
-
+    torque PD, and computed muscle control on the healthy and the sarcopenic hand, on ``task``'s scene
+    (its mount and contact settings)."""
     penetration = measure_penetration(reference)
     return {"name": reference.name, "object": reference.object_name, "penetration_m": penetration.summary(),
             "contacts_per_step": penetration.contacts_per_step,
             "retarget_error_m": {"median": float(np.median(reference.retarget_error_m)),
                                  "p95": float(np.percentile(reference.retarget_error_m, 95))},
-            "oracles": {"replay": replay(reference), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad),
-                        "cmc": cmc(reference), "cmc_sarcopenia": cmc(reference, SARCOPENIA)}}
+            "task": {"mount": task.mount, "contact": task.contact},
+            "oracles": {"replay": replay(reference, task), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad, task),
+                        "cmc": cmc(reference, task=task), "cmc_sarcopenia": cmc(reference, SARCOPENIA, task=task)}}

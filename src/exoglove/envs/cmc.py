@@ -28,10 +28,10 @@ import numpy as np
 from scipy.optimize import lsq_linear
 
 from exoglove.envs.oracles import run_oracle
-from exoglove.envs.tracking import TrackingConfig
+from exoglove.envs.tracking import TrackingConfig, task_scene
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.impairment import Impairment
-from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM, shared_scene
+from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM
 
 #: The hand's degrees of freedom (after the arm mount), which the muscles move.
 HAND_DOFS = slice(len(ARM_JOINTS), HAND_QPOS_DIM)
@@ -137,7 +137,7 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, config
     """The muscle-level oracle: CMC drives the hand (healthy, or weakened by ``impairment``) along
     ``reference`` with the object present; the arm mount (``task.mount``, as in the environment)
     follows the reference on its actuators."""
-    model = shared_scene(reference.object_name, impairment, mount=task.mount)
+    model = task_scene(reference.object_name, task, impairment)
     control = ComputedMuscleControl(model, config, model.opt.timestep * task.frame_skip)
     arm, unmet = len(ARM_JOINTS), []
     held = {"step": None}

@@ -15,11 +15,10 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.envs.tracking import TrackingConfig, TrackingEnv, task_scene
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.glove import GLOVE_ACTUATORS, GloveConfig
 from exoglove.sim.impairment import Impairment
-from exoglove.sim.scene import shared_scene
 
 HandPolicy = Callable[[np.ndarray], np.ndarray]
 
@@ -40,7 +39,7 @@ class GloveEnv(TrackingEnv):
 
     def __init__(self, reference: ReferenceMotion, config: TrackingConfig, hand_policy: HandPolicy,
                  impairment: Impairment, glove: GloveConfig = GloveConfig(), model: mujoco.MjModel | None = None):
-        model = model if model is not None else shared_scene(reference.object_name, impairment, glove, config.mount)
+        model = model if model is not None else task_scene(reference.object_name, config, impairment, glove)
         super().__init__(reference, config, model=model)
         if len(self._index.glove) != len(GLOVE_ACTUATORS):
             raise ValueError("GloveEnv needs a scene with the exoglove's three actuators")

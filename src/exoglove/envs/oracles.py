@@ -27,10 +27,10 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.envs.tracking import TrackingConfig, TrackingEnv, task_scene
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import measure_penetration
-from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM, shared_scene
+from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM
 
 #: Armature (kg·m² or kg) that makes a degree of freedom follow its set trajectory regardless of contacts.
 KINEMATIC_ARMATURE = 100.0
@@ -104,7 +104,7 @@ def _set_kinematic(data: mujoco.MjData, dofs: int, target: np.ndarray, velocity:
 def replay(reference: ReferenceMotion, config: TrackingConfig = TrackingConfig(),
            model: mujoco.MjModel | None = None) -> dict:
     """Kinematic replay of the whole hand along the reference (see the module docstring)."""
-    model = kinematic_model(model if model is not None else shared_scene(reference.object_name), HAND_QPOS_DIM)
+    model = kinematic_model(model if model is not None else task_scene(reference.object_name, config), HAND_QPOS_DIM)
     muscles = model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
 
     def substep(data, step, target, velocity):
@@ -118,7 +118,7 @@ def replay(reference: ReferenceMotion, config: TrackingConfig = TrackingConfig()
 def contact_steps(reference: ReferenceMotion, config: TrackingConfig = TrackingConfig()) -> np.ndarray:
     """Per control step, whether the reference hand touches the object (nearest reference frame)."""
     touching = measure_penetration(reference).in_contact
-    step_s = shared_scene(reference.object_name).opt.timestep * config.frame_skip
+    step_s = task_scene(reference.object_name, config).opt.timestep * config.frame_skip
     times = reference.time_s[0] + step_s * np.arange(int(np.floor((reference.time_s[-1] - reference.time_s[0]) / step_s)) + 2)
     nearest = np.abs(reference.time_s[None, :] - times[:, None]).argmin(axis=1)
     return touching[nearest]
@@ -136,7 +136,7 @@ def torque_pd(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squ
               config: TrackingConfig = TrackingConfig(), model: mujoco.MjModel | None = None) -> dict:
     """Fingers by joint-torque PD (N·m/rad, N·m·s/rad) toward the reference plus ``squeeze_rad``,
     muscles off, arm mount and wrist kinematic; the gains are in the result."""
-    model = kinematic_model(model if model is not None else shared_scene(reference.object_name), MOUNT_AND_WRIST_DOFS)
+    model = kinematic_model(model if model is not None else task_scene(reference.object_name, config), MOUNT_AND_WRIST_DOFS)
     model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION
     offsets = squeeze_offsets(model, squeeze_rad)
     fingers = slice(MOUNT_AND_WRIST_DOFS, HAND_QPOS_DIM)

@@ -34,7 +34,8 @@ from exoglove.envs.schedule import ReferenceSchedule, positional_encoding, sched
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.objects import OBJECT_JOINTS, object_qpos
 from exoglove.sim.glove import GLOVE_ACTUATORS
-from exoglove.sim.scene import ARM_JOINTS, FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, Mount, pip_wrist_distance_m, shared_scene
+from exoglove.sim.scene import (ARM_JOINTS, FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, Contact, Mount, pip_wrist_distance_m,
+                                 shared_scene)
 
 _INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "lift_bonus", "termination")}
 
@@ -59,6 +60,9 @@ class TrackingConfig:
     mount: Mount = "actuated"
     """The arm mount of the default scene: ``actuated`` (stiffened myodm position actuators) or
     ``positioner`` (follows its targets within millimetres; see ``exoglove.sim.scene.Mount``)."""
+    contact: Contact = "myodm"
+    """Friction of the default scene's contacts: ``myodm`` (MyoSuite's) or ``grip`` (elliptic cone,
+    impratio 10; see ``exoglove.sim.scene.Contact``)."""
     arm_action: Literal["reference_offset", "absolute"] = "reference_offset"
     """Arm-mount actions as offsets from the reference arm pose (faster learning) or absolute targets
     (MyoSuite)."""
@@ -98,6 +102,11 @@ class TrackingConfig:
 
 #: What makes a task the paper's behaviour-prior task: R_demo only, random phases, 3% observation noise.
 PRIOR_TASK = {"mode": "prior", "start": "random_phase", "obs_noise_std": 0.03}
+
+
+def task_scene(object_name: str, config: TrackingConfig, impairment: Any = None, glove: Any = None) -> mujoco.MjModel:
+    """The shared scene of ``object_name`` with the task's mount and contacts (and ``impairment``, ``glove``)."""
+    return shared_scene(object_name, impairment, glove, config.mount, config.contact)
 
 
 def prior_config(**overrides: Any) -> TrackingConfig:
@@ -212,7 +221,7 @@ class TrackingEnv(gym.Env):
     def __init__(self, reference: ReferenceMotion, config: TrackingConfig = TrackingConfig(),
                  model: mujoco.MjModel | None = None, render_mode: str | None = None):
         self.reference, self.config, self.render_mode = reference, config, render_mode
-        self.model = model if model is not None else shared_scene(reference.object_name, mount=config.mount)
+        self.model = model if model is not None else task_scene(reference.object_name, config)
         self.data = mujoco.MjData(self.model)
         self._index = _SceneIndex(self.model, reference.object_name)
         self.schedule: ReferenceSchedule = schedule_reference(reference, self.model.opt.timestep * config.frame_skip)

@@ -17,13 +17,12 @@ import numpy as np
 
 from exoglove.errors import UserError
 from exoglove.envs.glove import GloveEnv
-from exoglove.envs.tracking import TrackingEnv
+from exoglove.envs.tracking import TrackingEnv, task_scene
 from exoglove.evaluation.recovery import recovery
 from exoglove.files import atomic_path, write_json
 from exoglove.envs.trials import Policy, TrialResult, evaluation_config, floors, run_trials, summarize
 from exoglove.training.policies import load_run_policy
 from exoglove.references.motion import ReferenceMotion
-from exoglove.sim.scene import shared_scene
 from exoglove.training.runs import RunConfig, RunFolder
 
 CONDITIONS = ("healthy", "impaired", "assisted")
@@ -63,8 +62,7 @@ def load_glove_run(glove_run: str | Path, which: str = "final") -> GloveRun:
     glove_policy, glove_steps, glove_model = load_run_policy(glove_run, which)
     setups = {
         "healthy": lambda: (TrackingEnv(reference, task), hand_policy),
-        "impaired": lambda: (TrackingEnv(reference, task, model=shared_scene(reference.object_name, config.impairment,
-                                                                           mount=task.mount)),
+        "impaired": lambda: (TrackingEnv(reference, task, model=task_scene(reference.object_name, task, config.impairment)),
                              hand_policy),
         "assisted": lambda: (GloveEnv(reference, task, hand_policy, config.impairment, config.glove), glove_policy),
     }

@@ -94,6 +94,21 @@ def make_mount_a_positioner(spec: mujoco.MjSpec) -> None:
         actuator.forcelimited = False
 
 
+#: How contacts resolve friction: ``myodm``, MyoSuite's settings (pyramidal cone, impratio 1: soft
+#: friction, a held object creeps out of a grip); ``grip``, an elliptic cone with impratio 10, what
+#: MuJoCo's documentation advises for grasping (friction constraints harder than normal ones, so
+#: contacts do not slip under load). About 1.1× the step cost on a grasp.
+Contact = Literal["myodm", "grip"]
+#: Friction-to-normal impedance ratio of the ``grip`` contact setting.
+GRIP_IMPRATIO = 10.0
+
+
+def make_contacts_grip(spec: mujoco.MjSpec) -> None:
+    """Elliptic friction cones and impratio :data:`GRIP_IMPRATIO` (see :data:`Contact`)."""
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = GRIP_IMPRATIO
+
+
 def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
     """Give every body carried by the arm mount full gravity compensation; returns how many.
 
@@ -114,13 +129,15 @@ def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
 
 
 def build_scene_spec(object_name: str | None, impairment: Impairment | None = None,
-                     glove: GloveConfig | None = None, mount: Mount = "actuated") -> mujoco.MjSpec:
+                     glove: GloveConfig | None = None, mount: Mount = "actuated",
+                     contact: Contact = "myodm") -> mujoco.MjSpec:
     """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``),
     the arm mount gravity-compensated, freed of the skeleton mesh's mass and stiffened
     (:func:`compensate_arm_gravity`, :func:`make_full_body_massless`, :func:`stiffen_arm_mount`), the
     muscles weakened by
     ``impairment``, the exoglove added if ``glove`` is given, and the mount made a positioner with
-    ``mount="positioner"`` (:func:`make_mount_a_positioner`)."""
+    ``mount="positioner"`` (:func:`make_mount_a_positioner`), and contacts that grip with
+    ``contact="grip"`` (:func:`make_contacts_grip`)."""
     spec = mujoco.MjSpec.from_file(str(tabletop_xml()))
     spec.modelname = f"exoglove {object_name or 'hand only'}"
     make_full_body_massless(spec)
@@ -128,6 +145,8 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
     stiffen_arm_mount(spec)
     if mount == "positioner":
         make_mount_a_positioner(spec)
+    if contact == "grip":
+        make_contacts_grip(spec)
     if impairment is not None:
         apply_impairment(spec, impairment)
     if glove is not None:
@@ -141,18 +160,18 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
 
 
 def build_scene(object_name: str | None, impairment: Impairment | None = None,
-                glove: GloveConfig | None = None, mount: Mount = "actuated") -> mujoco.MjModel:
+                glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm") -> mujoco.MjModel:
     """Compile the scene for ``object_name``: 35 qpos (29 without object), 45 actuators (+3 with the
     glove), 39 muscles."""
-    return build_scene_spec(object_name, impairment, glove, mount).compile()
+    return build_scene_spec(object_name, impairment, glove, mount, contact).compile()
 
 
 @functools.cache
 def shared_scene(object_name: str | None, impairment: Impairment | None = None,
-                 glove: GloveConfig | None = None, mount: Mount = "actuated") -> mujoco.MjModel:
+                 glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm") -> mujoco.MjModel:
     """A compiled scene shared by read-only users (geometry queries, kinematics, environments):
     never modify it."""
-    return build_scene(object_name, impairment, glove, mount)
+    return build_scene(object_name, impairment, glove, mount, contact)
 
 
 def pip_wrist_distance_m(model: mujoco.MjModel, data: mujoco.MjData) -> float:
