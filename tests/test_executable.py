@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from exoglove.envs.oracles import oracle_task, replay, torque_pd
-from exoglove.references.grasp import GraspConfig, grasp_frame
+from exoglove.references.grasp import GraspConfig, grasp_frame, make_executable
 from exoglove.references.importing import import_references
 from exoglove.references.penetration import MAX_PENETRATION_M, measure_penetration
 
@@ -184,3 +184,15 @@ def test_with_grip_contacts_the_chef_can_grasp_no_longer_slips(paper_sequences, 
     grips = replay(result.reference, TrackingConfig(contact="grip"))
     assert slips["lift_success_rate"] < 0.3
     assert grips["lift_success_rate"] >= 0.9 and grips["object_error_max_m"] < 0.025
+
+
+def test_the_synthetic_demo_grasp_passes_the_check_once_made_executable():
+    """The offline demo's reference (``exoglove run --config demo`` makes it executable)."""
+    from exoglove.references.synthetic import synthesize
+
+    plain = synthesize("005_tomato_soup_can")
+    executable = make_executable(plain)
+    assert measure_penetration(plain).max_m > 0.01 and measure_penetration(executable).max_m <= MAX_PENETRATION_M
+    assert replay(plain)["lift_success_rate"] <= 0.1
+    assert replay(executable)["lift_success_rate"] >= 0.9
+    assert torque_pd(executable)["lift_success_rate"] >= 0.8

@@ -42,8 +42,10 @@ class PipelineConfig:
     """Objects whose manipulation, glove and evaluation stages run."""
     references: str = "synthetic"
     """``synthetic`` (offline: a scripted grasp per object) or a folder of DexYCB-derived files."""
-    executable_grasps: bool = False
-    """Make every reference's grasp executable after the IK (``exoglove.references.grasp``)."""
+    executable_grasps: bool = True
+    """Make every reference's grasp executable after the IK (``exoglove.references.grasp``): the
+    fingers on the object, not through it (the synthetic tomato-can grasp then passes the replay and
+    torque-PD oracles; see BENCHMARKS.md for the DexYCB sequences)."""
     prior_objects: tuple[str, ...] = ()
     """Objects whose references train the prior (default: ``objects``)."""
     prior_steps: int = 16_384
@@ -243,7 +245,7 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
     folder = out / "references"
     objects = tuple(dict.fromkeys(config.objects + config.prior_objects))
     if config.references == "synthetic":
-        key = _digest("synthetic", objects, config.executable_grasps)
+        key = _digest("synthetic", objects, config.executable_grasps, "unseen precision grasp")
     else:
         key = _digest(_file_digest(_reference_files(config)), objects, config.executable_grasps)
 
@@ -255,9 +257,10 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
         grasp = GraspConfig() if config.executable_grasps else None
         shutil.rmtree(folder, ignore_errors=True)
         if config.references == "synthetic":
-            for name in objects:
-                reference = synthesize(name)
-                (make_executable(reference, grasp) if grasp else reference).save(folder / f"{name}-synthetic-power.npz")
+            for name, kind in [(name, "power") for name in objects] + [(config.objects[0], "precision")]:
+                reference = synthesize(name, kind)
+                target = folder / ("unseen/" if kind == "precision" else "") / f"{name}-synthetic-{kind}.npz"
+                (make_executable(reference, grasp) if grasp else reference).save(target)
         else:
             import_references(_reference_files(config), folder, progress=False, grasp=grasp)
         return {"files": len(list(folder.glob("*.npz")))}
@@ -270,15 +273,9 @@ def _transfer_reference(config: PipelineConfig, out: Path) -> Path:
     """A reference of the first object the prior has not seen: the precision grasp (synthetic), or the
     object's last sequence (recordings; it is left out of the prior's set)."""
     name = config.objects[0]
-    path = out / "transfer" / f"{name}-unseen.npz"
-    if not path.is_file():
-        from exoglove.references.motion import ReferenceMotion
-        from exoglove.references.synthetic import synthesize
-
-        files = sorted((out / "references").glob(f"{name}*.npz"))
-        unseen = synthesize(name, "precision") if config.references == "synthetic" else ReferenceMotion.load(files[-1])
-        unseen.save(path)
-    return path
+    if config.references == "synthetic":
+        return out / "references" / "unseen" / f"{name}-synthetic-precision.npz"  # written by the references stage
+    return sorted((out / "references").glob(f"{name}*.npz"))[-1]
 
 
 def _run_config(config: PipelineConfig, stage: str, references: list[Path], steps: int, **fields) -> RunConfig:
