@@ -6,9 +6,9 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
+from exoglove.sim.objects import PAPER_OBJECTS  # noqa: E402  (after MUJOCO_GL: mujoco reads it on import)
+
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "dexycb-subject01"
-PAPER_OBJECTS = ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can",
-                 "006_mustard_bottle", "007_tuna_fish_can", "008_pudding_box")
 
 
 @pytest.fixture(scope="session")

@@ -22,14 +22,15 @@ def pair():
     return myosuite, TrackingEnv(reference, myodex_config(), model=myosuite.mj_model)
 
 
-@pytest.mark.parametrize("seed", [0, 1])
-def test_object_reward_bonus_and_termination_match_myosuite(pair, seed):
+def _compare(pair, seed: int, actions: str) -> tuple[int, int]:
+    """Step MyoSuite with random or zero actions; at each step assert that our object reward, lift
+    bonus and termination read from its state equal its own; return (steps compared, bonus steps)."""
     myosuite, ours = pair
     myosuite.reset(seed=seed)
     rng = np.random.default_rng(seed)
     compared, bonuses = 0, 0
     for step in range(1, 75):
-        myosuite.step(rng.uniform(-1, 1, 45))
+        myosuite.step(rng.uniform(-1, 1, 45) if actions == "random" else np.zeros(45))
         expected = myosuite.rwd_dict
         ours.data.qpos[:], ours.data.qvel[:], ours.data.act[:] = (
             myosuite.mj_data.qpos, myosuite.mj_data.qvel, myosuite.mj_data.act)
@@ -45,4 +46,16 @@ def test_object_reward_bonus_and_termination_match_myosuite(pair, seed):
         bonuses += terms["lift_bonus"] > 0
         if terminated:
             break
+    return compared, bonuses
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_object_reward_bonus_and_termination_match_myosuite(pair, seed):
+    compared, _ = _compare(pair, seed, "random")
     assert compared >= 10
+
+
+def test_the_lift_bonus_fires_and_matches_at_zero_action(pair):
+    """MyoSuite's own hand at zero action lifts the cylinder for a few steps: the bonus is compared firing."""
+    compared, bonuses = _compare(pair, 0, "zero")
+    assert compared >= 10 and bonuses >= 1
