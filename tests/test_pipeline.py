@@ -138,3 +138,38 @@ def test_a_training_stage_key_covers_its_whole_config_and_its_upstream(tmp_path)
     assert run_key(scratch, "another-prior") != key
     moved = synthesize("005_tomato_soup_can").save(tmp_path / "elsewhere.npz")
     assert run_key(_run_config(config, "manipulation", [moved], 512), None) == key  # same file content, same key
+
+
+def _plan(config: Path, out: Path) -> dict[str, dict]:
+    result = exoglove_run("--config", str(config), "--out", str(out), "--plan", "--json")
+    assert result.returncode == 0, result.stderr[-2000:]
+    return {stage["name"]: stage for stage in json.loads(result.stdout)["stages"]}
+
+
+def _running(plan: dict[str, dict]) -> set[str]:
+    return {name for name, stage in plan.items() if stage["action"] == "run"}
+
+
+TOMATO = "005_tomato_soup_can"
+TRAINING = {"prior", "transfer/with-prior", "transfer/scratch", f"manipulation/{TOMATO}", f"glove/{TOMATO}"}
+DOWNSTREAM = {f"evaluation/{TOMATO}", "report"}
+
+
+@pytest.mark.parametrize("changes, expected, reason_stage, reason", [
+    ({}, set(), None, None),
+    ({"ppo": {**TINY["ppo"], "learning_rate": 1e-3}}, TRAINING | DOWNSTREAM, "transfer/scratch", "ppo.learning_rate"),
+    ({"tracking": {"success_threshold_m": 0.02}}, TRAINING | DOWNSTREAM, "prior", "tracking.success_threshold_m"),
+    ({"seed": 1}, TRAINING | DOWNSTREAM, "prior", "seed"),
+    ({"glove": {"contraction_force_limit_n": 30}}, {"impairment", f"glove/{TOMATO}"} | DOWNSTREAM,
+     f"glove/{TOMATO}", "glove.contraction_force_limit_n"),
+    ({"impairment": "healthy"}, {"impairment", f"glove/{TOMATO}"} | DOWNSTREAM, f"glove/{TOMATO}", "impairment.everything"),
+    ({"trials": 3}, DOWNSTREAM, f"evaluation/{TOMATO}", "trials"),
+    ({"executable_grasps": False}, {"references"} | TRAINING | DOWNSTREAM, "references", "executable_grasps"),
+])
+def test_plan_reruns_exactly_the_stages_a_change_reaches(tiny_run, tmp_path, changes, expected, reason_stage, reason):
+    before = sorted((p, p.stat().st_mtime_ns) for p in tiny_run.rglob("*"))
+    plan = _plan(write_config(tmp_path, **changes), tiny_run)
+    assert _running(plan) == expected
+    if reason_stage:
+        assert reason in plan[reason_stage]["reason"], plan[reason_stage]
+    assert sorted((p, p.stat().st_mtime_ns) for p in tiny_run.rglob("*")) == before  # a plan writes nothing

@@ -334,6 +334,10 @@ class Run:
     """Objects to run (default: the config's)."""
     references: Path | None = None
     """Folder of DexYCB-derived files instead of the config's reference source."""
+    plan: bool = False
+    """Only say which stages would run or be skipped, and why (changed key fields); run and write nothing."""
+    json: bool = False
+    """With --plan: print the plan as one JSON object."""
 
     def run(self) -> None:
         from exoglove.pipeline import load_config, run_pipeline
@@ -345,6 +349,11 @@ class Run:
             config = dataclasses.replace(config, references=str(self.references))
         from exoglove.evaluation.recovery import describe_recovery
 
+        if self.plan:
+            plan = run_pipeline(config, self.out, plan=True)
+            print(json.dumps(plan) if self.json else
+                  "\n".join(f"{s['action']:4}  {s['name']}: {s['reason']}" for s in plan["stages"]))
+            return
         results = run_pipeline(config, self.out)
         print(f"{self.out / 'report.html'}: {describe_recovery(results['recovery'])}")
 

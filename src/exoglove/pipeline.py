@@ -69,6 +69,8 @@ class PipelineConfig:
     """PPO hyperparameters of every stage."""
     n_envs: int = 8
     """Parallel environments of every training stage."""
+    seed: int = 0
+    """Seed of every training stage's environments and learner."""
     checkpoint_every: int = 8_192
     """Checkpoint interval of every training stage."""
     eval_every: int = 0
@@ -157,27 +159,78 @@ def _file_digest(paths: list[Path]) -> str:
     return _digest(*[hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in paths])
 
 
+def _flatten(values, prefix: str = "") -> dict:
+    """Nested mappings as one mapping of dotted key paths (``ppo.learning_rate``)."""
+    if not isinstance(values, dict):
+        return {prefix: values}
+    out = {}
+    for key, value in values.items():
+        out.update(_flatten(value, f"{prefix}.{key}" if prefix else str(key)))
+    return out
+
+
 class _Stages:
-    """Runs stages with their skip markers and keeps the compute record."""
+    """Runs stages with their skip markers and keeps the compute record; with ``plan``, runs nothing
+    and writes nothing, but records for each stage whether it would run and why."""
 
-    def __init__(self, out: Path, total: int):
+    def __init__(self, out: Path, total: int, plan: bool = False):
         self.out, self.record = out, {}
-        self.bar = tqdm(total=total, desc="exoglove run", unit="stage")
+        self.plan: list[dict] | None = [] if plan else None
+        self.bar = tqdm(total=total, desc="exoglove run", unit="stage", disable=plan)
 
-    def run(self, name: str, key: str, work) -> dict:
+    def runs(self, name: str) -> bool:
+        """Whether the plan has stage ``name`` run."""
+        return any(entry["name"] == name and entry["action"] == "run" for entry in self.plan or ())
+
+    def run(self, name: str, key: str, work, after: tuple[str, ...] = (), fields: dict | None = None) -> dict:
+        """Run stage ``name`` unless its record holds ``key``; ``after``: the stages it reads from;
+        ``fields``: what ``key`` digests (kept in the record, so a plan can say what changed)."""
         marker = self.out / name / "stage.json"
-        self.bar.set_postfix_str(name)
         done = _stage_record(marker)
+        fields = None if fields is None else json.loads(json.dumps(fields, default=str))  # as a record holds it
+        if self.plan is not None:
+            return self._plan(name, key, done, after, fields)
+        self.bar.set_postfix_str(name)
         if done is not None and done.get("key") == key:
             self.record[name] = {**done, "skipped": True}
         else:
             start = time.perf_counter()
             info = work() or {}
-            entry = {"key": key, "wall_clock_s": time.perf_counter() - start, **info}
+            entry = {"key": key, "wall_clock_s": time.perf_counter() - start, **info,
+                     **({"fields": fields} if fields is not None else {})}
             write_json(marker, entry)
             self.record[name] = {**entry, "skipped": False}
         self.bar.update()
         return self.record[name]
+
+    def _plan(self, name: str, key: str, done: dict | None, after: tuple[str, ...], fields: dict | None) -> dict:
+        upstream = [stage for stage in after if self.runs(stage)]
+        if upstream:
+            reason = f"upstream {', '.join(upstream)} runs"
+        elif done is None:
+            reason = "no record of a finished run (new, interrupted or damaged)"
+        elif done.get("key") == key:
+            reason = "unchanged"
+        else:
+            reason = _changes(done.get("fields"), fields)
+        action = "skip" if reason == "unchanged" else "run"
+        self.plan.append({"name": name, "action": action, "reason": reason})
+        self.record[name] = {**(done or {}), "skipped": action == "skip"}
+        return self.record[name]
+
+    def plan_run(self, name: str, reason: str) -> None:
+        """Add stage ``name`` to the plan as running, for ``reason``."""
+        self.plan.append({"name": name, "action": "run", "reason": reason})
+
+
+def _changes(before: dict | None, after: dict | None) -> str:
+    """Which key fields differ between a stage's record and its new settings."""
+    if before is None or after is None:
+        return "settings or inputs changed"
+    old, new = _flatten(before), _flatten(after)
+    changed = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+    shown = ", ".join(changed[:6]) + (f" (+{len(changed) - 6} more)" if len(changed) > 6 else "")
+    return f"changed: {shown}" if changed else "settings or inputs changed"
 
 
 def _stage_record(marker: Path) -> dict | None:
@@ -205,26 +258,52 @@ def _train_stage(run_dir: Path, run_config: RunConfig, key: str) -> dict:
     return {"env_steps": int(PPO.load(RunFolder(run_dir).final_model, device="cpu").num_timesteps)}
 
 
-def run_pipeline(config: PipelineConfig, out: str | Path) -> dict:
-    """Run (or continue) every stage into ``out``; returns ``results.json``'s content."""
+def _stage_names(config: PipelineConfig) -> list[str]:
+    """Every stage of ``config`` in the order they run."""
+    return (["references", "prior", "impairment", "transfer/with-prior", "transfer/scratch"]
+            + [f"{stage}/{name}" for name in config.objects for stage in ("manipulation", "glove", "evaluation")]
+            + ["report"])
+
+
+def run_pipeline(config: PipelineConfig, out: str | Path, plan: bool = False) -> dict:
+    """Run (or continue) every stage into ``out``; returns ``results.json``'s content. With ``plan``,
+    run and write nothing: return ``{"stages": [{"name", "action": "run" | "skip", "reason"}]}``."""
     out = Path(out)
     impairment = validate(config, out)
-    out.mkdir(parents=True, exist_ok=True)
-    stages = _Stages(out, total=6 + 3 * len(config.objects))
+    if not plan:
+        out.mkdir(parents=True, exist_ok=True)
+    stages = _Stages(out, total=len(_stage_names(config)), plan=plan)
     references = _stage_references(stages, config, out)
+    impairment_fields = {"impairment": dataclasses.asdict(impairment), "glove": dataclasses.asdict(config.glove)}
+    impairment_key = _digest(impairment_fields["impairment"], impairment_fields["glove"])
+    if plan and stages.runs("references"):  # nothing downstream can be keyed before the references exist
+        for name in _stage_names(config)[1:]:
+            if name == "impairment":
+                stages.run(name, impairment_key, None, fields=impairment_fields)
+            else:
+                stages.plan_run(name, "upstream references runs")
+        return {"stages": stages.plan}
     prior_refs = _prior_references(config, references)
     prior_key = _train(stages, "prior", out / "prior", _run_config(
         config, "prior", prior_refs, config.prior_steps, tracking=dataclasses.replace(config.tracking, **PRIOR_TASK)))
-    stages.run("impairment", _digest(dataclasses.asdict(impairment), dataclasses.asdict(config.glove)),
-               lambda: _stage_impairment(out, impairment, config.glove))
+    stages.run("impairment", impairment_key, lambda: _stage_impairment(out, impairment, config.glove),
+               fields=impairment_fields)
     _stage_transfer(stages, config, out, prior_key)
     evaluations = {}
     for name in config.objects:
         evaluations[name] = _object_stages(stages, config, out, name, references[name][0], prior_key, impairment)
+    if plan:
+        upstream = [name for name in _stage_names(config)[:-1] if stages.runs(name)]
+        if upstream:
+            stages.plan_run("report", f"upstream {', '.join(upstream)} runs")
+        else:
+            stages.run("report", _digest(evaluations, dataclasses.asdict(config)), None,
+                       fields={"config": dataclasses.asdict(config)})
+        return {"stages": stages.plan}
     results = _results(config, stages.record, evaluations, impairment)
     write_json(out / "results.json", results)
     stages.run("report", _digest(evaluations, dataclasses.asdict(config)),
-               lambda: {"report": str(_stage_report(config, out, results))})
+               lambda: {"report": str(_stage_report(config, out, results))}, fields={"config": dataclasses.asdict(config)})
     stages.bar.close()
     results["stages"] = stages.record
     write_json(out / "results.json", results)
@@ -244,10 +323,9 @@ def _prior_references(config: PipelineConfig, references: dict[str, list[Path]])
 def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dict[str, list[Path]]:
     folder = out / "references"
     objects = tuple(dict.fromkeys(config.objects + config.prior_objects))
-    if config.references == "synthetic":
-        key = _digest("synthetic", objects, config.executable_grasps, "unseen precision grasp")
-    else:
-        key = _digest(_file_digest(_reference_files(config)), objects, config.executable_grasps)
+    inputs = "synthetic, unseen precision grasp" if config.references == "synthetic" else _file_digest(_reference_files(config))
+    fields = {"inputs": inputs, "objects": objects, "executable_grasps": config.executable_grasps}
+    key = _digest(inputs, objects, config.executable_grasps)
 
     def work():
         from exoglove.references.grasp import GraspConfig, make_executable
@@ -265,7 +343,7 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
             import_references(_reference_files(config), folder, progress=False, grasp=grasp)
         return {"files": len(list(folder.glob("*.npz")))}
 
-    stages.run("references", key, work)
+    stages.run("references", key, work, fields=fields)
     return {name: sorted(folder.glob(f"{name}*.npz")) for name in objects}
 
 
@@ -280,23 +358,30 @@ def _transfer_reference(config: PipelineConfig, out: Path) -> Path:
 
 def _run_config(config: PipelineConfig, stage: str, references: list[Path], steps: int, **fields) -> RunConfig:
     """A training stage's run config: the pipeline's task, learner and intervals unless ``fields`` say otherwise."""
-    values = {"tracking": config.tracking, "ppo": config.ppo, "n_envs": config.n_envs,
+    values = {"tracking": config.tracking, "ppo": config.ppo, "n_envs": config.n_envs, "seed": config.seed,
               "checkpoint_every": config.checkpoint_every, "eval_every": config.eval_every, **fields}
     return RunConfig(stage=stage, references=tuple(map(str, references)), steps=steps, **values)
 
 
-def run_key(run_config: RunConfig, upstream: str | None) -> str:
-    """A training stage's key: its whole resolved config (reference paths replaced by the files'
-    digests, the run it starts from by that stage's key ``upstream``): any changed setting reruns it."""
+def _run_fields(run_config: RunConfig) -> dict:
+    """What a training stage's key covers: its whole resolved config, reference paths replaced by the
+    files' digests (the run it starts from enters through that stage's key)."""
     fields = dataclasses.asdict(run_config)
     fields.update(references=_file_digest(run_config.references), init_from=None, hand_run=None)
-    return _digest(fields, upstream)
+    return fields
 
 
-def _train(stages: _Stages, name: str, run_dir: Path, run_config: RunConfig, upstream: str | None = None) -> str:
+def run_key(run_config: RunConfig, upstream: str | None) -> str:
+    """A training stage's key: :func:`_run_fields` and the key of the stage it starts from, ``upstream``:
+    any changed setting reruns it."""
+    return _digest(_run_fields(run_config), upstream)
+
+
+def _train(stages: _Stages, name: str, run_dir: Path, run_config: RunConfig, upstream: str | None = None,
+           after: tuple[str, ...] = ("references",)) -> str:
     """Run (or skip, or resume) one training stage; returns its key."""
     key = run_key(run_config, upstream)
-    stages.run(name, key, lambda: _train_stage(run_dir, run_config, key))
+    stages.run(name, key, lambda: _train_stage(run_dir, run_config, key), after, _run_fields(run_config))
     return key
 
 
@@ -305,7 +390,8 @@ def _stage_transfer(stages: _Stages, config: PipelineConfig, out: Path, prior_ke
     for variant, init_from in (("with-prior", str(out / "prior")), ("scratch", None)):
         run_config = _run_config(config, "manipulation", [reference], config.transfer_steps,
                                  eval_every=max(config.transfer_steps // 4, 1), init_from=init_from)
-        _train(stages, f"transfer/{variant}", out / "transfer" / variant, run_config, prior_key if init_from else None)
+        _train(stages, f"transfer/{variant}", out / "transfer" / variant, run_config, prior_key if init_from else None,
+               ("references", "prior") if init_from else ("references",))
 
 
 def _stage_impairment(out: Path, impairment: Impairment, glove: GloveConfig) -> dict:
@@ -323,14 +409,16 @@ def _object_stages(stages: _Stages, config: PipelineConfig, out: Path, name: str
 
     manipulation_dir, glove_dir = out / "manipulation" / name, out / "glove" / name
     manip_key = _train(stages, f"manipulation/{name}", manipulation_dir, _run_config(
-        config, "manipulation", [reference], config.manipulation_steps, init_from=str(out / "prior")), prior_key)
+        config, "manipulation", [reference], config.manipulation_steps, init_from=str(out / "prior")), prior_key,
+        ("references", "prior"))
     glove_key = _train(stages, f"glove/{name}", glove_dir, _run_config(
         config, "glove", [reference], config.glove_steps, hand_run=str(manipulation_dir), impairment=impairment,
-        glove=config.glove), manip_key)
+        glove=config.glove), manip_key, (f"manipulation/{name}",))
     evaluation_key = _digest(glove_key, config.trials)
-    stages.run(f"evaluation/{name}", evaluation_key,
-               lambda: {"result": evaluate_conditions(glove_dir, config.trials)})
-    return read_json(glove_dir / "conditions.json")
+    stages.run(f"evaluation/{name}", evaluation_key, lambda: {"result": evaluate_conditions(glove_dir, config.trials)},
+               (f"glove/{name}",), {"trials": config.trials})
+    conditions = glove_dir / "conditions.json"
+    return read_json(conditions) if conditions.is_file() else {}
 
 
 def _results(config: PipelineConfig, record: dict, evaluations: dict, impairment: Impairment) -> dict:
