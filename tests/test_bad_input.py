@@ -196,3 +196,17 @@ def test_a_run_committed_without_checkpoints_resumes_from_its_final_policy(train
                       *TINY_TRAIN)
     assert result.returncode == 0, result.stderr[-2000:]
     assert PPO.load(run / "final" / "model.zip", device="cpu").num_timesteps == 768
+
+
+def test_training_accepts_a_recording_wherever_a_reference_is_taken(tmp_path, paper_sequences):
+    """`exoglove run --references` takes DexYCB files; so does `exoglove train` (imported into --out)."""
+    [recording] = [p for p in paper_sequences if "142853" in p.name]
+    out = tmp_path / "run"
+    result = exoglove("train", "manipulation", "--references", recording, "--steps", "256", "--out", out, *TINY_TRAIN)
+    assert result.returncode == 0, result.stderr[-2000:]
+    [reference] = json.loads((out / "config.json").read_text())["references"]
+    assert Path(reference) == (out / "references" / "005_tomato_soup_can-20200709_142853.npz").resolve()
+    missing_prior = exoglove("train", "manipulation", "--references", recording, "--steps", "256",
+                             "--out", tmp_path / "other", "--init-from", tmp_path / "no-prior", *TINY_TRAIN)
+    assert_user_error(missing_prior, "no-prior")
+    assert not (tmp_path / "other").exists()  # refused before the recording was imported

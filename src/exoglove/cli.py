@@ -221,13 +221,24 @@ class _TrainRun:
         print(f"{folder.path}: trained to {folder.load_config().steps} steps -> {folder.final_model}")
 
 
-def _reference_files(sources: tuple[Path, ...]) -> tuple[str, ...]:
-    from exoglove.references.importing import expand_sources
+def _reference_files(sources: tuple[Path, ...], import_to: Path | None = None) -> tuple[str, ...]:
+    """The reference files of ``sources``. With ``import_to``, recordings in any importable format
+    (DexYCB, ViViDex, MyoDex) are accepted too: they are imported there first, as ``reference import``
+    does (everything is read and checked before anything is written)."""
+    from exoglove.references.importing import expand_sources, import_references
+    from exoglove.references.motion import is_reference_file
 
-    references = tuple(str(path.resolve()) for path in expand_sources(list(sources)))
-    if not references:
+    paths = expand_sources(list(sources))
+    if not paths:
         raise UserError(f"no reference files in {', '.join(map(str, sources))}")
-    return references
+    recordings = [p for p in paths if not is_reference_file(p)]
+    if recordings and import_to is None:
+        raise UserError(f"{recordings[0]}: not an exoglove reference; import it first (exoglove reference import)")
+    imported = {}
+    if recordings:
+        results, _ = import_references(recordings, import_to, progress=False, strict=True)
+        imported = dict(zip(recordings, (r.path for r in results)))
+    return tuple(str(Path(imported.get(p, p)).resolve()) for p in paths)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -235,12 +246,14 @@ class TrainPrior(_TrainRun):
     """Train the behaviour prior on many references at once (R_demo, random phases, 3% obs noise)."""
 
     references: tuple[Path, ...] = ()
-    """Reference npz files or folders of them."""
+    """Reference npz files or folders of them; recordings (DexYCB, ViViDex, MyoDex) are imported into
+    ``--out``/references first."""
     tracking: TrackingConfig = prior_config()
     """The task."""
 
     def run_config(self) -> RunConfig:
-        return self._config(stage="prior", references=_reference_files(self.references), tracking=self.tracking)
+        return self._config(stage="prior", references=_reference_files(self.references, self.out / "references"),
+                            tracking=self.tracking)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -248,7 +261,8 @@ class TrainManipulation(_TrainRun):
     """Fine-tune a policy for one object–trajectory pair (R_demo + R_obj), from the prior if given."""
 
     references: tuple[Path, ...] = ()
-    """Reference npz file (or folder) of the object–trajectory pair."""
+    """Reference npz file (or folder) of the object–trajectory pair; a recording (DexYCB, ViViDex,
+    MyoDex) is imported into ``--out``/references first."""
     init_from: Path | None = None
     """Run folder of the behaviour prior to start from."""
     tracking: TrackingConfig = TrackingConfig()
@@ -256,7 +270,9 @@ class TrainManipulation(_TrainRun):
 
     def run_config(self) -> RunConfig:
         init_from = str(self.init_from.resolve()) if self.init_from else None
-        return self._config(stage="manipulation", references=_reference_files(self.references),
+        if init_from:
+            RunFolder(init_from).policy_files()  # before any reference is imported into --out
+        return self._config(stage="manipulation", references=_reference_files(self.references, self.out / "references"),
                             tracking=self.tracking, init_from=init_from)
 
 
