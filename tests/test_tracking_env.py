@@ -250,3 +250,39 @@ def test_importing_the_package_registers_the_tasks():
     code = "import exoglove, gymnasium as gym; print(gym.make('exoglove/Track-005_tomato_soup_can-v0').observation_space.shape)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "(93,)"
+
+
+def test_contact_measurements_and_the_contact_gated_reward_options():
+    """ViViDex-style options against a hand-built state: the executable synthetic grasp touches the
+    can with every digit while the can rests on the table; lifted off the table it no longer touches it."""
+    from exoglove.references.grasp import make_executable
+    from exoglove.references.plot import scene_qpos
+
+    reference = make_executable(synthesize(OBJECT))
+    grasp = reference.provenance["executable_grasp"]["grasp_frame"]
+    gated = RewardConfig(object_reward_needs_contact=True, contact_bonus_weight=0.5, lift_bonus_needs_lift_off=True)
+    env = TrackingEnv(reference, TrackingConfig(rewards=gated))
+    env.reset(seed=0)
+    for _ in range(3):  # the can settles onto the table (it starts exactly touching: no contact yet)
+        env.step(np.zeros(45, dtype=np.float32))
+    resting = env.measure()
+    assert (resting.touching_digits, resting.object_on_table) == (0, True)  # hand still away, can down
+    terms = env.reward_terms(resting, terminated=False)
+    assert terms["object"] == 0.0 and terms["contact"] == 0.0  # resting untouched earns no R_obj
+    env.data.qpos[:] = scene_qpos(reference, grasp)
+    env.data.qpos[env._index.object_qpos[2]] -= 0.001  # settled: 1 mm into the (soft) table top
+    mujoco.mj_forward(env.model, env.data)
+    held = env.measure()
+    assert held.touching_digits == 5 and held.object_on_table
+    terms = env.reward_terms(held, terminated=False)
+    assert terms["contact"] == pytest.approx(2.5)
+    assert terms["object"] == pytest.approx(rewards.object_reward(held.object_error_m, held.rotation_error_rad, gated))
+    lifted = env.data.qpos.copy()
+    lifted[env._index.object_qpos[2]] += 0.05  # can 5 cm up, hand where it was: no table contact
+    env.data.qpos[:] = lifted
+    mujoco.mj_forward(env.model, env.data)
+    assert not env.measure().object_on_table
+    plain = TrackingEnv(reference)  # defaults: nothing measured, nothing gated
+    plain.reset(seed=0)
+    assert plain.reward_terms(plain.measure(), terminated=False)["contact"] == 0.0
+    assert plain.reward_terms(plain.measure(), terminated=False)["object"] > 0.0

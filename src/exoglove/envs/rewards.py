@@ -46,6 +46,13 @@ class RewardConfig:
     """Weight of MyoDex's wrist-to-object term exp(−scale·‖wrist − object‖) (MyoDex: 1)."""
     wrist_object_scale: float = 40.0
     """MyoDex's ``base_err_scale`` (1/m)."""
+    object_reward_needs_contact: bool = False
+    """Count R_obj only while a digit touches the object (ViViDex): an object resting where its
+    reference starts earns nothing, so "never grasp" stops being a stable optimum."""
+    contact_bonus_weight: float = 0.0
+    """Reward per digit (thumb, index, middle, ring, little) touching the object (ViViDex: 0.5)."""
+    lift_bonus_needs_lift_off: bool = False
+    """Pay the lift bonus only while the object does not touch the table (ViViDex)."""
     lift_bonus_weight: float = 1.0
     """Reward when the object and its reference are both ``lift_height_m`` above the resting height."""
     lift_height_m: float = 0.02

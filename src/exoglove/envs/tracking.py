@@ -32,12 +32,14 @@ from exoglove.envs.guard import PhysicsGuard
 from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.schedule import ReferenceSchedule, positional_encoding, schedule_reference
 from exoglove.references.motion import ReferenceMotion
-from exoglove.sim.objects import OBJECT_JOINTS, object_qpos
+from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
+from exoglove.sim.table import TABLE_BODY
 from exoglove.sim.glove import GLOVE_ACTUATORS
-from exoglove.sim.scene import (ARM_JOINTS, FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, Contact, Mount, pip_wrist_distance_m,
-                                 shared_scene)
+from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, Contact, Mount,
+                                 pip_wrist_distance_m, shared_scene)
 
-_INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "lift_bonus", "termination")}
+_INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "contact", "lift_bonus",
+                                                   "termination")}
 
 StartMode = Literal["first_frame", "pregrasp", "random_phase"]
 
@@ -144,6 +146,10 @@ class Measurement:
     wrist_object_m: float
     rotation_error_rad: float
     """Geodesic angle between object and reference orientation."""
+    touching_digits: int = 0
+    """Digits (of five) with a contact on the object (measured only when a reward term needs it)."""
+    object_on_table: bool = False
+    """Whether the object touches the table (measured only when a reward term needs it)."""
 
 
 def _distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -187,6 +193,13 @@ class _SceneIndex:
         self.position_count = int(arm.sum())
         self.hand_actuators = int(arm.sum() + muscle.sum())
         self.glove = self._glove_ids(model)
+        self.is_object_geom = np.zeros(model.ngeom, dtype=bool)
+        self.is_object_geom[object_collision_geoms(model, object_name)] = True
+        self.is_table_geom = model.geom_bodyid == model.body(TABLE_BODY).id
+        self.digit_of_geom = np.full(model.ngeom, -1)
+        for digit, bodies in enumerate(DIGIT_BODIES.values()):
+            for body in bodies:
+                self.digit_of_geom[model.geom_bodyid == model.body(body).id] = digit
         self.object_rotation_qpos, self.object_translation_dof = _as_slice(self.object_qpos[3:]), _as_slice(self.object_dof[:3])
         self.position_low, self.position_high = model.actuator_ctrlrange[self.position_actuators].T
         data = mujoco.MjData(model)
@@ -234,6 +247,9 @@ class TrackingEnv(gym.Env):
         self._weights = self._mode_weights()
         self._lift_z_m = self._index.resting_com_z_m + config.rewards.lift_height_m
         self._guard = PhysicsGuard(self.model, self.data)
+        weights = self._weights
+        self._needs_contacts = bool(weights.object_reward_needs_contact or weights.contact_bonus_weight
+                                    or weights.lift_bonus_needs_lift_off)
         obs_dim = 2 * HAND_QPOS_DIM + 9 + config.time_encoding_dim + 3 * len(reference.keypoint_names)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self._index.hand_actuators,), np.float32)
@@ -253,7 +269,7 @@ class TrackingEnv(gym.Env):
     def _mode_weights(self) -> RewardConfig:
         weights = self.config.rewards
         if self.config.mode == "prior":
-            return dataclasses.replace(weights, object_weight=0.0, wrist_object_weight=0.0,
+            return dataclasses.replace(weights, object_weight=0.0, wrist_object_weight=0.0, contact_bonus_weight=0.0,
                                        lift_bonus_weight=0.0, termination_weight=0.0)
         return weights
 
@@ -316,6 +332,7 @@ class TrackingEnv(gym.Env):
         object_com, wrist_com = data.xipos[index.object_com], data.xipos[index.wrist]
         target_com, target_quat = self._target_com_m[k], self.schedule.object_quat_wxyz[k]
         object_quat = data.xquat[index.object_root]
+        touching, on_table = self.contacts() if self._needs_contacts else (0, False)
         return Measurement(
             object_com_m=object_com, object_quat_wxyz=object_quat,
             object_inertia_frame=data.ximat[index.object_com],
@@ -323,7 +340,23 @@ class TrackingEnv(gym.Env):
             keypoint_errors_m=np.sqrt(np.einsum("ij,ij->i", keypoints, keypoints)),
             object_error_m=_distance(object_com, target_com), wrist_object_m=_distance(object_com, wrist_com),
             rotation_error_rad=rewards.rotation_error_rad(object_quat, target_quat),
+            touching_digits=touching, object_on_table=on_table,
         )
+
+    def contacts(self) -> tuple[int, bool]:
+        """(digits touching the object, whether the object touches the table) in the current contacts."""
+        index, digits, on_table = self._index, set(), False
+        for contact in self.data.contact[:self.data.ncon]:
+            first, second = int(contact.geom1), int(contact.geom2)
+            if index.is_object_geom[second]:
+                first, second = second, first
+            if not index.is_object_geom[first] or contact.dist > 0:
+                continue
+            digit = index.digit_of_geom[second]
+            if digit >= 0:
+                digits.add(digit)
+            on_table |= bool(index.is_table_geom[second])
+        return len(digits), on_table
 
     def terminated(self, measurement: Measurement) -> bool:
         """MyoDex's failure conditions (manipulation mode only).
@@ -351,9 +384,12 @@ class TrackingEnv(gym.Env):
         remaining = max(self._planned_steps - self._episode_step, 0)
         return {
             "demo": demo,
-            "object": rewards.object_reward(m.object_error_m, rotation, weights),
+            "object": rewards.object_reward(m.object_error_m, rotation, weights)
+                      * (m.touching_digits > 0 if weights.object_reward_needs_contact else 1.0),
             "wrist_object": rewards.wrist_object_reward(m.wrist_object_m, weights),
-            "lift_bonus": rewards.lift_bonus(m.object_com_m[2], m.target_com_m[2], self._lift_z_m, weights),
+            "contact": weights.contact_bonus_weight * m.touching_digits,
+            "lift_bonus": rewards.lift_bonus(m.object_com_m[2], m.target_com_m[2], self._lift_z_m, weights)
+                          * (not m.object_on_table if weights.lift_bonus_needs_lift_off else 1.0),
             "termination": rewards.termination_penalty(terminated, demo, remaining, weights),
         }
 

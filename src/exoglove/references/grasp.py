@@ -41,13 +41,12 @@ from scipy.spatial.transform import Rotation
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
-from exoglove.sim.scene import ARM_JOINTS, FINGER_FLEXION_JOINTS, HAND_QPOS_DIM, WRIST_BODY, hand_geoms, shared_scene
+from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGER_FLEXION_JOINTS, HAND_QPOS_DIM, WRIST_BODY, hand_geoms,
+                                 shared_scene)
 from exoglove.sim.table import table_top_geom
 
-#: Bodies whose surfaces make a grasp's contacts: proximal and distal thumb, the proximal, middle and
-#: distal phalanges of the four fingers.
-CONTACT_BODIES = ("proximal_thumb", "distal_thumb", *(f"{part}ph{finger}" for finger in range(2, 6)
-                                                       for part in ("prox", "mid", "dist")))
+#: Bodies whose surfaces make a grasp's contacts (every digit's, :data:`exoglove.sim.scene.DIGIT_BODIES`).
+CONTACT_BODIES = tuple(body for bodies in DIGIT_BODIES.values() for body in bodies)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -199,5 +199,11 @@ def hand_geoms(model: mujoco.MjModel, colliding: bool | None = True) -> np.ndarr
     """The geoms of the arm mount and the MyoHand (the body the first mount joint moves, and below)."""
     return subtree_geoms(model, int(model.jnt_bodyid[model.joint(ARM_JOINTS[0]).id]), colliding)
 
+#: The bodies of each digit whose surfaces make a grasp's contacts: proximal and distal thumb; the
+#: proximal, middle and distal phalanges of each finger.
+DIGIT_BODIES = {"thumb": ("proximal_thumb", "distal_thumb"),
+                **{name: tuple(f"{part}ph{finger}" for part in ("prox", "mid", "dist"))
+                   for finger, name in zip(range(2, 6), ("index", "middle", "ring", "little"))}}
+
 #: Flexion joints of the index to little finger (MCP, PIP, DIP); positive angles close the hand.
 FINGER_FLEXION_JOINTS = tuple(f"{joint}{finger}_flexion" for finger in range(2, 6) for joint in ("mcp", "pm", "md"))
