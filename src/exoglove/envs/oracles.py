@@ -27,10 +27,12 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from exoglove.envs.schedule import schedule_reference
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv, task_scene
+from exoglove.envs.trials import evaluation_config
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import measure_penetration
-from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM
+from exoglove.sim.scene import ARM_JOINTS, FINGER_FLEXION_JOINTS, HAND_QPOS_DIM
 
 #: Armature (kg·m² or kg) that makes a degree of freedom follow its set trajectory regardless of contacts.
 KINEMATIC_ARMATURE = 100.0
@@ -38,14 +40,13 @@ KINEMATIC_ARMATURE = 100.0
 MOUNT_AND_WRIST_DOFS = len(ARM_JOINTS) + 3
 #: Flexion joints that get the squeeze offset in ``torque_pd`` (+ closes the fingers; the thumb's
 #: ``cmc_flexion`` closes with −).
-SQUEEZE_JOINTS = {"mcp2_flexion": 1, "pm2_flexion": 1, "md2_flexion": 1, "mcp3_flexion": 1, "pm3_flexion": 1,
-                  "md3_flexion": 1, "mcp4_flexion": 1, "pm4_flexion": 1, "md4_flexion": 1, "mcp5_flexion": 1,
-                  "pm5_flexion": 1, "md5_flexion": 1, "cmc_flexion": -1}
+SQUEEZE_JOINTS = {**dict.fromkeys(FINGER_FLEXION_JOINTS, 1), "cmc_flexion": -1}
 
 
 def oracle_task(config: TrackingConfig = TrackingConfig()) -> TrackingConfig:
-    """The task an oracle is scored on: ``config`` from the first frame, no noise, no terminations."""
-    return dataclasses.replace(config, start="first_frame", obs_noise_std=0.0, reset_noise_std=0.0,
+    """The task an oracle is scored on: ``config`` as evaluated, without the trials' reset noise and
+    without terminations."""
+    return dataclasses.replace(evaluation_config(config, reset_noise_std=0.0),
                                terminate_object_error_m=None, terminate_wrist_object_m=None)
 
 
@@ -71,7 +72,7 @@ def run_oracle(reference: ReferenceMotion, model: mujoco.MjModel, substep: Subst
     state = np.empty(state_size)
     done, info, errors, wrist, joints = False, {}, [], [], []
     while not done:
-        k = min(env.planned_reference_steps[env._episode_step] - 1, schedule.steps - 2)
+        k = min(env._step, schedule.steps - 2)  # the reference step this control step starts from
         mujoco.mj_getState(model, env.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         mujoco.mj_setState(model, sim, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         velocity = (schedule.hand_qpos[k + 1] - schedule.hand_qpos[k]) / schedule.dt_s
@@ -119,7 +120,7 @@ def contact_steps(reference: ReferenceMotion, config: TrackingConfig = TrackingC
     """Per control step, whether the reference hand touches the object (nearest reference frame)."""
     touching = measure_penetration(reference).in_contact
     step_s = task_scene(reference.object_name, config).opt.timestep * config.frame_skip
-    times = reference.time_s[0] + step_s * np.arange(int(np.floor((reference.time_s[-1] - reference.time_s[0]) / step_s)) + 2)
+    times = reference.time_s[0] + step_s * np.arange(schedule_reference(reference, step_s).steps)
     nearest = np.abs(reference.time_s[None, :] - times[:, None]).argmin(axis=1)
     return touching[nearest]
 

@@ -53,7 +53,13 @@ def align_to_scene(demo: Demonstration) -> Demonstration:
 MOTION_ONSET_M = 0.005
 
 
+def motion_onset_frame(object_pos_m: np.ndarray, threshold_m: float = MOTION_ONSET_M) -> int | None:
+    """The first frame whose object is more than ``threshold_m`` from its first position (``None``: never)."""
+    moved = np.linalg.norm(object_pos_m - object_pos_m[0], axis=1) > threshold_m
+    return int(np.argmax(moved)) if moved.any() else None
+
+
 def pregrasp_from_object_motion(object_pos_m: np.ndarray) -> int:
     """Estimated pregrasp frame: the last frame before the object moves :data:`MOTION_ONSET_M`."""
-    moved = np.linalg.norm(object_pos_m - object_pos_m[0], axis=1) > MOTION_ONSET_M
-    return max(int(np.argmax(moved)) - 1, 0) if moved.any() else len(object_pos_m) - 1
+    onset = motion_onset_frame(object_pos_m)
+    return len(object_pos_m) - 1 if onset is None else max(onset - 1, 0)

@@ -38,6 +38,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
+from exoglove.references.align import motion_onset_frame
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
@@ -107,8 +108,8 @@ class GraspConfig:
 
 def grasp_frame(reference: ReferenceMotion, config: GraspConfig = GraspConfig()) -> int:
     """The frame the hand holds the object in its grasp posture (see the module docstring)."""
-    moved = np.linalg.norm(reference.object_pos_m - reference.object_pos_m[0], axis=1) > config.motion_onset_m
-    first = int(np.argmax(moved)) if moved.any() else reference.frames - 1
+    onset = motion_onset_frame(reference.object_pos_m, config.motion_onset_m)
+    first = reference.frames - 1 if onset is None else onset
     return max(first - config.lead_frames, config.closing_frames + config.touch_frames)
 
 
