@@ -82,6 +82,33 @@ def test_cmc_oracle_carries_the_executable_grasp_with_muscles_alone_and_sarcopen
     assert cmc(plain.reference, task=task)["lift_success_rate"] <= 0.1
 
 
+def test_ideal_torque_on_every_joint_group_carries_even_the_sarcopenic_hand(retargeted):
+    """The levels oracle: where the muscles' torque is replaced by the torque CMC asks for, their
+    weakness no longer matters; sarcopenic muscles alone drop the can (test above)."""
+    from exoglove.envs.oracles import cmc
+    from exoglove.envs.tracking import TrackingConfig
+    from exoglove.sim.impairment import SARCOPENIA
+    from exoglove.sim.scene import HAND_JOINT_GROUPS
+
+    _, executable = retargeted
+    task = TrackingConfig(mount="positioner", contact="grip")
+    ideal = cmc(executable.reference, SARCOPENIA, task, ideal_joint_groups=tuple(HAND_JOINT_GROUPS))
+    assert ideal["lift_success_rate"] >= 0.9 and ideal["ideal_joint_groups"] == list(HAND_JOINT_GROUPS)
+
+
+def test_joint_groups_cover_the_hand_once_and_unknown_names_are_refused():
+    from exoglove.envs.oracles import hand_joint_dofs
+    from exoglove.envs.tracking import TrackingConfig, task_scene
+    from exoglove.errors import UserError
+    from exoglove.sim.scene import ARM_JOINTS, HAND_JOINT_GROUPS, HAND_QPOS_DIM
+
+    model = task_scene("005_tomato_soup_can", TrackingConfig())
+    np.testing.assert_array_equal(hand_joint_dofs(model, tuple(HAND_JOINT_GROUPS)), np.arange(len(ARM_JOINTS), HAND_QPOS_DIM))
+    np.testing.assert_array_equal(hand_joint_dofs(model, ("wrist", "pro_sup")), [6, 7, 8])
+    with pytest.raises(UserError, match="unknown joint group 'palm'; valid: pro_sup, wrist, thumb"):
+        hand_joint_dofs(model, ("palm",))
+
+
 def test_residual_control_adds_the_policys_muscle_actions_to_the_cmc_feed_forward(retargeted):
     from exoglove.envs.tracking import TrackingConfig, TrackingEnv
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import mujoco
 import numpy as np
@@ -33,9 +33,10 @@ from exoglove.envs.cmc import ComputedMuscleControl
 from exoglove.envs.schedule import reference_contact_steps
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv, task_scene
 from exoglove.envs.trials import evaluation_config
+from exoglove.errors import UserError
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.impairment import Impairment
-from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM, squeeze_offsets
+from exoglove.sim.scene import ARM_JOINTS, HAND_JOINT_GROUPS, HAND_QPOS_DIM, squeeze_offsets
 
 #: Armature (kg·m² or kg) that makes a degree of freedom follow its set trajectory regardless of contacts.
 KINEMATIC_ARMATURE = 100.0
@@ -143,16 +144,24 @@ def torque_pd(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squ
     return {**run_oracle(reference, model, substep, config), "kp": kp, "kd": kd, "squeeze_rad": squeeze_rad}
 
 
-def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: TrackingConfig = TrackingConfig()) -> dict:
+def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: TrackingConfig = TrackingConfig(),
+        ideal_joint_groups: Sequence[str] = ()) -> dict:
     """The muscle-level oracle: computed muscle control with the task's feed-forward settings
     (``task.feedforward_cmc``, ``task.feedforward_squeeze_rad`` while the reference touches the
     object: what residual control's action 0 does) drives the hand, healthy or weakened by
     ``impairment``, along ``reference`` with the object present; the arm mount (``task.mount``, as in
-    the environment) follows the reference on its actuators."""
+    the environment) follows the reference on its actuators.
+
+    ``ideal_joint_groups`` (names of :data:`~exoglove.sim.scene.HAND_JOINT_GROUPS`) finds the level
+    that fails: on their joints the muscles' torque is replaced, every substep, by exactly the torque
+    CMC asks for (``qfrc_applied`` = desired − the muscles'), as if ideal actuators drove them; the
+    muscles still drive the other joints. With every group ideal this is a joint-torque PD oracle
+    with CMC's gains."""
     model = task_scene(reference.object_name, task, impairment)
     control = ComputedMuscleControl(model, task.feedforward_cmc, model.opt.timestep * task.frame_skip)
     touches = reference_contact_steps(reference, control.dt)
     squeeze = squeeze_offsets(model, task.feedforward_squeeze_rad)
+    ideal = hand_joint_dofs(model, ideal_joint_groups)
     arm, unmet = len(ARM_JOINTS), []
     held = {"step": None}
 
@@ -164,8 +173,22 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: 
             data.ctrl[control.muscles] = control.excitations(data, end, velocity)
             unmet.append(np.abs(control.unmet_torque_nm).max())
             held["step"] = step
+        if len(ideal):
+            mujoco.mj_forward(model, data)
+            desired = control.desired_torque(data, target + squeeze * touches[step], velocity)
+            data.qfrc_applied[ideal] = desired[ideal - arm] - data.qfrc_actuator[ideal]
 
     result = run_oracle(reference, model, substep, task)
     return {**result, "impairment": impairment.name if impairment else "healthy",
             "kp": task.feedforward_cmc.finger_kp, "squeeze_rad": task.feedforward_squeeze_rad,
+            "ideal_joint_groups": list(ideal_joint_groups),
             "unmet_torque_nm_median": float(np.median(unmet)) if unmet else 0.0}
+
+
+def hand_joint_dofs(model: mujoco.MjModel, groups: Sequence[str]) -> np.ndarray:
+    """The degrees of freedom of the named :data:`~exoglove.sim.scene.HAND_JOINT_GROUPS`, in order."""
+    unknown = [name for name in groups if name not in HAND_JOINT_GROUPS]
+    if unknown:
+        raise UserError(f"unknown joint group {unknown[0]!r}; valid: {', '.join(HAND_JOINT_GROUPS)}")
+    return np.array(sorted(model.jnt_dofadr[model.joint(joint).id] for name in groups for joint in HAND_JOINT_GROUPS[name]),
+                    dtype=int)

@@ -205,6 +205,13 @@ DIGIT_BODIES = {"thumb": ("proximal_thumb", "distal_thumb"),
                 **{name: tuple(f"{part}ph{finger}" for part in ("prox", "mid", "dist"))
                    for finger, name in zip(range(2, 6), ("index", "middle", "ring", "little"))}}
 
+#: The hand's joints by part, in qpos order after the arm mount (forearm rotation; the wrist's
+#: deviation and flexion; the thumb; each finger's MCP flexion and abduction, PIP, DIP).
+HAND_JOINT_GROUPS = {"pro_sup": ("pro_sup",), "wrist": ("deviation", "flexion"),
+                     "thumb": ("cmc_abduction", "cmc_flexion", "mp_flexion", "ip_flexion"),
+                     **{name: (f"mcp{finger}_flexion", f"mcp{finger}_abduction", f"pm{finger}_flexion", f"md{finger}_flexion")
+                        for finger, name in zip(range(2, 6), ("index", "middle", "ring", "little"))}}
+
 #: Flexion joints of the index to little finger (MCP, PIP, DIP); positive angles close the hand.
 FINGER_FLEXION_JOINTS = tuple(f"{joint}{finger}_flexion" for finger in range(2, 6) for joint in ("mcp", "pm", "md"))
 #: Flexion joints a squeeze closes further (+ closes the fingers; the thumb's ``cmc_flexion`` closes with −).
