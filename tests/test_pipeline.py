@@ -175,3 +175,47 @@ def test_plan_reruns_exactly_the_stages_a_change_reaches(tiny_run, tmp_path, cha
     if reason_stage:
         assert reason in plan[reason_stage]["reason"], plan[reason_stage]
     assert sorted((p, p.stat().st_mtime_ns) for p in tiny_run.rglob("*")) == before  # a plan writes nothing
+
+
+def _models_from(run: Path, folder: Path) -> Path:
+    """A models folder like the repository's, made of a finished run's stage folders."""
+    for stage in ("prior", "transfer/with-prior", "transfer/scratch", "manipulation/005_tomato_soup_can",
+                  "glove/005_tomato_soup_can"):
+        shutil.copytree(run / stage, folder / stage, ignore=shutil.ignore_patterns("checkpoints", "logs", "stage*"))
+    return folder
+
+
+def test_from_models_rebuilds_the_report_from_committed_run_folders_without_training(tiny_run, tmp_path):
+    models = _models_from(tiny_run, tmp_path / "models")
+    out = tmp_path / "from-models"
+    config = write_config(tmp_path, objects=["005_tomato_soup_can", "002_master_chef_can"])
+    result = exoglove_run("--config", str(config), "--from-models", str(models), "--out", str(out))
+    assert result.returncode == 0, result.stderr[-3000:]
+    results = json.loads((out / "results.json").read_text())
+    assert results["objects_without_models"] == ["002_master_chef_can"] and list(results["objects"]) == ["005_tomato_soup_can"]
+    committed = json.loads((tiny_run / "glove" / "005_tomato_soup_can" / "conditions.json").read_text())
+    assert results["objects"]["005_tomato_soup_can"]["conditions"] == committed["conditions"]  # evaluated again, same numbers
+    assert results["recovery"] == json.loads((tiny_run / "results.json").read_text())["recovery"]
+    stages = results["stages"]
+    assert stages["glove/005_tomato_soup_can"]["env_steps"] >= 512 and stages["glove/005_tomato_soup_can"]["model"] == str(
+        models / "glove" / "005_tomato_soup_can")
+    assert not (out / "references").exists() and not (out / "prior" / "checkpoints").exists()  # nothing trained
+    for name in ("report/fig5_prior_transfer.png", "report/fig7_accumulated_error.png", "report/assisted.webm"):
+        assert (out / name).stat().st_size > 0, name
+    report = (out / "report.html").read_text()
+    assert "From committed models" in report and "left out: 002_master_chef_can" in report
+    again = exoglove_run("--config", str(config), "--from-models", str(models), "--out", str(out))
+    assert again.returncode == 0 and all(s["skipped"] for n, s in json.loads(
+        (out / "results.json").read_text())["stages"].items() if n != "report")
+
+
+def test_from_models_names_a_missing_reference_in_one_line(tiny_run, tmp_path):
+    models = _models_from(tiny_run, tmp_path / "models")
+    manipulation = models / "manipulation" / "005_tomato_soup_can" / "config.json"
+    config = json.loads(manipulation.read_text())
+    config["references"] = [str(tmp_path / "gone.npz")]
+    manipulation.write_text(json.dumps(config))
+    result = exoglove_run("--config", "paper", "--from-models", str(models), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2 and not (tmp_path / "out").exists()
+    assert re.fullmatch(r"exoglove: .*manipulation/005_tomato_soup_can/config.json names .*gone.npz, which does not "
+                        r"exist; import the references as models/README.md says \(from the repository root\)\n", result.stderr)

@@ -341,9 +341,12 @@ class Run:
     """Only say which stages would run or be skipped, and why (changed key fields); run and write nothing."""
     json: bool = False
     """With --plan: print the plan as one JSON object."""
+    from_models: Path | None = None
+    """Train nothing: the report from the committed run folders in this folder (e.g. ``models``: prior,
+    transfer/, manipulation/<object>, glove/<object>), every number evaluated again."""
 
     def run(self) -> None:
-        from exoglove.pipeline import load_config, run_pipeline
+        from exoglove.pipeline import load_config, run_from_models, run_pipeline
 
         config = load_config(self.config).scaled(self.budget_scale)
         if self.objects:
@@ -352,12 +355,15 @@ class Run:
             config = dataclasses.replace(config, references=str(self.references))
         from exoglove.evaluation.recovery import describe_recovery
 
+        if self.from_models is not None and self.plan:
+            raise UserError("--plan and --from-models do not go together (--from-models trains nothing)")
         if self.plan:
             plan = run_pipeline(config, self.out, plan=True)
             print(json.dumps(plan) if self.json else
                   "\n".join(f"{s['action']:4}  {s['name']}: {s['reason']}" for s in plan["stages"]))
             return
-        results = run_pipeline(config, self.out)
+        results = run_from_models(config, self.out, self.from_models) if self.from_models is not None \
+            else run_pipeline(config, self.out)
         print(f"{self.out / 'report.html'}: {describe_recovery(results['recovery'])}")
 
 

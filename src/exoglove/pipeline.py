@@ -326,6 +326,76 @@ def run_pipeline(config: PipelineConfig, out: str | Path, plan: bool = False, ca
     return results
 
 
+#: Where ``--from-models`` finds each stage's committed run folder, relative to the models folder.
+MODEL_STAGES = {"prior": "prior", "transfer/with-prior": "transfer/with-prior", "transfer/scratch": "transfer/scratch"}
+
+
+def run_from_models(config: PipelineConfig, out: str | Path, models: str | Path = "models") -> dict:
+    """``exoglove run --from-models``: ``config``'s report from committed run folders, without training.
+
+    ``models/prior``, ``models/transfer/{with-prior,scratch}`` (Fig. 5), ``models/manipulation/<object>``
+    and ``models/glove/<object>`` are copied into ``out`` as their stages' outputs (a stage whose
+    folder is absent is left out, its figure empty); then every object's evaluation (all conditions,
+    ``config.trials`` trials, deterministic: the committed numbers again) and the report run as usual.
+    Objects of ``config`` without a committed glove model are left out of the report and listed under
+    ``objects_without_models``. Paths inside the models are relative to the repository root (run from
+    there); a reference they name that is missing is an error naming the file (``models/README.md``
+    says how to import it)."""
+    out, models = Path(out), Path(models)
+    available = tuple(name for name in config.objects if (models / "glove" / name / "config.json").is_file())
+    if not available:
+        raise UserError(f"{models} has no glove model (glove/<object>/config.json) for any of {', '.join(config.objects)}")
+    folders = {stage: models / place for stage, place in MODEL_STAGES.items() if (models / place / "config.json").is_file()}
+    for name in available:
+        folders[f"manipulation/{name}"] = models / "manipulation" / name
+        folders[f"glove/{name}"] = models / "glove" / name
+    for folder in folders.values():
+        _check_model_inputs(folder)
+    check_writable_folder(out)
+    missing = [name for name in config.objects if name not in available]
+    config = dataclasses.replace(config, objects=available)
+    impairment = RunFolder(folders[f"glove/{available[0]}"]).load_config().impairment
+    stages = _Stages(out, total=len(folders) + 2 * len(available) + 1)
+    keys = {stage: stages.run(stage, _folder_key(folder), lambda s=stage, f=folder: _copy_model(f, out / s),
+                              fields={"model": str(folder)})["key"] for stage, folder in folders.items()}
+    evaluations = {name: _evaluation_stage(stages, config, out, name, keys[f"glove/{name}"]) for name in available}
+    results = _results(config, stages.record, evaluations, impairment)
+    results["objects_without_models"] = missing
+    results["from_models"] = str(models)
+    write_json(out / "results.json", results)
+    stages.run("report", digest(evaluations, dataclasses.asdict(config)),
+               lambda: {"report": str(_stage_report(config, out, results))}, fields={"config": dataclasses.asdict(config)})
+    stages.bar.close()
+    results["stages"] = stages.record
+    write_json(out / "results.json", results)
+    return results
+
+
+def _check_model_inputs(folder: Path) -> None:
+    """Every reference and upstream run a committed model names exists."""
+    config = RunFolder(folder).load_config()
+    for path in [*config.references, config.init_from, config.hand_run]:
+        if path and not Path(path).exists():
+            raise UserError(f"{folder}/config.json names {path}, which does not exist; import the references as "
+                            f"models/README.md says (from the repository root)")
+
+
+def _folder_key(folder: Path) -> str:
+    """A digest of every file in ``folder`` (a model's stage key)."""
+    return file_digest(sorted(p for p in folder.rglob("*") if p.is_file()))
+
+
+def _copy_model(folder: Path, destination: Path) -> dict:
+    """Copy a committed model to its stage folder; its training steps and time from its learning curve."""
+    from exoglove.evaluation.figures import read_curve
+
+    shutil.rmtree(destination, ignore_errors=True)
+    shutil.copytree(folder, destination)
+    curve = read_curve(folder / "learning_curve.csv")
+    return {"model": str(folder), "env_steps": int(curve["env_steps"][-1]),
+            "trained_wall_clock_s": float(curve["wall_clock_s"][-1])}
+
+
 def _prior_references(config: PipelineConfig, references: dict[str, list[Path]]) -> list[Path]:
     """The prior's set: every reference of the prior objects, less the one Fig. 5 keeps unseen (the
     first object's last recorded sequence, when it has more than one)."""
@@ -413,8 +483,6 @@ def _stage_impairment(out: Path, impairment: Impairment, glove: GloveConfig) -> 
 
 def _object_stages(stages: _Stages, config: PipelineConfig, out: Path, name: str, reference: Path,
                    prior_key: str, impairment: Impairment) -> dict:
-    from exoglove.evaluation.conditions import evaluate_conditions
-
     manipulation_dir, glove_dir = out / "manipulation" / name, out / "glove" / name
     manip_key = _train(stages, f"manipulation/{name}", manipulation_dir, _run_config(
         config, "manipulation", [reference], config.manipulation_steps, init_from=str(out / "prior")), prior_key,
@@ -422,9 +490,17 @@ def _object_stages(stages: _Stages, config: PipelineConfig, out: Path, name: str
     glove_key = _train(stages, f"glove/{name}", glove_dir, _run_config(
         config, "glove", [reference], config.glove_steps, hand_run=str(manipulation_dir), impairment=impairment,
         glove=config.glove), manip_key, (f"manipulation/{name}",))
-    evaluation_key = digest(glove_key, config.trials)
-    stages.run(f"evaluation/{name}", evaluation_key, lambda: {"result": evaluate_conditions(glove_dir, config.trials)},
-               (f"glove/{name}",), {"trials": config.trials})
+    return _evaluation_stage(stages, config, out, name, glove_key)
+
+
+def _evaluation_stage(stages: _Stages, config: PipelineConfig, out: Path, name: str, glove_key: str) -> dict:
+    """Evaluate ``out/glove/<name>`` under every condition; returns its ``conditions.json``."""
+    from exoglove.evaluation.conditions import evaluate_conditions
+
+    glove_dir = out / "glove" / name
+    stages.run(f"evaluation/{name}", digest(glove_key, config.trials),
+               lambda: {"result": evaluate_conditions(glove_dir, config.trials)}, (f"glove/{name}",),
+               {"trials": config.trials})
     conditions = glove_dir / "conditions.json"
     return read_json(conditions) if conditions.is_file() else {}
 

@@ -51,15 +51,22 @@ def learning_curves(curves: dict[str, Path], png: Path) -> Path:
 
 
 def prior_transfer(with_prior: Path, scratch: Path, png: Path) -> Path:
-    """Fig. 5: trajectory-following error |mean R_demo| vs steps, with and without the prior."""
-    figure, axis = plt.subplots(figsize=(6, 3.6))
-    for label, path in (("with prior", with_prior), ("from scratch", scratch)):
+    """Fig. 5: trajectory-following error |mean R_demo| vs steps, with and without the prior; beside
+    it, the success rate (solid) and the lift-phase success rate (dashed, where recorded)."""
+    figure, (error_axis, success_axis) = plt.subplots(1, 2, figsize=(10, 3.6))
+    for (label, path), colour in zip((("with prior", with_prior), ("from scratch", scratch)), ("C0", "C1")):
         curve = read_curve(path)
         if curve:
-            axis.plot(curve["env_steps"], curve["demo_error"], marker="o", label=label)
-    axis.set(xlabel="environment steps", ylabel="trajectory-following error |mean R_demo|",
-             title="Unseen reference: with and without the behaviour prior")
-    axis.legend()
+            error_axis.plot(curve["env_steps"], curve["demo_error"], marker="o", color=colour, label=label)
+            success_axis.plot(curve["env_steps"], 100 * curve["success_rate_mean"], marker="o", color=colour, label=label)
+            if "lift_success_rate_mean" in curve:
+                success_axis.plot(curve["env_steps"], 100 * curve["lift_success_rate_mean"], marker="x",
+                                  linestyle="--", color=colour, label=f"{label}, lift phase")
+    error_axis.set(xlabel="environment steps", ylabel="trajectory-following error |mean R_demo|",
+                   title="Unseen reference: with and without the prior")
+    success_axis.set(xlabel="environment steps", ylabel="success (%)", ylim=(-2, 102), title="Success on it")
+    error_axis.legend()
+    success_axis.legend()
     return _save(figure, png)
 
 

@@ -86,6 +86,12 @@ def write_report(path: Path, results: dict, figures: dict[str, Path], videos: di
     budget_note = ("<p class='warning'><b>Small budget.</b> These policies were trained for a few thousand to "
                    "tens of thousands of environment steps, not the paper's 26 million: the numbers show that the "
                    "pipeline runs end to end, not what the method reaches.</p>") if small_budget else ""
+    if results.get("from_models"):
+        left_out = ", ".join(results["objects_without_models"]) or "none"
+        budget_note += (f"<p class='warning'><b>From committed models.</b> The policies are those in "
+                        f"{html.escape(results['from_models'])}/ (not trained by this run; env steps are their training's); "
+                        f"every number below was evaluated again. Objects of the configuration without a committed "
+                        f"model, left out: {html.escape(left_out)}.</p>")
     stages = "".join(f"<tr><td>{html.escape(n)}</td><td>{s.get('env_steps', 0)}</td><td>{s.get('wall_clock_s', 0):.1f}</td>"
                      f"<td>{'skipped (unchanged)' if s.get('skipped') else 'ran'}</td></tr>"
                      for n, s in results["stages"].items())
