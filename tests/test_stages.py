@@ -3,6 +3,7 @@ trainer take each stage's task, learner and environments from it."""
 
 import dataclasses
 import typing
+from pathlib import Path
 
 import pytest
 import tyro
@@ -112,3 +113,14 @@ def test_the_train_commands_defaults_are_the_registrys(reference, tmp_path):
                             config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
     assert manipulation.ppo.learning_rate == 1e-3 and manipulation.tracking.curriculum.object_assist == 0.5
     assert dataclasses.replace(manipulation.tracking, curriculum=TrackingConfig().curriculum) == TrackingConfig()
+
+
+def test_train_glove_takes_the_hand_runs_task_with_its_own_effort_weight(tmp_path):
+    hand = Path("models/manipulation/005_tomato_soup_can")
+    args = ["train", "glove", "--hand", str(hand), "--steps", "512", "--out", str(tmp_path / "g"),
+            "--glove-effort-weight", "-0.01"]
+    glove = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
+    hand_task = cli.RunFolder(hand).load_config().tracking
+    assert glove.tracking.rewards.glove_effort_weight == -0.01 and hand_task.rewards.glove_effort_weight == 0.0
+    assert dataclasses.replace(glove.tracking, rewards=hand_task.rewards) == hand_task
+    assert glove.hand_run == str(hand.resolve()) and glove.impairment.name == "sarcopenia"

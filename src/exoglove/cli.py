@@ -12,6 +12,7 @@ from typing import Annotated, Literal, Union
 import tyro
 
 from exoglove.errors import UserError
+from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.files import check_writable_folder
 from exoglove.sim.glove import GloveConfig
@@ -271,12 +272,17 @@ class TrainGlove(_TrainRun):
     """Impairment profile name (healthy, sarcopenia) or YAML file."""
     glove: GloveConfig = GloveConfig()
     """The glove design."""
+    glove_effort_weight: float = RewardConfig().glove_effort_weight
+    """Reward per newton of the summed cable force (negative, e.g. -0.01, penalises the glove's effort);
+    the rest of the task is the hand run's."""
     training: TrainingSettings = STAGES["glove"].settings
     """How the run learns."""
 
     def run_config(self) -> RunConfig:
         hand = RunFolder(self.hand).load_config()
-        return STAGES["glove"].run_config(hand.references, self.steps, self.training, hand.tracking,
+        tracking = dataclasses.replace(hand.tracking, rewards=dataclasses.replace(
+            hand.tracking.rewards, glove_effort_weight=self.glove_effort_weight))
+        return STAGES["glove"].run_config(hand.references, self.steps, self.training, tracking,
                                           hand_run=str(self.hand.resolve()), impairment=load_impairment(self.impairment),
                                           glove=self.glove)
 
