@@ -35,7 +35,7 @@ def _save(figure, png: Path) -> Path:
 def learning_curves(curves: dict[str, Path], png: Path) -> Path:
     """Evaluation success rate (solid) and lift-phase success rate (dashed, where recorded) vs
     environment steps for each run (wall-clock in the legend)."""
-    figure, axis = plt.subplots(figsize=(6, 3.6))
+    figure, axis = plt.subplots(figsize=(7, 3.6 + 0.25 * len(curves)))
     for label, path in curves.items():
         curve = read_curve(path)
         if curve:
@@ -46,7 +46,7 @@ def learning_curves(curves: dict[str, Path], png: Path) -> Path:
                           color=line.get_color())
     axis.set(xlabel="environment steps", ylabel="success rate (%)", ylim=(-2, 102),
              title="Learning curves (dashed: lift phase)")
-    axis.legend(fontsize=8)
+    axis.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)
     return _save(figure, png)
 
 
