@@ -9,10 +9,8 @@ MyoDex's TrackEnv adds a wrist-to-object term and a lift bonus; they are here as
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Literal
 
-import mujoco
 import numpy as np
 
 #: How the rotation error is measured. ``geodesic``: the smallest angle between the two orientations,
@@ -22,6 +20,8 @@ import numpy as np
 #: also takes the current orientation of the object's principal axes of inertia (``ximat``), not of
 #: its body frame; the environment passes that frame with this convention.
 RotationError = Literal["geodesic", "myosuite"]
+
+_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,24 +69,29 @@ class RewardConfig:
 
 
 def rotation_error_rad(quat_wxyz: np.ndarray, target_quat_wxyz: np.ndarray,
-                       convention: RotationError = "geodesic") -> float:
+                       convention: RotationError = "geodesic") -> float | np.ndarray:
     """Angle between the object's orientation and its reference (radians), see :data:`RotationError`.
 
-    Both quaternions are unit quaternions.
+    Both are unit quaternions, (4,) or (n, 4) (one angle per row). Like every term here, it takes
+    one environment's values or arrays of many (the batched vec env's).
     """
+    current, target = np.asarray(quat_wxyz, dtype=np.float64), np.asarray(target_quat_wxyz, dtype=np.float64)
     if convention == "geodesic":
-        return 2.0 * math.acos(min(1.0, abs(float(quat_wxyz @ target_quat_wxyz))))
-    current = quat_wxyz if quat_wxyz[0] >= 0 else -quat_wxyz
-    target_conjugate, diff = np.empty(4), np.empty(4)
-    mujoco.mju_negQuat(target_conjugate, np.asarray(target_quat_wxyz, dtype=np.float64))
-    mujoco.mju_mulQuat(diff, np.asarray(current, dtype=np.float64), target_conjugate)
-    return 2.0 * math.atan2(math.sqrt(diff[1:] @ diff[1:]), diff[0])
+        return 2.0 * np.arccos(np.minimum(1.0, np.abs(np.sum(current * target, axis=-1))))
+    a = np.where(current[..., :1] >= 0, current, -current)
+    b = target * _CONJUGATE
+    # mju_mulQuat(a, b): the vector part and the scalar part of the difference rotation
+    vector = np.stack([a[..., 0] * b[..., 1] + a[..., 1] * b[..., 0] + a[..., 2] * b[..., 3] - a[..., 3] * b[..., 2],
+                       a[..., 0] * b[..., 2] - a[..., 1] * b[..., 3] + a[..., 2] * b[..., 0] + a[..., 3] * b[..., 1],
+                       a[..., 0] * b[..., 3] + a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1] + a[..., 3] * b[..., 0]], -1)
+    scalar = a[..., 0] * b[..., 0] - a[..., 1] * b[..., 1] - a[..., 2] * b[..., 2] - a[..., 3] * b[..., 3]
+    return 2.0 * np.arctan2(np.sqrt(np.sum(vector * vector, axis=-1)), scalar)
 
 
-def object_reward(position_error_m: float, rotation_error: float, config: RewardConfig) -> float:
+def object_reward(position_error_m, rotation_error, config: RewardConfig):
     """R_obj: λ1·exp(−α1·position error − β·rotation error)."""
     exponent = config.object_position_scale * position_error_m + config.object_rotation_scale * rotation_error
-    return config.object_weight * math.exp(-exponent)
+    return config.object_weight * np.exp(-exponent)
 
 
 def keypoint_weights(config: RewardConfig) -> np.ndarray:
@@ -94,26 +99,25 @@ def keypoint_weights(config: RewardConfig) -> np.ndarray:
     return np.array([1.0, config.thumb_tip_weight, 1.0, 1.0, 1.0, 1.0])
 
 
-def demo_reward(keypoint_errors_m: np.ndarray, config: RewardConfig) -> float:
-    """R_demo: −λ2·α2·Σ_k w_k·error_k over the wrist and the five fingertips."""
-    weighted = float(keypoint_weights(config) @ keypoint_errors_m)
+def demo_reward(keypoint_errors_m: np.ndarray, config: RewardConfig):
+    """R_demo: −λ2·α2·Σ_k w_k·error_k over the wrist and the five fingertips (the last axis)."""
+    weighted = np.asarray(keypoint_errors_m) @ keypoint_weights(config)
     return -config.demo_weight * config.demo_scale * weighted
 
 
-def wrist_object_reward(wrist_object_distance_m: float, config: RewardConfig) -> float:
+def wrist_object_reward(wrist_object_distance_m, config: RewardConfig):
     """MyoDex's pre-grasp term: exp(−scale·‖object − wrist‖), weighted."""
-    return config.wrist_object_weight * math.exp(-config.wrist_object_scale * wrist_object_distance_m)
+    return config.wrist_object_weight * np.exp(-config.wrist_object_scale * wrist_object_distance_m)
 
 
-def termination_penalty(terminated: bool, demo: float, remaining_steps: int, config: RewardConfig) -> float:
-    """MyoDex's termination penalty, plus the lost steps charged at ``demo`` (see ``RewardConfig``)."""
-    if not terminated:
-        return 0.0
+def termination_penalty(terminated, demo, remaining_steps, config: RewardConfig):
+    """MyoDex's termination penalty, plus the lost steps charged at ``demo`` (see ``RewardConfig``);
+    0 where not ``terminated``."""
     charge = demo * remaining_steps if config.charge_remaining_on_termination else 0.0
-    return config.termination_weight + charge
+    return np.where(terminated, config.termination_weight + charge, 0.0)[()]
 
 
-def lift_bonus(object_z_m: float, target_z_m: float, lift_z_m: float, config: RewardConfig) -> float:
+def lift_bonus(object_z_m, target_z_m, lift_z_m, config: RewardConfig):
     """MyoDex's lift bonus: paid when object and reference are both at or above ``lift_z_m``."""
-    lifted = object_z_m >= lift_z_m and target_z_m >= lift_z_m
-    return config.lift_bonus_weight * float(lifted)
+    lifted = (np.asarray(object_z_m) >= lift_z_m) & (np.asarray(target_z_m) >= lift_z_m)
+    return config.lift_bonus_weight * lifted

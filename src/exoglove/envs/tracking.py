@@ -38,8 +38,8 @@ from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
 from exoglove.sim.table import TABLE_BODY
 from exoglove.sim.glove import GLOVE_ACTUATORS
-from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, Contact, Mount,
-                                 pip_wrist_distance_m, shared_scene, squeeze_offsets)
+from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGERTIP_SITES, HAND_QPOS_DIM, MIDDLE_PIP_JOINT, WRIST_BODY,
+                                 Contact, Mount, shared_scene, squeeze_offsets)
 
 _INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "contact", "lift_bonus",
                                                    "termination")}
@@ -165,7 +165,8 @@ def myodex_config(**overrides: Any) -> TrackingConfig:
 
 @dataclasses.dataclass(slots=True)
 class Measurement:
-    """What the rewards and metrics read from one state (metres, radians)."""
+    """What the rewards and metrics read from one state (metres, radians); in the batched vec env,
+    each field is an array over its environments (one more leading axis)."""
 
     object_com_m: np.ndarray
     object_quat_wxyz: np.ndarray
@@ -183,6 +184,51 @@ class Measurement:
     """Digits (of five) with a contact on the object (measured only when a reward term needs it)."""
     object_on_table: bool = False
     """Whether the object touches the table (measured only when a reward term needs it)."""
+
+
+def weighted_reward_terms(weights: RewardConfig, m: Measurement, rotation_error: Any, lift_z_m: Any,
+                          terminated: Any, remaining_steps: Any) -> dict[str, Any]:
+    """Each weighted reward term at ``m`` (the reward is their sum), for one environment or, with
+    arrays over environments, for a batch; ``rotation_error`` is measured by ``weights.rotation_error``."""
+    demo = rewards.demo_reward(m.keypoint_errors_m, weights)
+    contact_gate = np.asarray(m.touching_digits) > 0 if weights.object_reward_needs_contact else 1.0
+    lift_off_gate = np.logical_not(m.object_on_table) if weights.lift_bonus_needs_lift_off else 1.0
+    return {
+        "demo": demo,
+        "object": rewards.object_reward(m.object_error_m, rotation_error, weights) * contact_gate,
+        "wrist_object": rewards.wrist_object_reward(m.wrist_object_m, weights),
+        "contact": weights.contact_bonus_weight * m.touching_digits,
+        "lift_bonus": rewards.lift_bonus(m.object_com_m[..., 2], m.target_com_m[..., 2], lift_z_m, weights) * lift_off_gate,
+        "termination": rewards.termination_penalty(terminated, demo, remaining_steps, weights),
+    }
+
+
+def myodex_failure(m: Measurement, reference_wrist_object_m: Any, far_object_m: float | None,
+                   far_wrist_m: float | None) -> Any:
+    """MyoDex's failure conditions at ``m`` (one environment, or arrays over a batch); a threshold of
+    ``None`` is off. The wrist-to-object condition applies only while the reference's own wrist
+    (``reference_wrist_object_m`` from the object) is within its threshold."""
+    object_lost = np.asarray(m.object_error_m) >= far_object_m if far_object_m is not None else False
+    wrist_away = False
+    if far_wrist_m is not None:
+        wrist_away = (np.asarray(m.wrist_object_m) >= far_wrist_m) & (np.asarray(reference_wrist_object_m) < far_wrist_m)
+    return object_lost | wrist_away
+
+
+def out_of_time(config: TrackingConfig, step: Any, episode_step: Any, reference_steps: Any) -> Any:
+    """Whether an episode at reference ``step`` after ``episode_step`` steps is truncated (one
+    environment, or arrays over a batch)."""
+    reference_over = np.asarray(step) >= np.asarray(reference_steps) - 1
+    if config.episode_steps is None:
+        return reference_over
+    return (np.asarray(episode_step) >= config.episode_steps) | (reference_over & (not config.hold_last_frame))
+
+
+def inertia_quat_wxyz(frame: np.ndarray) -> np.ndarray:
+    """The quaternion of a (9,) rotation matrix (the object's principal axes, MyoSuite's convention)."""
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, frame)
+    return quat
 
 
 def _distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -215,6 +261,7 @@ class _SceneIndex:
         self.object_qpos = np.array([model.jnt_qposadr[model.joint(j).id] for j in OBJECT_JOINTS])
         self.object_dof = np.array([model.jnt_dofadr[model.joint(j).id] for j in OBJECT_JOINTS])
         self.wrist = model.body(WRIST_BODY).id
+        self.middle_pip = model.joint(MIDDLE_PIP_JOINT).id
         self.tips = np.array([model.site(s).id for s in FINGERTIP_SITES])
         muscle = model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
         arm_joints = {model.joint(j).id for j in ARM_JOINTS}
@@ -424,39 +471,20 @@ class TrackingEnv(gym.Env):
         return len(digits), on_table
 
     def terminated(self, measurement: Measurement) -> bool:
-        """MyoDex's failure conditions (manipulation mode only).
-
-        The wrist-to-object condition applies only while the reference's own wrist is within the
-        threshold of the object: human recordings start with the hand away from the object.
-        """
+        """MyoDex's failure conditions (manipulation mode only, see :func:`myodex_failure`)."""
         if self.config.mode == "prior":
             return False
-        far_object, far_wrist = self.terminate_object_error_m, self.config.terminate_wrist_object_m
-        object_lost = far_object is not None and measurement.object_error_m >= far_object
-        wrist_away = (far_wrist is not None and measurement.wrist_object_m >= far_wrist
-                      and self._reference_wrist_object_m[self._reference_step()] < far_wrist)
-        return bool(object_lost or wrist_away)
+        return bool(myodex_failure(measurement, self._reference_wrist_object_m[self._reference_step()],
+                                   self.terminate_object_error_m, self.config.terminate_wrist_object_m))
 
     def reward_terms(self, measurement: Measurement, terminated: bool) -> dict[str, float]:
         """Each weighted reward term at ``measurement``; the reward is their sum."""
-        weights, m = self._weights, measurement
-        rotation = m.rotation_error_rad
-        if weights.rotation_error != "geodesic":
-            inertia_quat = np.empty(4)
-            mujoco.mju_mat2Quat(inertia_quat, m.object_inertia_frame)
-            rotation = rewards.rotation_error_rad(inertia_quat, m.target_quat_wxyz, weights.rotation_error)
-        demo = rewards.demo_reward(m.keypoint_errors_m, weights)
+        rotation = measurement.rotation_error_rad
+        if self._weights.rotation_error != "geodesic":
+            rotation = rewards.rotation_error_rad(inertia_quat_wxyz(measurement.object_inertia_frame),
+                                                  measurement.target_quat_wxyz, self._weights.rotation_error)
         remaining = max(self._planned_steps - self._episode_step, 0)
-        return {
-            "demo": demo,
-            "object": rewards.object_reward(m.object_error_m, rotation, weights)
-                      * (m.touching_digits > 0 if weights.object_reward_needs_contact else 1.0),
-            "wrist_object": rewards.wrist_object_reward(m.wrist_object_m, weights),
-            "contact": weights.contact_bonus_weight * m.touching_digits,
-            "lift_bonus": rewards.lift_bonus(m.object_com_m[2], m.target_com_m[2], self._lift_z_m, weights)
-                          * (not m.object_on_table if weights.lift_bonus_needs_lift_off else 1.0),
-            "termination": rewards.termination_penalty(terminated, demo, remaining, weights),
-        }
+        return weighted_reward_terms(self._weights, measurement, rotation, self._lift_z_m, terminated, remaining)
 
     # -- stepping ---------------------------------------------------------------------------------
 
@@ -499,7 +527,7 @@ class TrackingEnv(gym.Env):
         return self.assist_strength * pull
 
     def accept_stepped_state(self, state: np.ndarray) -> None:
-        """Take the full physics state reached by stepping elsewhere (a batched rollout) after
+        """Take the full physics state reached by stepping elsewhere (another ``MjData``) after
         :meth:`apply_action`; the next :meth:`step` then skips the physics.
 
         MuJoCo's automatic reset after a bad acceleration sets the time back to zero, so a state
@@ -507,22 +535,39 @@ class TrackingEnv(gym.Env):
         """
         time_before = self.data.time
         mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        self._pending_divergence = self._guard.diverged(time_before, self.config.frame_skip, stepped_here=False)
+        self._settle(self._guard.diverged(time_before, self.config.frame_skip, stepped_here=False))
 
-    def _advance_physics(self, action: np.ndarray) -> bool:
-        if self._pending_divergence is not None:
-            diverged, self._pending_divergence = self._pending_divergence, None
-            return diverged
-        self.apply_action(action)
+    def advance_physics(self) -> None:
+        """The physics of the coming control step (after :meth:`apply_action`): ``frame_skip`` steps
+        of ``mj_step`` in this environment's own ``MjData``, the divergence guard, then the
+        kinematics the measurements read; the next :meth:`step` then skips the physics.
+
+        MuJoCo releases the GIL while it steps, so worker threads can run this for many environments
+        at once (:class:`exoglove.envs.vector.BatchedTrackingVecEnv`).
+        """
         time_before = self.data.time
         mujoco.mj_step(self.model, self.data, nstep=self.config.frame_skip)
-        return self._guard.diverged(time_before, self.config.frame_skip)
+        self._settle(self._guard.diverged(time_before, self.config.frame_skip))
 
-    def step(self, action):
-        diverged = self._advance_physics(action)
+    def _settle(self, diverged: bool) -> None:
+        """After a control step's physics: MuJoCo's default state if it diverged, kinematics."""
         if diverged:
             mujoco.mj_resetData(self.model, self.data)
         mujoco.mj_kinematics(self.model, self.data)
+        self._pending_divergence = diverged
+
+    def take_physics_result(self) -> bool:
+        """Whether the physics advanced by :meth:`advance_physics` diverged; marks it consumed."""
+        diverged, self._pending_divergence = self._pending_divergence, None
+        if diverged is None:
+            raise RuntimeError("take_physics_result() before advance_physics()")
+        return diverged
+
+    def step(self, action):
+        if self._pending_divergence is None:
+            self.apply_action(action)
+            self.advance_physics()
+        diverged = self.take_physics_result()
         self._step += 1
         self._episode_step += 1
         measurement = self.measure()
@@ -531,14 +576,8 @@ class TrackingEnv(gym.Env):
         info = self._metrics(measurement, terms)
         info["physics_diverged"] = diverged
         reward = 0.0 if diverged else float(sum(terms.values()))
-        return self._observation(), reward, terminated, diverged or self._out_of_time(), info
-
-    def _out_of_time(self) -> bool:
-        reference_over = self._step >= self.schedule.steps - 1
-        limit = self.config.episode_steps
-        if limit is None:
-            return reference_over
-        return self._episode_step >= limit or (reference_over and not self.config.hold_last_frame)
+        truncated = diverged or bool(out_of_time(self.config, self._step, self._episode_step, self.schedule.steps))
+        return self._observation(), reward, terminated, truncated, info
 
     def _accumulate_error(self, error_m: float) -> float:
         """Add one step's object error (and the penalty beyond the threshold) to the accumulated error."""
@@ -589,7 +628,8 @@ class TrackingEnv(gym.Env):
 
     def pip_wrist_m(self) -> float:
         """Distance from the middle finger's PIP joint to the wrist (the paper's Fig. 6)."""
-        return pip_wrist_distance_m(self.model, self.data)
+        index = self._index
+        return _distance(self.data.xanchor[index.middle_pip], self.data.xpos[index.wrist])
 
     def _observation(self) -> np.ndarray:
         data, index, k = self.data, self._index, self._reference_step()

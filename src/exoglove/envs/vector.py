@@ -1,31 +1,35 @@
 """Many tracking environments stepped together on several cores.
 
-``BatchedTrackingVecEnv`` is Stable-Baselines3's ``DummyVecEnv`` (same auto-reset, ``terminal_observation``
-and wrapper handling) whose physics for all environments runs in one call of MuJoCo's threaded
-``mujoco.rollout``, which releases the GIL; observations, rewards and metrics are then computed by each
-environment as usual. Environments of different scenes (objects) are rolled out per scene.
+``BatchedTrackingVecEnv`` is Stable-Baselines3's ``DummyVecEnv`` (same seeding, auto-reset,
+``terminal_observation`` and ``TimeLimit.truncated``) whose step runs as a pipeline over chunks of its
+environments, two chunks per thread: the main thread applies a chunk's actions and hands its physics
+(:meth:`TrackingEnv.advance_physics`: ``mj_step`` releases the GIL) to a worker thread, then, chunk by
+chunk as the physics completes, computes the task half of the step (observations, rewards, metrics,
+terminations) while the workers step the later chunks. The task half is batched over each chunk
+(:func:`exoglove.envs.batched.finish_steps`) when the environments are unwrapped ``TrackingEnv`` of one
+configuration (:func:`exoglove.envs.batched.batchable`; :attr:`BatchedTrackingVecEnv.batched`), else each
+environment's own ``step`` runs once all the physics is done. Every environment steps in its own
+``MjData``, so the results are those of a ``DummyVecEnv`` of the same environments, step for step.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import gymnasium as gym
-import mujoco
 import numpy as np
-from mujoco import rollout
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from exoglove.envs.batched import batchable, finish_steps
 from exoglove.envs.tracking import TrackingEnv
-
-_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
-#: What the environments set before stepping: controls, and forces on bodies (the object assist).
-_CONTROL = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
-
 
 #: Caps :func:`available_cores` (``exoglove sweep`` sets it to each task's CPUs, so tasks do not oversubscribe).
 THREADS_VARIABLE = "EXOGLOVE_THREADS"
+#: Chunks of environments per physics thread: the main thread finishes one chunk's steps while the
+#: workers step the next ones.
+CHUNKS_PER_THREAD = 2
 
 
 def available_cores() -> int:
@@ -35,12 +39,23 @@ def available_cores() -> int:
     return max(min(cores, int(cap)), 1) if cap.isdigit() else cores
 
 
+def _advance(envs: Sequence[TrackingEnv]) -> None:
+    for env in envs:
+        env.advance_physics()
+
+
+def _wait(physics: Future | None) -> None:
+    if physics is not None:
+        physics.result()
+
+
 class BatchedTrackingVecEnv(DummyVecEnv):
-    """A ``DummyVecEnv`` of :class:`TrackingEnv` (possibly wrapped) whose physics runs on ``n_threads``.
+    """A ``DummyVecEnv`` of :class:`TrackingEnv` (possibly wrapped) whose physics runs on ``n_threads``
+    threads beside its batched task logic (see the module docstring).
 
     Args:
         env_fns: Functions that build the environments.
-        n_threads: Threads for the physics; default: the available cores.
+        n_threads: Threads for the physics; default: the available cores (1: all in the calling thread).
     """
 
     def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], n_threads: int | None = None):
@@ -49,43 +64,49 @@ class BatchedTrackingVecEnv(DummyVecEnv):
         if not all(isinstance(env, TrackingEnv) for env in self.tracking_envs):
             raise TypeError("BatchedTrackingVecEnv steps TrackingEnv environments only")
         self.n_threads = n_threads or available_cores()
-        self._rollout = rollout.Rollout(nthread=self.n_threads)
-        self._groups = self._group_by_model()
+        self.batched = all(env is env.unwrapped for env in self.envs) and batchable(self.tracking_envs)
+        """Whether the task half of the step is batched; else each environment's own ``step`` computes it."""
+        self._pool = ThreadPoolExecutor(self.n_threads, "physics") if self.n_threads > 1 else None
+        chunks = min(self.num_envs, CHUNKS_PER_THREAD * self.n_threads) if self._pool else 1
+        bounds = np.linspace(0, self.num_envs, chunks + 1).round().astype(int)
+        self._chunks = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
 
-    def _group_by_model(self) -> list[tuple[mujoco.MjModel, list[int], list[mujoco.MjData]]]:
-        groups: dict[int, list[int]] = {}
-        for i, env in enumerate(self.tracking_envs):
-            groups.setdefault(id(env.model), []).append(i)
-        result = []
-        for members in groups.values():
-            model = self.tracking_envs[members[0]].model
-            datas = [mujoco.MjData(model) for _ in range(self.n_threads)]
-            result.append((model, members, datas))
-        return result
-
-    def _roll_out(self, model: mujoco.MjModel, members: list[int], datas: list[mujoco.MjData]) -> None:
-        envs = [self.tracking_envs[i] for i in members]
-        nstate = mujoco.mj_stateSize(model, _STATE)
-        initial = np.empty((len(envs), nstate))
-        for row, env in zip(initial, envs):
-            mujoco.mj_getState(model, env.data, row, _STATE)
-        control = np.empty((len(envs), 1, mujoco.mj_stateSize(model, _CONTROL)))
-        for row, env in zip(control, envs):
-            mujoco.mj_getState(model, env.data, row[0], _CONTROL)
-        warmstart = np.stack([env.data.qacc_warmstart for env in envs])
-        frame_skip = envs[0].config.frame_skip
-        states, _ = self._rollout.rollout(model, datas, initial, control, control_spec=_CONTROL, nstep=frame_skip,
-                                          initial_warmstart=warmstart)
-        for env, state in zip(envs, states[:, -1]):
-            env.accept_stepped_state(state)
+    def _start_physics(self, chunk: slice) -> Future | None:
+        """Apply the chunk's actions and start its physics (on a worker, or here with one thread)."""
+        envs = self.tracking_envs[chunk]
+        for env, action in zip(envs, self.actions[chunk]):
+            env.apply_action(action)
+        if self._pool is None:
+            _advance(envs)
+            return None
+        return self._pool.submit(_advance, envs)
 
     def step_wait(self):
-        for env, action in zip(self.tracking_envs, self.actions):
-            env.apply_action(action)
-        for model, members, datas in self._groups:
-            self._roll_out(model, members, datas)
-        return super().step_wait()
+        running = [self._start_physics(chunk) for chunk in self._chunks]
+        if not self.batched:
+            for physics in running:
+                _wait(physics)
+            return super().step_wait()
+        for chunk, physics in zip(self._chunks, running):
+            _wait(physics)
+            self._finish(chunk)
+        # the infos are new dicts every step: DummyVecEnv's deep copy of them is not needed
+        return self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones), list(self.buf_infos)
+
+    def _finish(self, chunk: slice) -> None:
+        """The batched task half of the chunk's step, then DummyVecEnv's bookkeeping and auto-reset."""
+        observations, rewards, terminated, truncated, infos = finish_steps(self.tracking_envs[chunk])
+        self.buf_rews[chunk], self.buf_dones[chunk] = rewards, terminated | truncated
+        self.buf_obs[None][chunk] = observations
+        for i, observation, info, term, trunc in zip(range(chunk.start, chunk.stop), observations, infos,
+                                                     terminated.tolist(), truncated.tolist()):
+            info["TimeLimit.truncated"] = trunc and not term
+            if term or trunc:
+                info["terminal_observation"] = observation
+                self.buf_obs[None][i], self.reset_infos[i] = self.envs[i].reset()
+            self.buf_infos[i] = info
 
     def close(self) -> None:
-        self._rollout.close()
+        if self._pool is not None:
+            self._pool.shutdown()
         super().close()

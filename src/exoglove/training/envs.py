@@ -7,17 +7,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import gymnasium as gym
-from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 
 from exoglove.errors import UserError
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv
 from exoglove.envs.vector import BatchedTrackingVecEnv
 from exoglove.references.motion import ReferenceMotion
-
-
-def _monitored(make: Callable[[], gym.Env]) -> gym.Env:
-    return Monitor(make(), info_keywords=("success_rate",))
 
 
 def tracking_env_fns(references: Sequence[ReferenceMotion], config: TrackingConfig,
@@ -29,10 +24,11 @@ def tracking_env_fns(references: Sequence[ReferenceMotion], config: TrackingConf
 
 
 def make_vec_env(env_fns: Sequence[Callable[[], gym.Env]], seed: int, n_threads: int | None = None) -> VecEnv:
-    """Monitored environments stepped together (see :class:`BatchedTrackingVecEnv`), seeded."""
-    vec = BatchedTrackingVecEnv([functools.partial(_monitored, make) for make in env_fns], n_threads=n_threads)
+    """Environments stepped together (see :class:`BatchedTrackingVecEnv`), seeded, under SB3's
+    ``VecMonitor`` (episode return, length and final ``success_rate``)."""
+    vec = BatchedTrackingVecEnv(env_fns, n_threads=n_threads)
     vec.seed(seed)
-    return vec
+    return VecMonitor(vec, info_keywords=("success_rate",))
 
 
 def normalized(vec: VecEnv, stats: Path | None = None, training: bool = True) -> VecNormalize:

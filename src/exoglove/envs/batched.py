@@ -1,0 +1,154 @@
+"""The task half of ``TrackingEnv.step`` for many environments at once.
+
+Once each environment's physics has advanced (:meth:`TrackingEnv.advance_physics`, on worker threads),
+:func:`finish_steps` reads their ``MjData`` into (n_envs, …) arrays and computes observations, reward
+terms, metrics, terminations and truncations with numpy in one pass. The task's formulas are the
+per-environment ones, shared: :func:`~exoglove.envs.tracking.weighted_reward_terms`,
+:func:`~exoglove.envs.tracking.myodex_failure` and :func:`~exoglove.envs.tracking.out_of_time` take
+arrays, as do the terms of :mod:`exoglove.envs.rewards`. ``TrackingEnv.step`` stays the reference;
+``tests/test_vector.py`` asserts that both give the same rewards, observations and metrics.
+
+Batched are environments of class ``TrackingEnv`` itself (not a subclass such as ``GloveEnv``, whose
+``step`` adds to the task) that share one :class:`TrackingConfig`; references, objects and scenes may
+differ. :func:`batchable` says whether a set of environments qualifies.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from exoglove.envs import rewards
+from exoglove.envs.tracking import (_INFO_KEYS, Measurement, TrackingEnv, inertia_quat_wxyz, myodex_failure,
+                                    out_of_time, weighted_reward_terms)
+from exoglove.sim.scene import HAND_QPOS_DIM
+
+#: Rows of the gathered kinematics: hand qpos, hand qvel, object centre of mass, object hinge angles,
+#: object linear velocity (the observation's first part, as ``TrackingEnv._observation``).
+_KINEMATICS = 2 * HAND_QPOS_DIM + 9
+
+
+def batchable(envs: Sequence[Any]) -> bool:
+    """Whether :func:`finish_steps` computes the steps of ``envs``: all of class ``TrackingEnv`` itself,
+    unwrapped, with one task configuration."""
+    return (all(type(env) is TrackingEnv for env in envs)
+            and all(env.config == envs[0].config for env in envs))
+
+
+class _Gathered:
+    """One step's state of a batch of environments, read from their ``MjData`` (metres, radians)."""
+
+    def __init__(self, envs: Sequence[TrackingEnv]):
+        n, keypoints = len(envs), len(envs[0]._keypoint_buffer)
+        self.reference_step = np.empty(n, dtype=int)
+        self.keypoint_delta_m = np.empty((n, keypoints, 3))
+        self.object_com_m, self.wrist_com_m, self.target_com_m = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+        self.object_quat, self.target_quat = np.empty((n, 4)), np.empty((n, 4))
+        self.pip_wrist_m, self.kinematics = np.empty((n, 3)), np.empty((n, _KINEMATICS))
+        self.inertia_frame = np.empty((n, 9))
+        for i, env in enumerate(envs):
+            self._read(i, env)
+
+    def _read(self, i: int, env: TrackingEnv) -> None:
+        data, index, schedule = env.data, env._index, env.schedule
+        k = self.reference_step[i] = env._reference_step()
+        env._read_keypoints_m(data, self.keypoint_delta_m[i])
+        self.keypoint_delta_m[i] -= schedule.tracked_m[k]
+        self.object_com_m[i], self.wrist_com_m[i] = data.xipos[index.object_com], data.xipos[index.wrist]
+        self.target_com_m[i], self.target_quat[i] = env._target_com_m[k], schedule.object_quat_wxyz[k]
+        self.object_quat[i], self.inertia_frame[i] = data.xquat[index.object_root], data.ximat[index.object_com]
+        self.pip_wrist_m[i] = data.xanchor[index.middle_pip] - data.xpos[index.wrist]
+        row = self.kinematics[i]
+        row[:HAND_QPOS_DIM], row[HAND_QPOS_DIM:2 * HAND_QPOS_DIM] = data.qpos[:HAND_QPOS_DIM], data.qvel[:HAND_QPOS_DIM]
+        row[2 * HAND_QPOS_DIM:-6] = self.object_com_m[i]
+        row[-6:-3], row[-3:] = data.qpos[index.object_rotation_qpos], data.qvel[index.object_translation_dof]
+
+    def measurement(self, envs: Sequence[TrackingEnv]) -> Measurement:
+        """The batch's :class:`Measurement` (arrays over the environments)."""
+        contacts = np.array([env.contacts() if env._needs_contacts else (0, False) for env in envs], dtype=object)
+        return Measurement(
+            object_com_m=self.object_com_m, object_quat_wxyz=self.object_quat, object_inertia_frame=self.inertia_frame,
+            target_com_m=self.target_com_m, target_quat_wxyz=self.target_quat, wrist_com_m=self.wrist_com_m,
+            keypoint_errors_m=np.sqrt(np.einsum("nij,nij->ni", self.keypoint_delta_m, self.keypoint_delta_m)),
+            object_error_m=_norm(self.object_com_m - self.target_com_m),
+            wrist_object_m=_norm(self.object_com_m - self.wrist_com_m),
+            rotation_error_rad=rewards.rotation_error_rad(self.object_quat, self.target_quat),
+            touching_digits=contacts[:, 0].astype(int), object_on_table=contacts[:, 1].astype(bool))
+
+
+def _norm(vectors: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.einsum("ni,ni->n", vectors, vectors))
+
+
+def finish_steps(envs: Sequence[TrackingEnv]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[dict]]:
+    """What ``TrackingEnv.step`` returns, for environments whose physics has advanced
+    (:meth:`TrackingEnv.advance_physics`): observations (n, obs) float32, rewards, terminated and
+    truncated (n,), and the infos. Needs :func:`batchable` ``envs``."""
+    first = envs[0]
+    config, weights = first.config, first._weights
+    diverged = np.array([env.take_physics_result() for env in envs])
+    for env in envs:
+        env._step += 1
+        env._episode_step += 1
+    batch = _Gathered(envs)
+    m = batch.measurement(envs)
+    terminated = np.zeros(len(envs), dtype=bool)
+    if config.mode != "prior":
+        reference_wrist = np.array([env._reference_wrist_object_m[k] for env, k in zip(envs, batch.reference_step)])
+        far_object = None if config.terminate_object_error_m is None else \
+            np.array([env.terminate_object_error_m for env in envs])
+        terminated |= myodex_failure(m, reference_wrist, far_object, config.terminate_wrist_object_m) & ~diverged
+    terms = weighted_reward_terms(weights, m, _reward_rotation(m, weights), np.array([env._lift_z_m for env in envs]),
+                                  terminated, _remaining_steps(envs))
+    reward = np.where(diverged, 0.0, sum(terms.values()))
+    steps = np.array([[env._step, env._episode_step, env.schedule.steps] for env in envs]).T
+    truncated = diverged | out_of_time(config, *steps)
+    infos = _infos(envs, batch, m, terms, diverged)
+    return _observations(envs, batch), reward, terminated, truncated, infos
+
+
+def _reward_rotation(m: Measurement, weights: rewards.RewardConfig) -> np.ndarray:
+    if weights.rotation_error == "geodesic":
+        return m.rotation_error_rad
+    inertia = np.array([inertia_quat_wxyz(frame) for frame in m.object_inertia_frame])
+    return rewards.rotation_error_rad(inertia, m.target_quat_wxyz, weights.rotation_error)
+
+
+def _remaining_steps(envs: Sequence[TrackingEnv]) -> np.ndarray:
+    return np.array([max(env._planned_steps - env._episode_step, 0) for env in envs])
+
+
+def _infos(envs: Sequence[TrackingEnv], batch: _Gathered, m: Measurement, terms: dict[str, np.ndarray],
+           diverged: np.ndarray) -> list[dict[str, Any]]:
+    """The per-environment ``info`` dicts (and the success counters), as ``TrackingEnv._metrics``."""
+    errors = m.object_error_m.tolist()
+    rotations, pip = m.rotation_error_rad.tolist(), _norm(batch.pip_wrist_m).tolist()
+    successes = (m.object_error_m <= envs[0].config.success_threshold_m).tolist()
+    term_lists = {_INFO_KEYS[name]: np.broadcast_to(value, len(envs)).tolist() for name, value in terms.items()}
+    infos = []
+    for i, (env, k, success) in enumerate(zip(envs, batch.reference_step.tolist(), successes)):
+        lift_phase = bool(env.lift_phase[k])
+        env._successes += int(success)
+        env._lift_successes += int(success and lift_phase)
+        infos.append({
+            "success": success, "object_error_m": errors[i], "rotation_error_rad": rotations[i],
+            "accumulated_error_m": env._accumulate_error(errors[i]), "pip_wrist_m": pip[i],
+            "mean_activation": float(env.data.act.sum()) / env.model.na,
+            **{key: values[i] for key, values in term_lists.items()},
+            "success_rate": env._successes / env._planned_steps, "lift_phase": lift_phase,
+            "lift_success_rate": env._lift_success_rate(), "reference_step": k,
+            "physics_diverged": bool(diverged[i]),
+        })
+    return infos
+
+
+def _observations(envs: Sequence[TrackingEnv], batch: _Gathered) -> np.ndarray:
+    """The observations, as ``TrackingEnv._observation`` (each environment's own noise stream)."""
+    kinematics, noise_std = batch.kinematics, envs[0].config.obs_noise_std
+    if noise_std > 0:
+        kinematics *= 1.0 + noise_std * np.array([env.np_random.standard_normal(_KINEMATICS) for env in envs])
+    references = [np.concatenate([env._time_encoding[k], env.schedule.keypoints_m[k].ravel()])
+                  for env, k in zip(envs, batch.reference_step)]
+    return np.concatenate([kinematics, np.array(references)], axis=1, dtype=np.float32)
