@@ -1,8 +1,7 @@
 """The tracking environment: API checks, observation layout, rewards against hand-computed values,
-metrics, start options, determinism, the divergence guard and the batched vector env."""
+metrics, start options, determinism and the divergence guard (the batched vector env: test_vector.py)."""
 
 import dataclasses
-import functools
 import math
 
 import gymnasium as gym
@@ -11,12 +10,10 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
-from stable_baselines3.common.vec_env import DummyVecEnv
 
 from exoglove.envs import env_id, rewards
 from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv, prior_config
-from exoglove.envs.vector import BatchedTrackingVecEnv
 from exoglove.references.keypoints import DEXYCB_JOINTS, TRACKED_KEYPOINTS
 from exoglove.references.synthetic import synthesize
 
@@ -224,24 +221,6 @@ def test_injected_nan_truncates_the_episode_and_flags_divergence(env):
     assert info["physics_diverged"] is True
     assert truncated and not terminated and reward == 0.0
     assert np.isfinite(obs).all()
-
-
-def test_batched_vec_env_matches_sequential_stepping(reference):
-    fns = [functools.partial(TrackingEnv, reference)] * 3
-    actions = random_actions(6).reshape(2, 3, 45)
-    sequential, batched = DummyVecEnv(fns), BatchedTrackingVecEnv(fns, n_threads=2)
-    for vec in (sequential, batched):
-        vec.seed(3)
-    np.testing.assert_array_equal(sequential.reset(), batched.reset())
-    # the first control step is the same computation; later ones differ only by the solver warm start
-    np.testing.assert_array_equal(sequential.step(actions[0])[0], batched.step(actions[0])[0])
-    repeat = BatchedTrackingVecEnv(fns, n_threads=2)
-    repeat.seed(3)
-    repeat.reset()
-    repeat.step(actions[0])
-    np.testing.assert_array_equal(repeat.step(actions[1])[0], batched.step(actions[1])[0])
-    batched.close()
-    repeat.close()
 
 
 def test_termination_charges_the_lost_steps_at_the_current_demo_reward(env):

@@ -539,19 +539,22 @@ class GloveCommands:
 
 @dataclasses.dataclass(frozen=True)
 class BenchTrain:
-    """Measure PPO training throughput (env steps/s including updates) beside the vec env's."""
+    """Measure PPO training throughput (env steps/s including updates) beside the vec env's and raw
+    physics on one core, with their ratios to cores × raw."""
 
     steps: int = 16384
     """Environment steps of training to time."""
     n_envs: int = 16
     """Parallel environments."""
+    rounds: int = 2
+    """Interleaved rounds; the median is reported."""
     json: bool = False
     """Print the result as one JSON object."""
 
     def run(self) -> None:
         from exoglove.training.speed import benchmark_training
 
-        result = benchmark_training(self.steps, self.n_envs)
+        result = benchmark_training(self.steps, self.n_envs, self.rounds)
         print(json.dumps(result) if self.json else "\n".join(f"{k}: {v}" for k, v in result.items()))
 
 

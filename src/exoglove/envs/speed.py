@@ -9,6 +9,7 @@ rounds and the median is reported, because these machines are noisy.
 from __future__ import annotations
 
 import functools
+import os
 import platform
 import statistics
 import time
@@ -48,8 +49,10 @@ def _time_env(env, actions: np.ndarray) -> float:
     return len(actions) / (time.perf_counter() - start)
 
 
-def _time_raw(env: TrackingEnv, actions: np.ndarray) -> float:
-    """``mj_step`` × frame_skip alone, from the same initial states with the same controls."""
+def raw_physics_rate(env: TrackingEnv, actions: np.ndarray, episode_steps: int = EPISODE_STEPS) -> float:
+    """Control steps per second of ``mj_step`` × frame_skip alone on one core, in ``env``'s scene with the
+    controls its :meth:`~TrackingEnv.apply_action` makes of ``actions``, from its seed-0 initial state
+    (again every ``episode_steps``)."""
     controls = []
     for action in actions:
         env.apply_action(action)
@@ -59,7 +62,7 @@ def _time_raw(env: TrackingEnv, actions: np.ndarray) -> float:
     model, data = env.model, mujoco.MjData(env.model)
     start = time.perf_counter()
     for step, ctrl in enumerate(controls):
-        if step % EPISODE_STEPS == 0:
+        if step % episode_steps == 0:
             mujoco.mj_resetData(model, data)
             data.qpos[:] = initial_qpos
             mujoco.mj_forward(model, data)
@@ -81,6 +84,14 @@ def _time_vec(model: mujoco.MjModel, n_envs: int, n_threads: int, steps: int, se
     return rate
 
 
+def machine() -> dict:
+    """The machine a benchmark ran on, and its load average (1, 5, 15 min) when it ends: these
+    machines are shared, and a loaded one measures less."""
+    cores = available_cores()
+    return {"machine": f"{platform.processor() or platform.machine()}, {cores} cores, {platform.system()}",
+            "load_average": [round(load, 2) for load in os.getloadavg()], "mujoco": mujoco.__version__}
+
+
 def benchmark_env(steps: int = 600, rounds: int = 3, n_envs: int = 16, seed: int = 0) -> dict:
     """Measure env steps per second; returns the ``exoglove bench env --json`` object."""
     myosuite = _myosuite_env()
@@ -90,7 +101,7 @@ def benchmark_env(steps: int = 600, rounds: int = 3, n_envs: int = 16, seed: int
     actions = np.random.default_rng(seed).uniform(-1, 1, (steps, model.nu)).astype(np.float32)
     samples: dict[str, list[float]] = {k: [] for k in ("raw", "env", "myosuite", "vec", "vec_1")}
     for _ in range(rounds):
-        samples["raw"].append(_time_raw(ours, actions))
+        samples["raw"].append(raw_physics_rate(ours, actions))
         samples["env"].append(_time_env(ours, actions))
         samples["myosuite"].append(_time_env(myosuite, actions.astype(np.float64)))
         vec_steps = max(steps // n_envs, 20)
@@ -112,6 +123,5 @@ def benchmark_env(steps: int = 600, rounds: int = 3, n_envs: int = 16, seed: int
         "n_envs": n_envs,
         "steps_per_round": steps,
         "rounds": rounds,
-        "machine": f"{platform.processor() or platform.machine()}, {cores} cores, {platform.system()}",
-        "mujoco": mujoco.__version__,
+        **machine(),
     }
