@@ -38,36 +38,52 @@ def batchable(envs: Sequence[Any]) -> bool:
 
 
 class _Gathered:
-    """One step's state of a batch of environments, read from their ``MjData`` (metres, radians)."""
+    """One step's state of a batch of environments, read from their ``MjData`` (metres, radians), with
+    their counters advanced as ``TrackingEnv.step`` advances them."""
 
     def __init__(self, envs: Sequence[TrackingEnv]):
-        n, keypoints = len(envs), len(envs[0]._keypoint_buffer)
-        self.reference_step = np.empty(n, dtype=int)
+        n, keypoints, obs_dim = len(envs), len(envs[0]._keypoint_buffer), envs[0].observation_space.shape[0]
         self.keypoint_delta_m = np.empty((n, keypoints, 3))
         self.object_com_m, self.wrist_com_m, self.target_com_m = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
         self.object_quat, self.target_quat = np.empty((n, 4)), np.empty((n, 4))
-        self.pip_wrist_m, self.kinematics = np.empty((n, 3)), np.empty((n, _KINEMATICS))
-        self.inertia_frame = np.empty((n, 9))
-        for i, env in enumerate(envs):
-            self._read(i, env)
+        self.pip_wrist_m, self.inertia_frame = np.empty((n, 3)), np.empty((n, 9))
+        self.observation = np.empty((n, obs_dim))
+        """The observations before noise and float32: kinematics, then time encoding and keypoints."""
+        scalars = [self._read(i, env) for i, env in enumerate(envs)]
+        (self.diverged, self.step, self.episode_step, self.reference_steps, self.planned_steps, self.lift_z_m,
+         self.reference_wrist_object_m, self.terminate_object_error_m, self.lift_phase) = np.array(scalars).T
+        self.diverged, self.lift_phase = self.diverged.astype(bool), self.lift_phase.astype(bool)
+        self.reference_step = np.minimum(self.step, self.reference_steps - 1).astype(int)
 
-    def _read(self, i: int, env: TrackingEnv) -> None:
+    def _read(self, i: int, env: TrackingEnv) -> tuple:
+        diverged = env.take_physics_result()
+        env._step += 1
+        env._episode_step += 1
         data, index, schedule = env.data, env._index, env.schedule
-        k = self.reference_step[i] = env._reference_step()
+        k = env._reference_step()
         env._read_keypoints_m(data, self.keypoint_delta_m[i])
         self.keypoint_delta_m[i] -= schedule.tracked_m[k]
         self.object_com_m[i], self.wrist_com_m[i] = data.xipos[index.object_com], data.xipos[index.wrist]
         self.target_com_m[i], self.target_quat[i] = env._target_com_m[k], schedule.object_quat_wxyz[k]
         self.object_quat[i], self.inertia_frame[i] = data.xquat[index.object_root], data.ximat[index.object_com]
         self.pip_wrist_m[i] = data.xanchor[index.middle_pip] - data.xpos[index.wrist]
-        row = self.kinematics[i]
+        row, encoding = self.observation[i], env._time_encoding[k]
         row[:HAND_QPOS_DIM], row[HAND_QPOS_DIM:2 * HAND_QPOS_DIM] = data.qpos[:HAND_QPOS_DIM], data.qvel[:HAND_QPOS_DIM]
-        row[2 * HAND_QPOS_DIM:-6] = self.object_com_m[i]
-        row[-6:-3], row[-3:] = data.qpos[index.object_rotation_qpos], data.qvel[index.object_translation_dof]
+        row[2 * HAND_QPOS_DIM:_KINEMATICS - 6] = self.object_com_m[i]
+        row[_KINEMATICS - 6:_KINEMATICS - 3] = data.qpos[index.object_rotation_qpos]
+        row[_KINEMATICS - 3:_KINEMATICS] = data.qvel[index.object_translation_dof]
+        row[_KINEMATICS:_KINEMATICS + len(encoding)] = encoding
+        row[_KINEMATICS + len(encoding):] = schedule.keypoints_m[k].ravel()
+        far_object = env.terminate_object_error_m
+        return (diverged, env._step, env._episode_step, schedule.steps, env._planned_steps, env._lift_z_m,
+                env._reference_wrist_object_m[k], np.nan if far_object is None else far_object, env.lift_phase[k])
 
     def measurement(self, envs: Sequence[TrackingEnv]) -> Measurement:
         """The batch's :class:`Measurement` (arrays over the environments)."""
-        contacts = np.array([env.contacts() if env._needs_contacts else (0, False) for env in envs], dtype=object)
+        touching, on_table = np.zeros(len(envs), dtype=int), np.zeros(len(envs), dtype=bool)
+        if envs[0]._needs_contacts:
+            for i, env in enumerate(envs):
+                touching[i], on_table[i] = env.contacts()
         return Measurement(
             object_com_m=self.object_com_m, object_quat_wxyz=self.object_quat, object_inertia_frame=self.inertia_frame,
             target_com_m=self.target_com_m, target_quat_wxyz=self.target_quat, wrist_com_m=self.wrist_com_m,
@@ -75,7 +91,7 @@ class _Gathered:
             object_error_m=_norm(self.object_com_m - self.target_com_m),
             wrist_object_m=_norm(self.object_com_m - self.wrist_com_m),
             rotation_error_rad=rewards.rotation_error_rad(self.object_quat, self.target_quat),
-            touching_digits=contacts[:, 0].astype(int), object_on_table=contacts[:, 1].astype(bool))
+            touching_digits=touching, object_on_table=on_table)
 
 
 def _norm(vectors: np.ndarray) -> np.ndarray:
@@ -86,26 +102,19 @@ def finish_steps(envs: Sequence[TrackingEnv]) -> tuple[np.ndarray, np.ndarray, n
     """What ``TrackingEnv.step`` returns, for environments whose physics has advanced
     (:meth:`TrackingEnv.advance_physics`): observations (n, obs) float32, rewards, terminated and
     truncated (n,), and the infos. Needs :func:`batchable` ``envs``."""
-    first = envs[0]
-    config, weights = first.config, first._weights
-    diverged = np.array([env.take_physics_result() for env in envs])
-    for env in envs:
-        env._step += 1
-        env._episode_step += 1
+    config, weights = envs[0].config, envs[0]._weights
     batch = _Gathered(envs)
     m = batch.measurement(envs)
     terminated = np.zeros(len(envs), dtype=bool)
     if config.mode != "prior":
-        reference_wrist = np.array([env._reference_wrist_object_m[k] for env, k in zip(envs, batch.reference_step)])
-        far_object = None if config.terminate_object_error_m is None else \
-            np.array([env.terminate_object_error_m for env in envs])
-        terminated |= myodex_failure(m, reference_wrist, far_object, config.terminate_wrist_object_m) & ~diverged
-    terms = weighted_reward_terms(weights, m, _reward_rotation(m, weights), np.array([env._lift_z_m for env in envs]),
-                                  terminated, _remaining_steps(envs))
-    reward = np.where(diverged, 0.0, sum(terms.values()))
-    steps = np.array([[env._step, env._episode_step, env.schedule.steps] for env in envs]).T
-    truncated = diverged | out_of_time(config, *steps)
-    infos = _infos(envs, batch, m, terms, diverged)
+        far_object = None if config.terminate_object_error_m is None else batch.terminate_object_error_m
+        failed = myodex_failure(m, batch.reference_wrist_object_m, far_object, config.terminate_wrist_object_m)
+        terminated |= failed & ~batch.diverged
+    remaining = np.maximum(batch.planned_steps - batch.episode_step, 0)
+    terms = weighted_reward_terms(weights, m, _reward_rotation(m, weights), batch.lift_z_m, terminated, remaining)
+    reward = np.where(batch.diverged, 0.0, sum(terms.values()))
+    truncated = batch.diverged | out_of_time(config, batch.step, batch.episode_step, batch.reference_steps)
+    infos = _infos(envs, batch, m, terms)
     return _observations(envs, batch), reward, terminated, truncated, infos
 
 
@@ -116,20 +125,17 @@ def _reward_rotation(m: Measurement, weights: rewards.RewardConfig) -> np.ndarra
     return rewards.rotation_error_rad(inertia, m.target_quat_wxyz, weights.rotation_error)
 
 
-def _remaining_steps(envs: Sequence[TrackingEnv]) -> np.ndarray:
-    return np.array([max(env._planned_steps - env._episode_step, 0) for env in envs])
-
-
-def _infos(envs: Sequence[TrackingEnv], batch: _Gathered, m: Measurement, terms: dict[str, np.ndarray],
-           diverged: np.ndarray) -> list[dict[str, Any]]:
+def _infos(envs: Sequence[TrackingEnv], batch: _Gathered, m: Measurement,
+           terms: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     """The per-environment ``info`` dicts (and the success counters), as ``TrackingEnv._metrics``."""
     errors = m.object_error_m.tolist()
     rotations, pip = m.rotation_error_rad.tolist(), _norm(batch.pip_wrist_m).tolist()
     successes = (m.object_error_m <= envs[0].config.success_threshold_m).tolist()
-    term_lists = {_INFO_KEYS[name]: np.broadcast_to(value, len(envs)).tolist() for name, value in terms.items()}
+    term_lists = {_INFO_KEYS[name]: value.tolist() for name, value in terms.items()}
     infos = []
-    for i, (env, k, success) in enumerate(zip(envs, batch.reference_step.tolist(), successes)):
-        lift_phase = bool(env.lift_phase[k])
+    for i, (env, k, lift_phase, diverged) in enumerate(zip(envs, batch.reference_step.tolist(),
+                                                            batch.lift_phase.tolist(), batch.diverged.tolist())):
+        success = successes[i]
         env._successes += int(success)
         env._lift_successes += int(success and lift_phase)
         infos.append({
@@ -138,17 +144,15 @@ def _infos(envs: Sequence[TrackingEnv], batch: _Gathered, m: Measurement, terms:
             "mean_activation": float(env.data.act.sum()) / env.model.na,
             **{key: values[i] for key, values in term_lists.items()},
             "success_rate": env._successes / env._planned_steps, "lift_phase": lift_phase,
-            "lift_success_rate": env._lift_success_rate(), "reference_step": k,
-            "physics_diverged": bool(diverged[i]),
+            "lift_success_rate": env._lift_success_rate(), "reference_step": k, "physics_diverged": diverged,
         })
     return infos
 
 
 def _observations(envs: Sequence[TrackingEnv], batch: _Gathered) -> np.ndarray:
     """The observations, as ``TrackingEnv._observation`` (each environment's own noise stream)."""
-    kinematics, noise_std = batch.kinematics, envs[0].config.obs_noise_std
+    observation, noise_std = batch.observation, envs[0].config.obs_noise_std
     if noise_std > 0:
-        kinematics *= 1.0 + noise_std * np.array([env.np_random.standard_normal(_KINEMATICS) for env in envs])
-    references = [np.concatenate([env._time_encoding[k], env.schedule.keypoints_m[k].ravel()])
-                  for env, k in zip(envs, batch.reference_step)]
-    return np.concatenate([kinematics, np.array(references)], axis=1, dtype=np.float32)
+        noise = np.array([env.np_random.standard_normal(_KINEMATICS) for env in envs])
+        observation[:, :_KINEMATICS] *= 1.0 + noise_std * noise
+    return observation.astype(np.float32)
