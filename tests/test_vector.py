@@ -31,10 +31,15 @@ CONFIGS = {
                                         object_target="reference_position", arm_action="absolute", start="random_phase"),
     "terminations": TrackingConfig(terminate_wrist_object_m=0.02, terminate_object_error_m=0.004, start="pregrasp"),
     "assist_curriculum": TrackingConfig(curriculum=CurriculumConfig(object_assist=1.0, duration_steps=100,
-                                                                    final_terminate_object_error_m=0.05)),
+                                                                    final_terminate_object_error_m=0.05),
+                                        start="random_phase"),
     "synergies_reference_hand": TrackingConfig(muscle_action="synergy", demo_targets="reference_hand",
                                                mount="positioner", contact="grip", obs_noise_std=0.01),
 }
+#: Terms each configuration's seeded run makes nonzero somewhere (so that their equality is tested).
+EXERCISED = {"prior": {"reward_demo"}, "gated_terms": {"reward_contact", "reward_object", "reward_termination"},
+             "myosuite_rotation": {"reward_lift_bonus", "reward_wrist_object"}, "terminations": {"reward_termination"},
+             "assist_curriculum": {"reward_lift_bonus", "reward_object"}, "synergies_reference_hand": {"reward_object"}}
 
 
 @pytest.fixture(scope="module")
@@ -57,15 +62,16 @@ def assert_same_step(expected, actual):
                 np.testing.assert_allclose(batched_info[key], value, rtol=0, atol=TOLERANCE, err_msg=key)
 
 
-def run_side_by_side(fns, steps: int, action_dim: int = 45, before_step=None) -> tuple[BatchedTrackingVecEnv, int]:
+def run_side_by_side(fns, steps: int, action_dim: int = 45, before_step=None) -> tuple[BatchedTrackingVecEnv, int, set]:
     """Step a DummyVecEnv and a BatchedTrackingVecEnv of ``fns`` with the same seeded actions,
-    asserting the same results each step; the batched vec env and the number of episode ends."""
+    asserting the same results each step; the batched vec env, the number of episode ends and the
+    reward terms that were nonzero."""
     sequential, batched = DummyVecEnv(fns), BatchedTrackingVecEnv(fns, n_threads=2)
     for vec in (sequential, batched):
         vec.seed(3)
     np.testing.assert_array_equal(batched.reset(), sequential.reset())
     actions = np.random.default_rng(0).uniform(-1, 1, (steps, len(fns), action_dim)).astype(np.float32)
-    episode_ends = 0
+    episode_ends, nonzero = 0, set()
     for step, action in enumerate(actions):
         if before_step is not None:
             for vec in (sequential, batched):
@@ -73,8 +79,9 @@ def run_side_by_side(fns, steps: int, action_dim: int = 45, before_step=None) ->
         expected = sequential.step(action)
         assert_same_step(expected, batched.step(action))
         episode_ends += int(expected[2].sum())
+        nonzero |= {key for info in expected[3] for key, value in info.items() if key.startswith("reward_") and value}
     batched.close()
-    return batched, episode_ends
+    return batched, episode_ends, nonzero
 
 
 @pytest.mark.parametrize("name", list(CONFIGS))
@@ -86,8 +93,9 @@ def test_batched_steps_equal_the_sequential_env_for_every_task_option(reference,
         vec.env_method("set_training_steps", 10 * step)
 
     hook = curriculum if config.curriculum.active else None
-    batched, episode_ends = run_side_by_side(fns, 12, 65 if config.muscle_action == "synergy" else 45, hook)
+    batched, episode_ends, nonzero = run_side_by_side(fns, 12, 65 if config.muscle_action == "synergy" else 45, hook)
     assert batched.batched
+    assert EXERCISED[name] <= nonzero
     if config.episode_steps or name == "terminations":
         assert episode_ends >= 3  # the auto-reset and terminal observations were compared too
 
@@ -96,7 +104,7 @@ def test_batched_steps_equal_the_sequential_env_with_two_objects_and_the_feedfor
     other = synthesize("006_mustard_bottle")
     config = TrackingConfig(feedforward="cmc", mount="positioner", contact="grip", episode_steps=3)
     fns = [functools.partial(TrackingEnv, motion, config) for motion in (reference, other, reference)]
-    batched, _ = run_side_by_side(fns, 4)
+    batched, *_ = run_side_by_side(fns, 4)
     assert batched.batched
 
 
@@ -126,7 +134,7 @@ def test_wrapped_subclassed_or_mixed_environments_step_one_by_one_with_the_same_
     monitored = [lambda: Monitor(TrackingEnv(reference, TrackingConfig(episode_steps=4)))] * 2
     mixed = [functools.partial(TrackingEnv, reference, config) for config in (TrackingConfig(), prior_config())]
     for fns, action_dim in ((glove, 3), (monitored, 45), (mixed, 45)):
-        batched, _ = run_side_by_side(fns, 5, action_dim)
+        batched, *_ = run_side_by_side(fns, 5, action_dim)
         assert not batched.batched
 
 
