@@ -29,27 +29,40 @@ def _raw_rate(env_fns, seed: int) -> float:
     return raw_physics_rate(env, _random_actions((RAW_STEPS, env.action_space.shape[0]), seed))
 
 
-def _vec_env_rate(env_fns, steps: int, seed: int) -> float:
+class _Clock:
+    """Wall-clock, this thread's and the whole process's CPU time over a block."""
+
+    def __enter__(self):
+        self._start = time.perf_counter(), time.thread_time(), time.process_time()
+        return self
+
+    def __exit__(self, *_):
+        now = time.perf_counter(), time.thread_time(), time.process_time()
+        self.wall_s, self.main_thread_cpu_s, self.process_cpu_s = (b - a for a, b in zip(self._start, now))
+
+    def per_env_step(self, env_steps: int) -> tuple[float, float, float]:
+        """(env steps/s, main-thread CPU ms and process CPU ms per env step)."""
+        return (env_steps / self.wall_s, 1e3 * self.main_thread_cpu_s / env_steps, 1e3 * self.process_cpu_s / env_steps)
+
+
+def _vec_env_rate(env_fns, steps: int, seed: int) -> tuple[float, float, float]:
     vec = make_vec_env(env_fns, seed)
     vec.reset()
     actions = _random_actions((steps // vec.num_envs, vec.num_envs, vec.action_space.shape[0]), seed)
-    start = time.perf_counter()
-    for action in actions:
-        vec.step(action)
-    rate = len(actions) * vec.num_envs / (time.perf_counter() - start)
+    with _Clock() as clock:
+        for action in actions:
+            vec.step(action)
     vec.close()
-    return rate
+    return clock.per_env_step(len(actions) * vec.num_envs)
 
 
-def _training_rate(env_fns, steps: int, seed: int, config: PPOConfig) -> float:
+def _training_rate(env_fns, steps: int, seed: int, config: PPOConfig) -> tuple[float, float, float]:
     vec = normalized(make_vec_env(env_fns, seed))
     model = make_ppo(vec, config, seed)
-    with tempfile.TemporaryDirectory():
-        start = time.perf_counter()
+    with tempfile.TemporaryDirectory(), _Clock() as clock:
         model.learn(steps)
-        rate = model.num_timesteps / (time.perf_counter() - start)
     vec.close()
-    return rate
+    return clock.per_env_step(model.num_timesteps)
 
 
 def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, seed: int = 0) -> dict:
@@ -58,14 +71,21 @@ def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, se
     --json`` object."""
     env_fns = tracking_env_fns([synthesize(OBJECT)], prior_config(), n_envs)
     config, cores = PPOConfig(), available_cores()
-    samples: dict[str, list[float]] = {"raw": [], "vec": [], "training": []}
+    samples: dict[str, list] = {"raw": [], "vec": [], "training": []}
     for _ in range(rounds):
         samples["raw"].append(_raw_rate(env_fns, seed))
         samples["vec"].append(_vec_env_rate(env_fns, steps, seed))
         samples["training"].append(_training_rate(env_fns, steps, seed, config))
-    raw, vec, training = (float(np.median(samples[key])) for key in ("raw", "vec", "training"))
+    raw = float(np.median(samples["raw"]))
+    (vec, vec_main_ms, vec_cpu_ms), (training, training_main_ms, training_cpu_ms) = (
+        np.median(samples[key], axis=0).tolist() for key in ("vec", "training"))
     return {"raw_env_steps_per_s": raw, "cores": cores, "vec_env_steps_per_s": vec,
             "training_env_steps_per_s": training, "vec_env_ratio": vec / (cores * raw),
             "training_ratio": training / (cores * raw), "training_over_vec_env": training / vec,
+            # CPU per env step: the main thread's part cannot overlap the physics threads (a loaded
+            # machine inflates wall-clock rates more than these)
+            "vec_env_main_thread_cpu_ms_per_env_step": vec_main_ms,
+            "vec_env_cpu_ms_per_env_step": vec_cpu_ms, "training_main_thread_cpu_ms_per_env_step": training_main_ms,
+            "training_cpu_ms_per_env_step": training_cpu_ms,
             "n_envs": n_envs, "steps": steps, "rounds": rounds, "batch_size": config.batch_size,
             "n_epochs": config.n_epochs, "steps_per_update": config.steps_per_update, **machine()}
