@@ -57,9 +57,11 @@ def test_a_tiny_cli_run_raises_the_episode_return(hold_reference, tmp_path):
     subprocess.run(train_command(hold_reference, run, 20480, "--eval-every", "4096", "--eval-trials", "2"),
                    check=True, capture_output=True)
     rows = curve(run)
-    first, last = float(rows[0]["episode_return"]), float(rows[-1]["episode_return"])
+    first = float(rows[0]["episode_return"])
+    # each point is 2 trials of a policy that still moves a lot (lr 1e-3): judge the points after the first together
+    later = float(np.mean([float(row["episode_return"]) for row in rows[1:]]))
     assert int(rows[-1]["env_steps"]) == 20480
-    assert last > 0.8 * first, f"episode return went from {first:.1f} to {last:.1f}"
+    assert later > 0.8 * first, f"episode return went from {first:.1f} to {later:.1f} on average"
     for name in ("config.json", "metadata.json", "final/model.zip", "final/vecnormalize.pkl"):
         assert (run / name).is_file(), name
     metadata = json.loads((run / "metadata.json").read_text())
