@@ -89,6 +89,8 @@ class ReferenceCheck:
     """The arm mount CMC runs on (replay and torque PD make it kinematic)."""
     contact: Literal["myodm", "grip"] = "myodm"
     """Contact friction: MyoSuite's, or ``grip`` (elliptic cone, impratio 10)."""
+    collision: Literal["mujoco", "mjx"] = "mujoco"
+    """Collision geometry: myodm's, or ``mjx`` (fingertip spheres, a table plane; what MJX can run)."""
 
     def run(self) -> None:
         from exoglove.envs.check import check_reference
@@ -96,7 +98,7 @@ class ReferenceCheck:
         from exoglove.references.motion import ReferenceMotion
 
         for path in _reference_files(self.files):
-            task = TrackingConfig(mount=self.mount, contact=self.contact)
+            task = TrackingConfig(mount=self.mount, contact=self.contact, collision=self.collision)
             result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad, task)
             if self.json:
                 print(json.dumps(result), flush=True)

@@ -15,12 +15,12 @@ def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.0
                     task: TrackingConfig = TrackingConfig()) -> dict:
     """Penetration and the oracles of one reference (what ``exoglove reference check`` prints): replay,
     torque PD, and computed muscle control on the healthy and the sarcopenic hand, on ``task``'s scene
-    (its mount and contact settings)."""
+    (its mount, contact and collision settings)."""
     penetration = measure_penetration(reference)
     return {"name": reference.name, "object": reference.object_name, "penetration_m": penetration.summary(),
             "contacts_per_step": penetration.contacts_per_step,
             "retarget_error_m": {"median": float(np.median(reference.retarget_error_m)),
                                  "p95": float(np.percentile(reference.retarget_error_m, 95))},
-            "task": {"mount": task.mount, "contact": task.contact},
+            "task": {"mount": task.mount, "contact": task.contact, "collision": task.collision},
             "oracles": {"replay": replay(reference, task), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad, task),
                         "cmc": cmc(reference, task=task), "cmc_sarcopenia": cmc(reference, SARCOPENIA, task=task)}}

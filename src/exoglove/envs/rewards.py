@@ -83,10 +83,13 @@ def rotation_error_rad(quat_wxyz: np.ndarray, target_quat_wxyz: np.ndarray,
     return 2.0 * math.atan2(math.sqrt(diff[1:] @ diff[1:]), diff[0])
 
 
-def object_reward(position_error_m: float, rotation_error: float, config: RewardConfig) -> float:
-    """R_obj: λ1·exp(−α1·position error − β·rotation error)."""
+def object_reward(position_error_m: float, rotation_error: float, config: RewardConfig, exp=math.exp) -> float:
+    """R_obj: λ1·exp(−α1·position error − β·rotation error).
+
+    The terms are plain arithmetic on their arguments: ``exp`` (e.g. ``jax.numpy.exp``) and array
+    arguments make them batched terms of the same definition."""
     exponent = config.object_position_scale * position_error_m + config.object_rotation_scale * rotation_error
-    return config.object_weight * math.exp(-exponent)
+    return config.object_weight * exp(-exponent)
 
 
 def keypoint_weights(config: RewardConfig) -> np.ndarray:
@@ -96,24 +99,29 @@ def keypoint_weights(config: RewardConfig) -> np.ndarray:
 
 def demo_reward(keypoint_errors_m: np.ndarray, config: RewardConfig) -> float:
     """R_demo: −λ2·α2·Σ_k w_k·error_k over the wrist and the five fingertips."""
-    weighted = float(keypoint_weights(config) @ keypoint_errors_m)
+    weighted = keypoint_errors_m @ keypoint_weights(config)
     return -config.demo_weight * config.demo_scale * weighted
 
 
-def wrist_object_reward(wrist_object_distance_m: float, config: RewardConfig) -> float:
+def wrist_object_reward(wrist_object_distance_m: float, config: RewardConfig, exp=math.exp) -> float:
     """MyoDex's pre-grasp term: exp(−scale·‖object − wrist‖), weighted."""
-    return config.wrist_object_weight * math.exp(-config.wrist_object_scale * wrist_object_distance_m)
+    return config.wrist_object_weight * exp(-config.wrist_object_scale * wrist_object_distance_m)
 
 
 def termination_penalty(terminated: bool, demo: float, remaining_steps: int, config: RewardConfig) -> float:
     """MyoDex's termination penalty, plus the lost steps charged at ``demo`` (see ``RewardConfig``)."""
     if not terminated:
         return 0.0
+    return termination_charge(demo, remaining_steps, config)
+
+
+def termination_charge(demo: float, remaining_steps: int, config: RewardConfig) -> float:
+    """What :func:`termination_penalty` adds on the step an episode terminates."""
     charge = demo * remaining_steps if config.charge_remaining_on_termination else 0.0
     return config.termination_weight + charge
 
 
 def lift_bonus(object_z_m: float, target_z_m: float, lift_z_m: float, config: RewardConfig) -> float:
     """MyoDex's lift bonus: paid when object and reference are both at or above ``lift_z_m``."""
-    lifted = object_z_m >= lift_z_m and target_z_m >= lift_z_m
-    return config.lift_bonus_weight * float(lifted)
+    lifted = (object_z_m >= lift_z_m) & (target_z_m >= lift_z_m)
+    return config.lift_bonus_weight * lifted

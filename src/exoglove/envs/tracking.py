@@ -38,7 +38,7 @@ from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
 from exoglove.sim.table import TABLE_BODY
 from exoglove.sim.glove import GLOVE_ACTUATORS
-from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, Contact, Mount,
+from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGERTIP_SITES, HAND_QPOS_DIM, WRIST_BODY, Collision, Contact, Mount,
                                  pip_wrist_distance_m, shared_scene, squeeze_offsets)
 
 _INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "contact", "lift_bonus",
@@ -68,6 +68,10 @@ class TrackingConfig:
     contact: Contact = "myodm"
     """Friction of the default scene's contacts: ``myodm`` (MyoSuite's) or ``grip`` (elliptic cone,
     impratio 10; see ``exoglove.sim.scene.Contact``)."""
+    collision: Collision = "mujoco"
+    """Collision geometry of the default scene: ``mujoco`` (myodm's) or ``mjx`` (fingertip spheres, a
+    table plane: what MJX can collide; see ``exoglove.sim.scene.Collision``). The MJX backend needs
+    ``mjx``; the CPU env runs either, so the two backends compare on ``mjx``."""
     arm_action: Literal["reference_offset", "absolute"] = "reference_offset"
     """Arm-mount actions as offsets from the reference arm pose (faster learning) or absolute targets
     (MyoSuite)."""
@@ -140,8 +144,9 @@ PRIOR_TASK = {"mode": "prior", "start": "random_phase", "obs_noise_std": 0.03}
 
 
 def task_scene(object_name: str, config: TrackingConfig, impairment: Any = None, glove: Any = None) -> mujoco.MjModel:
-    """The shared scene of ``object_name`` with the task's mount and contacts (and ``impairment``, ``glove``)."""
-    return shared_scene(object_name, impairment, glove, config.mount, config.contact)
+    """The shared scene of ``object_name`` with the task's mount, contacts and collision geometry (and
+    ``impairment``, ``glove``)."""
+    return shared_scene(object_name, impairment, glove, config.mount, config.contact, config.collision)
 
 
 def prior_config(**overrides: Any) -> TrackingConfig:
@@ -332,6 +337,32 @@ class TrackingEnv(gym.Env):
     def dt(self) -> float:
         """Control step (s)."""
         return self.schedule.dt_s
+
+    @property
+    def scene_index(self) -> _SceneIndex:
+        """Ids and offsets of the scene elements the task reads (object, wrist, fingertips, actuators)."""
+        return self._index
+
+    @property
+    def reward_weights(self) -> RewardConfig:
+        """The reward constants in effect (the prior's turn the object terms off)."""
+        return self._weights
+
+    @property
+    def lift_z_m(self) -> float:
+        """Height the object's centre of mass must reach for the lift bonus (m)."""
+        return self._lift_z_m
+
+    def step_targets(self) -> dict[str, np.ndarray]:
+        """Per reference step, what the task compares the state with and what it observes (for a
+        batched backend that indexes these arrays): ``target_com_m`` (N, 3), ``object_qpos`` (N, 6),
+        ``reference_wrist_object_m`` (N,), ``lift_phase`` (N,), ``time_encoding`` (N, D),
+        ``keypoints_m`` (N, K, 3), ``tracked_m`` (N, 6, 3), ``hand_qpos`` (N, 29)."""
+        schedule = self.schedule
+        return {"target_com_m": self._target_com_m, "object_qpos": self._object_qpos,
+                "reference_wrist_object_m": self._reference_wrist_object_m, "lift_phase": self.lift_phase,
+                "time_encoding": self._time_encoding, "keypoints_m": schedule.keypoints_m,
+                "tracked_m": schedule.tracked_m, "hand_qpos": schedule.hand_qpos}
 
     def _mode_weights(self) -> RewardConfig:
         weights = self.config.rewards

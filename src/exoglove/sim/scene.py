@@ -16,6 +16,7 @@ from exoglove.sim.assets import tabletop_xml
 from exoglove.sim.glove import GloveConfig, add_glove
 from exoglove.sim.impairment import Impairment, apply_impairment
 from exoglove.sim.objects import add_object
+from exoglove.sim.table import TABLE_BODY
 
 #: The arm mount's joints (position actuators kp 175 / 150), first in qpos.
 ARM_JOINTS = ("ARTx", "ARTy", "ARTz", "ARRx", "ARRy", "ARRz")
@@ -109,6 +110,38 @@ def make_contacts_grip(spec: mujoco.MjSpec) -> None:
     spec.option.impratio = GRIP_IMPRATIO
 
 
+#: Which collision geometry the scene has: ``mujoco``, myodm's; ``mjx``, what MJX's collision functions
+#: cover (it has no ellipsoid–box, ellipsoid–cylinder nor cylinder–box pair): the five fingertip
+#: ellipsoids become spheres of the ellipsoid's smallest semi-axis and the table's top box a plane at its
+#: top surface, its other boxes without collision (:func:`make_collision_mjx`). Both backends can run
+#: either; CPU and GPU results compare on ``mjx``.
+Collision = Literal["mujoco", "mjx"]
+
+
+#: Grid spacing of the ``mjx`` table plane (rendering only).
+PLANE_GRID_M = 0.05
+
+
+def make_collision_mjx(spec: mujoco.MjSpec) -> None:
+    """The ``mjx`` collision geometry (see :data:`Collision`): fingertip ellipsoids → spheres, the
+    table's top box → a plane at its top surface, the table's other boxes → no collision."""
+    for geom in _colliding_geoms(spec):
+        if geom.type == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+            geom.type, geom.size = mujoco.mjtGeom.mjGEOM_SPHERE, [min(geom.size), 0.0, 0.0]
+    table = [g for g in spec.body(TABLE_BODY).geoms if g.contype or g.conaffinity]
+    top = max(table, key=lambda g: g.pos[2] + g.size[2])
+    for geom in table:
+        if geom is not top:
+            geom.contype = geom.conaffinity = 0
+    top.type = mujoco.mjtGeom.mjGEOM_PLANE
+    top.pos = [top.pos[0], top.pos[1], top.pos[2] + top.size[2]]
+    top.size = [top.size[0], top.size[1], PLANE_GRID_M]
+
+
+def _colliding_geoms(spec: mujoco.MjSpec) -> list:
+    return [g for g in spec.geoms if g.contype or g.conaffinity]
+
+
 def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
     """Give every body carried by the arm mount full gravity compensation; returns how many.
 
@@ -130,14 +163,15 @@ def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
 
 def build_scene_spec(object_name: str | None, impairment: Impairment | None = None,
                      glove: GloveConfig | None = None, mount: Mount = "actuated",
-                     contact: Contact = "myodm") -> mujoco.MjSpec:
+                     contact: Contact = "myodm", collision: Collision = "mujoco") -> mujoco.MjSpec:
     """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``),
     the arm mount gravity-compensated, freed of the skeleton mesh's mass and stiffened
     (:func:`compensate_arm_gravity`, :func:`make_full_body_massless`, :func:`stiffen_arm_mount`), the
     muscles weakened by
     ``impairment``, the exoglove added if ``glove`` is given, and the mount made a positioner with
     ``mount="positioner"`` (:func:`make_mount_a_positioner`), and contacts that grip with
-    ``contact="grip"`` (:func:`make_contacts_grip`)."""
+    ``contact="grip"`` (:func:`make_contacts_grip`), and MJX's collision geometry with
+    ``collision="mjx"`` (:func:`make_collision_mjx`)."""
     spec = mujoco.MjSpec.from_file(str(tabletop_xml()))
     spec.modelname = f"exoglove {object_name or 'hand only'}"
     make_full_body_massless(spec)
@@ -147,6 +181,8 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
         make_mount_a_positioner(spec)
     if contact == "grip":
         make_contacts_grip(spec)
+    if collision == "mjx":
+        make_collision_mjx(spec)
     if impairment is not None:
         apply_impairment(spec, impairment)
     if glove is not None:
@@ -160,18 +196,20 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
 
 
 def build_scene(object_name: str | None, impairment: Impairment | None = None,
-                glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm") -> mujoco.MjModel:
+                glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm",
+                collision: Collision = "mujoco") -> mujoco.MjModel:
     """Compile the scene for ``object_name``: 35 qpos (29 without object), 45 actuators (+3 with the
     glove), 39 muscles."""
-    return build_scene_spec(object_name, impairment, glove, mount, contact).compile()
+    return build_scene_spec(object_name, impairment, glove, mount, contact, collision).compile()
 
 
 @functools.cache
 def shared_scene(object_name: str | None, impairment: Impairment | None = None,
-                 glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm") -> mujoco.MjModel:
+                 glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm",
+                 collision: Collision = "mujoco") -> mujoco.MjModel:
     """A compiled scene shared by read-only users (geometry queries, kinematics, environments):
     never modify it."""
-    return build_scene(object_name, impairment, glove, mount, contact)
+    return build_scene(object_name, impairment, glove, mount, contact, collision)
 
 
 def pip_wrist_distance_m(model: mujoco.MjModel, data: mujoco.MjData) -> float:

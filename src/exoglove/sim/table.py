@@ -13,12 +13,16 @@ TABLE_TOP_Z_M = 0.0
 
 
 def table_top_geom(model: mujoco.MjModel) -> int:
-    """Id of the table's top plate (the highest collision box of the table body)."""
+    """Id of the table's top plate (the highest collision box of the table body, or its plane in the
+    ``mjx`` collision geometry)."""
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     body = model.body(TABLE_BODY).id
     geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_contype[g]]
-    return max(geoms, key=lambda g: data.geom_xpos[g, 2] + model.geom_size[g, 2])
+    def top_z_m(g: int) -> float:
+        half_height = 0.0 if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE else model.geom_size[g, 2]
+        return data.geom_xpos[g, 2] + half_height
+    return max(geoms, key=top_z_m)
 
 
 def object_clearance_m(model: mujoco.MjModel, name: str, pos_m, quat_wxyz) -> float:
