@@ -16,6 +16,7 @@ from exoglove.envs.tracking import TrackingConfig
 from exoglove.files import check_writable_folder
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import load_impairment
+from exoglove.training.mjx_ppo import BraxPPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, TrainingSettings
 from exoglove.training.stages import STAGES
 
@@ -254,6 +255,22 @@ class TrainManipulation(_TrainRun):
     """How the run learns."""
     tracking: TrackingConfig = STAGES["manipulation"].tracking()
     """The task."""
+    backend: Literal["cpu", "mjx"] = "cpu"
+    """``cpu``: SB3 PPO on MuJoCo C; ``mjx``: Brax PPO on MJX (JAX's device; needs ``--collision mjx``),
+    the policy exported to the same run-folder format."""
+    brax: BraxPPOConfig = BraxPPOConfig()
+    """Brax PPO settings (``--backend mjx`` only)."""
+
+    def run(self) -> None:
+        if self.backend == "cpu":
+            return super().run()
+        from exoglove.training.mjx_ppo import train_mjx
+
+        if self.resume:
+            raise UserError("--resume is not supported with --backend mjx; train into a new --out")
+        check_writable_folder(self.out)
+        folder, _ = train_mjx(self.out, self.run_config(), self.brax)
+        print(f"{folder.path}: trained to {folder.load_config().steps} steps on MJX -> {folder.final_model}")
 
     def run_config(self) -> RunConfig:
         init_from = str(self.init_from.resolve()) if self.init_from else None
@@ -472,7 +489,9 @@ class FigureCommands:
 
 @dataclasses.dataclass(frozen=True)
 class BenchEnv:
-    """Measure env steps/s side by side: raw mj_step, exoglove's env, MyoSuite's TrackEnv, the vec env."""
+    """Measure env steps/s side by side: raw mj_step, exoglove's env, MyoSuite's TrackEnv, the vec env;
+    with ``--backend mjx``, the MJX task on the JAX device: throughput, compile time and parity with
+    the CPU env."""
 
     steps: int = 600
     """Control steps per measurement."""
@@ -482,11 +501,28 @@ class BenchEnv:
     """Environments in the vectorised measurement."""
     json: bool = False
     """Print the result as one JSON object."""
+    backend: Literal["cpu", "mjx"] = "cpu"
+    """``cpu``: the CPU measurements above; ``mjx``: the MJX task (``--batch-sizes``, ``--mjx-steps``)."""
+    batch_sizes: tuple[int, ...] = (8,)
+    """MJX: batch sizes to measure (each compiles once)."""
+    mjx_steps: int = 5
+    """MJX: control steps per throughput measurement."""
+    parity_steps: int = 5
+    """MJX: control steps of the parity rollout against the CPU env."""
+    reference: Path | None = None
+    """MJX: reference npz to run (default: the tomato can's synthetic reference)."""
 
     def run(self) -> None:
-        from exoglove.envs.speed import benchmark_env
+        if self.backend == "mjx":
+            if min(self.batch_sizes, default=0) < 1 or self.mjx_steps < 1 or self.parity_steps < 1:
+                raise UserError("--batch-sizes (at least one), --mjx-steps and --parity-steps must be >= 1")
+            from exoglove.envs.mjx_speed import benchmark_mjx
 
-        result = benchmark_env(self.steps, self.rounds, self.n_envs)
+            result = benchmark_mjx(self.batch_sizes, self.mjx_steps, self.parity_steps, reference=self.reference)
+        else:
+            from exoglove.envs.speed import benchmark_env
+
+            result = benchmark_env(self.steps, self.rounds, self.n_envs)
         if self.json:
             print(json.dumps(result))
         else:

@@ -82,6 +82,11 @@ def _indices(selection) -> np.ndarray:
     return np.asarray(selection)
 
 
+def _like(new: Any, old: Any) -> Any:
+    """``new`` with the dtypes of ``old`` (with 64-bit JAX, MJX returns some int32 indices as int64)."""
+    return jax.tree.map(lambda a, b: a.astype(b.dtype), new, old)
+
+
 def _where(condition: jax.Array, new: Any, old: Any) -> Any:
     return jax.tree.map(lambda a, b: jnp.where(condition, a, b), new, old)
 
@@ -152,7 +157,7 @@ class MjxTrackingEnv(Env):
         if self.config.reset_noise_std > 0:
             hand = slice(self._index.position_count, HAND_QPOS_DIM)
             noise = self.config.reset_noise_std * jax.random.normal(noise_rng, (HAND_QPOS_DIM - self._index.position_count,))
-            data = mjx.forward(self.model, data.replace(qpos=data.qpos.at[hand].add(noise)))
+            data = mjx.kinematics(self.model, data.replace(qpos=data.qpos.at[hand].add(noise)))
         planned = self._planned_steps(step)
         zero = jnp.zeros((), dtype=data.qpos.dtype)
         task = TaskState(data=data, step=step, episode_step=jnp.int32(0), successes=jnp.int32(0),
@@ -168,7 +173,7 @@ class MjxTrackingEnv(Env):
         guard, termination, reward terms and metrics of the CPU env."""
         task = state.pipeline_state
         data = self.apply_action(task, action)
-        data = jax.lax.fori_loop(0, self.config.frame_skip, lambda _, d: mjx.step(self.model, d), data)
+        data = jax.lax.fori_loop(0, self.config.frame_skip, lambda _, d: _like(mjx.step(self.model, d), d), data)
         diverged = self.diverged(data)
         data = mjx.kinematics(self.model, _where(diverged, self._reset_data, data))
         task = task.replace(data=data, step=task.step + 1, episode_step=task.episode_step + 1)
@@ -198,13 +203,15 @@ class MjxTrackingEnv(Env):
 
     def reference_state(self, step: jax.Array) -> mjx.Data:
         """Hand and object at reference step ``step``, at rest, muscles inactive (as the CPU env's
-        ``set_reference_state``)."""
+        ``set_reference_state``), with their kinematics: what the observation reads. (The CPU env
+        runs the whole ``mj_forward``; a step recomputes everything else from qpos, qvel, act and ctrl,
+        and kinematics alone compiles in a fraction of the time.)"""
         targets, index = self._targets, self._index
         hand_qpos = targets["hand_qpos"][step]
         qpos = self._reset_data.qpos.at[:HAND_QPOS_DIM].set(hand_qpos)
         qpos = qpos.at[index.object_qpos].set(targets["object_qpos"][step])
         ctrl = self._reset_data.ctrl.at[self._arm].set(hand_qpos[:index.position_count])
-        return mjx.forward(self.model, self._reset_data.replace(qpos=qpos, ctrl=ctrl))
+        return mjx.kinematics(self.model, self._reset_data.replace(qpos=qpos, ctrl=ctrl))
 
     def _planned_steps(self, start: jax.Array) -> jax.Array:
         if self.config.episode_steps:
@@ -330,3 +337,47 @@ class MjxTrackingEnv(Env):
                                        self._targets["keypoints_m"][k].ravel()])
         return observation.astype(jnp.float32), task
 
+
+def rollout(env: MjxTrackingEnv, actions: np.ndarray, seed: int = 0, step_fn=None, reset_fn=None) -> dict[str, np.ndarray]:
+    """Play ``actions`` (steps × batch × action) on ``env`` batched from reference-state starts
+    (``seed``); returns per step ``obs``, ``reward``, ``done``, ``qpos`` and each metric, as arrays of
+    shape steps × batch (× size). ``step_fn`` / ``reset_fn``: already jitted batched functions to reuse."""
+    reset_fn = reset_fn or jax.jit(jax.vmap(env.reset))
+    step_fn = step_fn or jax.jit(jax.vmap(env.step))
+    state = reset_fn(jax.random.split(jax.random.PRNGKey(seed), actions.shape[1]))
+    records: dict[str, list] = {}
+    for action in actions:
+        state = step_fn(state, jnp.asarray(action))
+        values = {"obs": state.obs, "reward": state.reward, "done": state.done, "qpos": state.pipeline_state.data.qpos,
+                  **state.metrics}
+        for name, value in values.items():
+            records.setdefault(name, []).append(np.asarray(value))
+    return {name: np.stack(values) for name, values in records.items()}
+
+
+def cpu_rollout(env: TrackingEnv, actions: np.ndarray, seed: int = 0) -> dict[str, np.ndarray]:
+    """The same record as :func:`rollout` from the CPU env, one episode per column of ``actions``
+    (steps × batch × action), each from ``env.reset(seed=seed)``; a step after the episode ended
+    repeats its last record (as a done MJX environment is no longer compared)."""
+    columns = []
+    for b in range(actions.shape[1]):
+        env.reset(seed=seed)
+        records: dict[str, list] = {}
+        done = False
+        for action in actions[:, b]:
+            if not done:
+                obs, reward, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+                values = {"obs": obs, "reward": reward, "done": float(done), "qpos": env.data.qpos.copy(),
+                          **{name: float(info[name]) for name in MjxTrackingEnv.metric_names()}}
+            for name, value in values.items():
+                records.setdefault(name, []).append(np.asarray(value))
+        columns.append({name: np.stack(values) for name, values in records.items()})
+    return {name: np.stack([c[name] for c in columns], axis=1) for name in columns[0]}
+
+
+def max_differences(mjx_record: dict[str, np.ndarray], cpu_record: dict[str, np.ndarray]) -> dict[str, float]:
+    """Largest absolute difference of each recorded quantity (NaN where both are NaN counts as equal)."""
+    return {name: float(np.nanmax(np.where(np.isnan(cpu_record[name]) & np.isnan(value), 0.0,
+                                            np.abs(value - cpu_record[name]))))
+            for name, value in mjx_record.items()}

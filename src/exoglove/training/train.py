@@ -38,6 +38,27 @@ CURVE_FIELDS = ("env_steps", "wall_clock_s", "success_rate_mean", "success_rate_
                 "demo_error", "episode_return")
 
 
+def append_curve_row(path: Path, model: PPO, normalizer: VecNormalize, eval_envs: Sequence[gym.Env], trials: int,
+                     wall_clock_s: float) -> None:
+    """Evaluate ``model`` on ``trials`` deterministic trials (cycling through ``eval_envs``) and append
+    the row to the learning curve at ``path``."""
+    policy = policy_from(model, normalizer)
+    results = [run_trial(eval_envs[i % len(eval_envs)], policy, seed=i) for i in range(trials)]
+    summary = summarize(results)
+    row = {"env_steps": model.num_timesteps, "wall_clock_s": round(wall_clock_s, 2),
+           "success_rate_mean": summary["success_rate"]["mean"],
+           "success_rate_std": summary["success_rate"]["std"],
+           "lift_success_rate_mean": summary["lift_success_rate"]["mean"],
+           "demo_error": summary["demo_error"], "episode_return": summary["episode_return"]}
+    new_file = not path.is_file()
+    fields = CURVE_FIELDS if new_file else _header(path)  # a curve begun by an older version keeps its columns
+    with path.open("a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=fields, extrasaction="ignore")
+        if new_file:
+            writer.writeheader()
+        writer.writerow(row)
+
+
 class LearningCurveCallback(BaseCallback):
     """Evaluates the current policy every ``every`` steps and appends a row to ``learning_curve.csv``.
 
@@ -55,22 +76,8 @@ class LearningCurveCallback(BaseCallback):
         self._start = time.perf_counter()
 
     def evaluate(self) -> None:
-        policy = policy_from(self.model, self.normalizer)
-        results = [run_trial(self.eval_envs[i % len(self.eval_envs)], policy, seed=i) for i in range(self.trials)]
-        summary = summarize(results)
-        row = {"env_steps": self.model.num_timesteps,
-               "wall_clock_s": round(self._clock_offset + time.perf_counter() - self._start, 2),
-               "success_rate_mean": summary["success_rate"]["mean"],
-               "success_rate_std": summary["success_rate"]["std"],
-               "lift_success_rate_mean": summary["lift_success_rate"]["mean"],
-               "demo_error": summary["demo_error"], "episode_return": summary["episode_return"]}
-        new_file = not self.path.is_file()
-        fields = CURVE_FIELDS if new_file else _header(self.path)  # a curve begun by an older version keeps its columns
-        with self.path.open("a", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=fields, extrasaction="ignore")
-            if new_file:
-                writer.writeheader()
-            writer.writerow(row)
+        append_curve_row(self.path, self.model, self.normalizer, self.eval_envs, self.trials,
+                         self._clock_offset + time.perf_counter() - self._start)
         self._last = self.model.num_timesteps
 
     @property
@@ -169,6 +176,11 @@ def _restore(folder: RunFolder, vec: VecEnv, config: RunConfig) -> tuple[PPO, Ve
 
 def _save_final(folder: RunFolder, model: PPO, normalizer: VecNormalize) -> None:
     save_checkpoint(folder, model, normalizer)
+    save_final_policy(folder, model, normalizer)
+
+
+def save_final_policy(folder: RunFolder, model: PPO, normalizer: VecNormalize) -> None:
+    """Write ``final/model.zip`` and ``final/vecnormalize.pkl`` together (staged, then moved in place)."""
     staging = folder.path / "final.part"
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir()

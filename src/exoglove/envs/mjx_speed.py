@@ -1,0 +1,97 @@
+"""``exoglove bench env --backend mjx``: the MJX task's throughput and compile time on the JAX device,
+and its parity with the CPU env.
+
+Parity: the same seeded small actions (uniform in ±0.3) from the tomato can's synthetic reference
+state, on the MJX task in float64 and on the CPU env; the largest qpos difference over the steps. The
+throughput runs in JAX's default precision (float32), batched with ``jax.vmap``: ``env_steps_per_s`` is
+control steps (``frame_skip`` physics steps each) over all environments per second after compilation;
+``compile_s`` is the time to compile the batched step (and ``reset_s`` to compile and run the reset).
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from collections.abc import Sequence
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from exoglove.envs.tracking import TrackingConfig
+
+OBJECT = "005_tomato_soup_can"
+#: Largest action magnitude of the parity rollout (random actions of full range clench the fingers
+#: into many finger–finger contacts, where MJX's and C's contact sets differ most).
+PARITY_ACTION = 0.3
+
+
+def _reference(path: Path | None):
+    from exoglove.references.motion import ReferenceMotion
+    from exoglove.references.synthetic import synthesize
+
+    return ReferenceMotion.load(path) if path is not None else synthesize(OBJECT)
+
+
+def parity(steps: int, seed: int = 0, config: TrackingConfig = TrackingConfig(collision="mjx"),
+           reference: Path | None = None) -> dict:
+    """Largest absolute differences (qpos, obs, reward) between the MJX task (float64) and the CPU
+    env over ``steps`` control steps of the same actions."""
+    import dataclasses
+
+    import jax
+
+    from exoglove.envs.mjx_tracking import MjxTrackingEnv, cpu_rollout, max_differences, rollout
+
+    config = dataclasses.replace(config, episode_steps=steps)
+    with jax.enable_x64(True):
+        env = MjxTrackingEnv(_reference(reference), config)
+        actions = np.random.default_rng(seed).uniform(-PARITY_ACTION, PARITY_ACTION, (steps, 1, env.action_size))
+        differences = max_differences(rollout(env, actions, seed), cpu_rollout(env.cpu_env, actions, seed))
+    return {"parity_max_abs_qpos": differences["qpos"], "parity_max_abs_obs": differences["obs"],
+            "parity_max_abs_reward": differences["reward"], "parity_steps": steps}
+
+
+def throughput(batch_size: int, steps: int, seed: int = 0, config: TrackingConfig = TrackingConfig(collision="mjx"),
+               reference: Path | None = None) -> dict:
+    """Env steps/s of the batched MJX task at ``batch_size`` over ``steps`` control steps."""
+    import jax
+
+    from exoglove.envs.mjx_tracking import MjxTrackingEnv
+
+    env = MjxTrackingEnv(_reference(reference), config)
+    start = time.perf_counter()
+    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(seed), batch_size))
+    jax.block_until_ready(state)
+    reset_s = time.perf_counter() - start
+    actions = jax.numpy.asarray(np.random.default_rng(seed).uniform(-1, 1, (batch_size, env.action_size)),
+                                dtype=state.obs.dtype)
+    start = time.perf_counter()
+    step = jax.jit(jax.vmap(env.step)).lower(state, actions).compile()
+    compile_s = time.perf_counter() - start
+    state = jax.block_until_ready(step(state, actions))  # the first call also moves the executable in place
+    start = time.perf_counter()
+    for _ in range(steps):
+        state = step(state, actions)
+    jax.block_until_ready(state)
+    elapsed_s = time.perf_counter() - start
+    return {"batch_size": batch_size, "env_steps_per_s": batch_size * steps / elapsed_s,
+            "physics_steps_per_s": batch_size * steps * config.frame_skip / elapsed_s,
+            "compile_s": compile_s, "reset_s": reset_s, "steps": steps,
+            "diverged": int(np.asarray(state.metrics["physics_diverged"]).sum())}
+
+
+def benchmark_mjx(batch_sizes: Sequence[int] = (8,), steps: int = 5, parity_steps: int = 5, seed: int = 0,
+                  reference: Path | None = None) -> dict:
+    """Device, parity with the CPU env, and throughput at each of ``batch_sizes``, on ``reference``
+    (default: the tomato can's synthetic reference)."""
+    import jax
+
+    result = {"backend": "mjx", "device": str(jax.devices()[0]), "platform": jax.default_backend(),
+              "versions": {name: metadata.version(name) for name in ("jax", "mujoco", "mujoco-mjx")},
+              "machine": platform.processor() or platform.machine(),
+              "reference": str(reference) if reference else f"synthetic {OBJECT}",
+              "frame_skip": TrackingConfig().frame_skip}
+    result.update(parity(parity_steps, seed, reference=reference))
+    result["throughput"] = [throughput(batch, steps, seed, reference=reference) for batch in batch_sizes]
+    return result

@@ -1,0 +1,96 @@
+"""The MJX backend: the JAX task against the CPU env, Brax PPO into a run folder the CPU evaluates.
+
+CPU JAX compiles MJX's step slowly (minutes on a loaded 2-core machine), so each test compiles once:
+short episodes, a batch of two, and two physics steps per control step (``frame_skip`` is a task
+setting both backends share).
+"""
+
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from exoglove.cli import main
+from exoglove.envs.mjx_tracking import MjxTrackingEnv, cpu_rollout, max_differences, rollout
+from exoglove.envs.tracking import TrackingConfig
+from exoglove.errors import UserError
+from exoglove.references.synthetic import synthesize
+from exoglove.training.mjx_ppo import BraxPPOConfig, train_mjx
+from exoglove.training.ppo import PPOConfig
+from exoglove.training.stages import STAGES
+
+OBJECT = "005_tomato_soup_can"
+PARITY_STEPS = 4
+#: Parity tolerances (float64 on both sides). MJX and MuJoCo C differ in contact generation (e.g. one
+#: capsule–capsule contact where C makes two) and in solver details, so states drift apart slowly.
+QPOS_TOLERANCE = 1e-4
+OBS_TOLERANCE = 1e-3
+REWARD_TOLERANCE = 1e-4
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return synthesize(OBJECT)
+
+
+@pytest.fixture(scope="module")
+def parity(reference):
+    """The same small actions played on the MJX task (batch 2) and the CPU env, in float64."""
+    config = TrackingConfig(collision="mjx", frame_skip=2, episode_steps=PARITY_STEPS)
+    actions = np.random.default_rng(0).uniform(-0.3, 0.3, (PARITY_STEPS, 2, 45))
+    with jax.enable_x64(True):
+        env = MjxTrackingEnv(reference, config)
+        record = rollout(env, actions)
+    return record, cpu_rollout(env.cpu_env, actions)
+
+
+def test_the_mjx_task_matches_the_cpu_env_over_an_episode(parity):
+    mjx_record, cpu_record = parity
+    differences = max_differences(mjx_record, cpu_record)
+    assert differences["qpos"] <= QPOS_TOLERANCE
+    assert differences["obs"] <= OBS_TOLERANCE
+    assert differences["reward"] <= REWARD_TOLERANCE
+    for name in ("object_error_m", "accumulated_error_m", "pip_wrist_m", "reward_demo", "reward_object"):
+        assert differences[name] <= REWARD_TOLERANCE, name
+    for name in ("success", "success_rate", "lift_phase", "lift_success_rate", "reference_step", "physics_diverged"):
+        assert differences[name] == 0.0, name
+    assert mjx_record["done"][-1].tolist() == [1.0, 1.0] and not mjx_record["done"][:-1].any()
+    assert mjx_record["reward"].std() > 0  # the actions moved the hand: the rewards are not a constant
+
+
+@pytest.mark.parametrize("field, value", [("feedforward", "cmc"), ("muscle_action", "synergy"),
+                                          ("collision", "mujoco")])
+def test_the_mjx_task_refuses_what_it_cannot_run_naming_the_field(reference, field, value):
+    config = TrackingConfig(**{"collision": "mjx", field: value})
+    with pytest.raises(UserError, match=rf"^TrackingConfig\.{field}='{value}' is not supported by the MJX backend; valid: "):
+        MjxTrackingEnv(reference, config)
+
+
+def test_a_brax_smoke_run_writes_a_run_folder_that_evaluate_runs(reference, tmp_path, capsys):
+    path = reference.save(tmp_path / "reference.npz")
+    tracking = TrackingConfig(collision="mjx", frame_skip=1, episode_steps=8)
+    config = STAGES["manipulation"].run_config([path], steps=20, tracking=tracking, eval_trials=1,
+                                               ppo=PPOConfig(net_arch=(16, 8)))
+    brax = BraxPPOConfig(num_envs=4, batch_size=4, num_minibatches=1, unroll_length=5, num_updates_per_batch=1,
+                         num_evals=2, brax_evals=False)
+    folder, (make_policy, params) = train_mjx(tmp_path / "run", config, brax, progress=False)
+    for name in ("config.json", "metadata.json", "brax_ppo.json", "final/model.zip", "final/vecnormalize.pkl"):
+        assert (folder.path / name).is_file(), name
+    curve = folder.learning_curve.read_text().splitlines()
+    assert len(curve) == 3 and curve[0].startswith("env_steps,")  # header, before and after training
+    assert folder.load_config().steps == 20
+
+    from exoglove.training.policies import load_run_policy
+
+    cpu_policy, env_steps, _ = load_run_policy(folder.path)
+    assert env_steps == 20
+    observations = np.random.default_rng(1).normal(size=(6, params[0].mean.shape[0])).astype(np.float32)
+    brax_actions = np.asarray(make_policy(params, deterministic=True)(observations, jax.random.PRNGKey(0))[0])
+    exported = np.stack([cpu_policy(o) for o in observations])
+    np.testing.assert_allclose(exported, np.clip(brax_actions, -1, 1), atol=1e-5)
+    assert np.abs(brax_actions).max() > 1e-3  # a real network, not zeros
+
+    main(["evaluate", str(folder.path), "--trials", "1", "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert result["trials"] == 1 and result["env_steps"] == 20 and 0.0 <= result["success_rate"]["mean"] <= 1.0
