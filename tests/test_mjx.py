@@ -18,15 +18,19 @@ from exoglove.errors import UserError
 from exoglove.references.synthetic import synthesize
 from exoglove.training.mjx_ppo import BraxPPOConfig, train_mjx
 from exoglove.training.ppo import PPOConfig
+from exoglove.training.runs import TrainingSettings
 from exoglove.training.stages import STAGES
 
 OBJECT = "005_tomato_soup_can"
 PARITY_STEPS = 4
-#: Parity tolerances (float64 on both sides). MJX and MuJoCo C differ in contact generation (e.g. one
-#: capsule–capsule contact where C makes two) and in solver details, so states drift apart slowly.
+#: Parity tolerances (float64 on both sides). Measured: qpos within 3e-8 until the fingers first touch
+#: (step 4), then 1.7e-5; joint velocities then 8.6e-3 rad/s of up to 11.5 rad/s; rewards 4.4e-6. MJX
+#: and MuJoCo C differ in contact generation and solver details, so states drift apart once in contact.
 QPOS_TOLERANCE = 1e-4
-OBS_TOLERANCE = 1e-3
+VELOCITY_TOLERANCE = 2e-2
 REWARD_TOLERANCE = 1e-4
+#: The observation's joint velocities (after the 29 joint positions).
+VELOCITIES = slice(29, 58)
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +53,10 @@ def test_the_mjx_task_matches_the_cpu_env_over_an_episode(parity):
     mjx_record, cpu_record = parity
     differences = max_differences(mjx_record, cpu_record)
     assert differences["qpos"] <= QPOS_TOLERANCE
-    assert differences["obs"] <= OBS_TOLERANCE
+    obs_error = np.abs(mjx_record["obs"] - cpu_record["obs"])
+    assert obs_error[..., VELOCITIES].max() <= VELOCITY_TOLERANCE
+    obs_error[..., VELOCITIES] = 0.0
+    assert obs_error.max() <= QPOS_TOLERANCE
     assert differences["reward"] <= REWARD_TOLERANCE
     for name in ("object_error_m", "accumulated_error_m", "pip_wrist_m", "reward_demo", "reward_object"):
         assert differences[name] <= REWARD_TOLERANCE, name
@@ -70,8 +77,8 @@ def test_the_mjx_task_refuses_what_it_cannot_run_naming_the_field(reference, fie
 def test_a_brax_smoke_run_writes_a_run_folder_that_evaluate_runs(reference, tmp_path, capsys):
     path = reference.save(tmp_path / "reference.npz")
     tracking = TrackingConfig(collision="mjx", frame_skip=1, episode_steps=8)
-    config = STAGES["manipulation"].run_config([path], steps=20, tracking=tracking, eval_trials=1,
-                                               ppo=PPOConfig(net_arch=(16, 8)))
+    settings = TrainingSettings(ppo=PPOConfig(net_arch=(16, 8)), eval_trials=1)
+    config = STAGES["manipulation"].run_config([path], steps=20, settings=settings, tracking=tracking)
     brax = BraxPPOConfig(num_envs=4, batch_size=4, num_minibatches=1, unroll_length=5, num_updates_per_batch=1,
                          num_evals=2, brax_evals=False)
     folder, (make_policy, params) = train_mjx(tmp_path / "run", config, brax, progress=False)

@@ -517,7 +517,9 @@ class BenchEnv:
             if min(self.batch_sizes, default=0) < 1 or self.mjx_steps < 1 or self.parity_steps < 1:
                 raise UserError("--batch-sizes (at least one), --mjx-steps and --parity-steps must be >= 1")
             from exoglove.envs.mjx_speed import benchmark_mjx
+            from exoglove.training.mjx_ppo import require_jax
 
+            require_jax()
             result = benchmark_mjx(self.batch_sizes, self.mjx_steps, self.parity_steps, reference=self.reference)
         else:
             from exoglove.envs.speed import benchmark_env

@@ -128,9 +128,10 @@ def export_policy(params: Any, env, config: RunConfig, env_steps: int):
     std = np.asarray(normalizer_params.std, dtype=np.float64)
     normalizer.obs_rms.mean = np.asarray(normalizer_params.mean, dtype=np.float64)
     normalizer.obs_rms.var = std ** 2 - normalizer.epsilon  # VecNormalize divides by sqrt(var + epsilon)
-    normalizer.obs_rms.count = float(np.asarray(normalizer_params.count))
+    count = normalizer_params.count  # Brax's UInt64: two 32-bit halves
+    normalizer.obs_rms.count = float(np.asarray(count.hi)) * 2.0 ** 32 + float(np.asarray(count.lo))
     normalizer.training = False
-    model = make_ppo(normalizer, dataclasses.replace(config.ppo, steps_per_update=1, batch_size=1), config.seed)
+    model = make_ppo(normalizer, config.ppo, config.seed)
     policy, hidden = model.policy, len(config.ppo.net_arch)
     brax_policy, brax_value = policy_params["params"], value_params["params"]
     _copy_layers(policy.mlp_extractor.policy_net[::2], [brax_policy["MLP_0"][f"hidden_{i}"] for i in range(hidden)])
@@ -156,13 +157,40 @@ def _write_settings(folder: RunFolder, brax: BraxPPOConfig) -> None:
                                                "device": str(jax.devices()[0]), "versions": versions})
 
 
+def require_jax() -> None:
+    """A one-line :class:`UserError` when the MJX backend's packages are not installed."""
+    import importlib.util
+
+    missing = [name for name in ("jax", "brax", "mujoco.mjx") if importlib.util.find_spec(name.split(".")[0]) is None]
+    if missing:
+        raise UserError(f"the MJX backend needs {', '.join(missing)}: pip install -e '.[mjx]'")
+
+
 def _check(config: RunConfig) -> None:
+    require_jax()
     if config.stage != "manipulation":
         raise UserError(f"--backend mjx trains the manipulation stage only, not {config.stage!r}")
     if len(config.references) != 1:
         raise UserError(f"--backend mjx trains on one reference, got {len(config.references)}")
     if config.init_from:
         raise UserError("--init-from is not supported with --backend mjx (it starts from an SB3 policy)")
+
+
+def _restore_device_put_replicated() -> None:
+    """Brax 0.14.2 (the newest release) still calls ``jax.device_put_replicated``, which JAX 0.10 removed
+    (it raises an AttributeError); give JAX back the replacement its pmap migration guide names —
+    the value stacked once per device, sharded over those devices — when it is missing."""
+    import jax
+
+    if hasattr(jax, "device_put_replicated"):
+        return
+
+    def device_put_replicated(value, devices):
+        sharding = jax.sharding.NamedSharding(jax.sharding.Mesh(np.array(devices), ("devices",)),
+                                              jax.sharding.PartitionSpec("devices"))
+        return jax.tree.map(lambda leaf: jax.device_put(np.stack([np.asarray(leaf)] * len(devices)), sharding), value)
+
+    jax.device_put_replicated = device_put_replicated
 
 
 def run_brax_ppo(env, config: RunConfig, brax: BraxPPOConfig, at_evaluation=lambda *args: None,
@@ -173,6 +201,7 @@ def run_brax_ppo(env, config: RunConfig, brax: BraxPPOConfig, at_evaluation=lamb
     Needs no torch: the GPU check runs this alone."""
     from brax.training.agents.ppo import train as ppo
 
+    _restore_device_put_replicated()
     make_policy, params, _ = ppo.train(
         environment=env, num_timesteps=config.steps, episode_length=env.max_episode_steps,
         num_envs=brax.num_envs, unroll_length=brax.unroll_length, batch_size=brax.batch_size,
