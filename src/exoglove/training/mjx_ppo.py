@@ -22,9 +22,10 @@ import math
 import time
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+import tyro
 
 from exoglove.errors import UserError
 from exoglove.files import write_json
@@ -39,47 +40,48 @@ class BraxPPOConfig:
     """Brax PPO settings; defaults are MuJoCo Playground's for its manipulation tasks
     (``manipulation_params.brax_ppo_config``: 8192 envs, unroll 40, 32 minibatches of 256, 4 updates per
     batch, γ 0.99, lr 3e-4, entropy 1e-2, gradient norm 1). The network shape and initial noise are the
-    run's ``PPOConfig`` (``net_arch``, ``log_std_init``), so the policy exports to SB3."""
+    run's ``PPOConfig`` (``net_arch``, ``log_std_init``), so the policy exports to SB3. On the command
+    line each field is ``--brax-<field>`` (e.g. ``--brax-num-envs``)."""
 
-    num_envs: int = 8192
+    num_envs: Annotated[int, tyro.conf.arg(name="brax-num-envs")] = 8192
     """Parallel environments on the device."""
-    unroll_length: int = 40
+    unroll_length: Annotated[int, tyro.conf.arg(name="brax-unroll-length")] = 40
     """Steps each environment runs per rollout."""
-    batch_size: int = 256
+    batch_size: Annotated[int, tyro.conf.arg(name="brax-batch-size")] = 256
     """Environments per minibatch (Brax's unit: ``batch_size × unroll_length`` transitions)."""
-    num_minibatches: int = 32
+    num_minibatches: Annotated[int, tyro.conf.arg(name="brax-num-minibatches")] = 32
     """Minibatches per update (``batch_size × num_minibatches`` must be a multiple of ``num_envs``)."""
-    num_updates_per_batch: int = 4
+    num_updates_per_batch: Annotated[int, tyro.conf.arg(name="brax-num-updates-per-batch")] = 4
     """Passes over each rollout."""
-    discounting: float = 0.99
+    discounting: Annotated[float, tyro.conf.arg(name="brax-discounting")] = 0.99
     """Discount factor."""
-    learning_rate: float = 3e-4
+    learning_rate: Annotated[float, tyro.conf.arg(name="brax-learning-rate")] = 3e-4
     """Adam learning rate."""
-    entropy_cost: float = 1e-2
+    entropy_cost: Annotated[float, tyro.conf.arg(name="brax-entropy-cost")] = 1e-2
     """Entropy coefficient."""
-    clipping_epsilon: float = 0.2
+    clipping_epsilon: Annotated[float, tyro.conf.arg(name="brax-clipping-epsilon")] = 0.2
     """PPO clip range."""
-    gae_lambda: float = 0.95
+    gae_lambda: Annotated[float, tyro.conf.arg(name="brax-gae-lambda")] = 0.95
     """GAE λ."""
-    max_grad_norm: float = 1.0
+    max_grad_norm: Annotated[float, tyro.conf.arg(name="brax-max-grad-norm")] = 1.0
     """Gradient clipping."""
-    reward_scaling: float = 1.0
+    reward_scaling: Annotated[float, tyro.conf.arg(name="brax-reward-scaling")] = 1.0
     """Reward multiplier inside the loss."""
-    num_evals: int = 10
+    num_evals: Annotated[int, tyro.conf.arg(name="brax-num-evals")] = 10
     """Learning-curve points (CPU trials of the exported policy), the first before training."""
-    num_eval_envs: int = 128
+    num_eval_envs: Annotated[int, tyro.conf.arg(name="brax-num-eval-envs")] = 128
     """Environments of Brax's own evaluation on the device (logged with the curve's steps)."""
-    brax_evals: bool = True
+    brax_evals: Annotated[bool, tyro.conf.arg(name="brax-brax-evals")] = True
     """Run Brax's on-device evaluation at each point (off for smoke runs: one compilation less)."""
 
     def __post_init__(self):
         for label in ("num_envs", "unroll_length", "batch_size", "num_minibatches", "num_updates_per_batch",
                       "num_evals", "num_eval_envs"):
             if getattr(self, label) < 1:
-                raise UserError(f"brax.{label} must be >= 1, got {getattr(self, label)}")
+                raise UserError(f"--brax-{label.replace('_', '-')} must be >= 1, got {getattr(self, label)}")
         if (self.batch_size * self.num_minibatches) % self.num_envs:
-            raise UserError(f"brax.batch_size × brax.num_minibatches ({self.batch_size} × {self.num_minibatches}) must be "
-                            f"a multiple of brax.num_envs ({self.num_envs})")
+            raise UserError(f"--brax-batch-size × --brax-num-minibatches ({self.batch_size} × {self.num_minibatches}) "
+                            f"must be a multiple of --brax-num-envs ({self.num_envs})")
 
     @property
     def steps_per_update(self) -> int:
@@ -109,8 +111,8 @@ def _copy_layers(torch_layers, flax_layers: list[dict]) -> None:
     with torch.no_grad():
         for linear, layer in zip(torch_layers, flax_layers, strict=True):
             weight, bias = _dense(layer)
-            linear.weight.copy_(torch.from_numpy(weight))
-            linear.bias.copy_(torch.from_numpy(bias))
+            linear.weight.copy_(torch.tensor(weight))
+            linear.bias.copy_(torch.tensor(bias))
 
 
 def export_policy(params: Any, env, config: RunConfig, env_steps: int):
@@ -139,7 +141,7 @@ def export_policy(params: Any, env, config: RunConfig, env_steps: int):
     _copy_layers(list(policy.mlp_extractor.value_net[::2]) + [policy.value_net],
                  [brax_value[f"hidden_{i}"] for i in range(hidden + 1)])
     with torch.no_grad():
-        policy.log_std.copy_(torch.from_numpy(np.asarray(brax_policy["std_logparam"]["log_value"], dtype=np.float32)))
+        policy.log_std.copy_(torch.tensor(np.asarray(brax_policy["std_logparam"]["log_value"], dtype=np.float32)))
     model.num_timesteps = int(env_steps)
     return model, normalizer
 
