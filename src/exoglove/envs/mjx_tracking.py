@@ -17,13 +17,18 @@ from __future__ import annotations
 
 from typing import Any
 
+import contextlib
+import sys
+
 import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from brax.envs.base import Env, State
+
+with contextlib.redirect_stdout(sys.stderr):  # MJX prints "Failed to import warp" on stdout (no GPU warp here)
+    from brax.envs.base import Env, State
+    from mujoco import mjx
 from flax import struct
-from mujoco import mjx
 
 from exoglove.envs import rewards
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv
