@@ -4,7 +4,7 @@ import pytest
 
 from exoglove.sim.objects import OBJECT_JOINTS, PAPER_OBJECTS, UnknownObjectError, catalogue, object_qpos
 from exoglove.sim.scene import ARM_JOINTS, FINGERTIP_SITES, WRIST_BODY, build_scene, shared_scene
-from exoglove.sim.table import object_clearance_m
+from exoglove.sim.table import TABLE_BODY, object_clearance_m, table_top_geom
 
 YCB_MASS_KG = {"002_master_chef_can": 0.414, "004_sugar_box": 0.514, "005_tomato_soup_can": 0.349,
                "006_mustard_bottle": 0.431, "007_tuna_fish_can": 0.171, "008_pudding_box": 0.187}
@@ -109,3 +109,27 @@ def test_the_positioner_mount_follows_the_reference_arm_pose_within_millimetres(
     np.testing.assert_array_equal(model.dof_armature[:6], POSITIONER_ARMATURE)
     positioner, actuated = _mount_lag_m("positioner"), _mount_lag_m("actuated")
     assert positioner < 0.01 and positioner < 0.5 * actuated, (positioner, actuated)
+
+
+def test_the_mjx_collision_variant_keeps_only_what_mjx_can_collide():
+    from mujoco import mjx
+
+    base, variant = shared_scene("005_tomato_soup_can"), shared_scene("005_tomato_soup_can", collision="mjx")
+    colliding = lambda m: {g for g in range(m.ngeom) if m.geom_contype[g] or m.geom_conaffinity[g]}  # noqa: E731
+    ellipsoids = [g for g in colliding(base) if base.geom_type[g] == mujoco.mjtGeom.mjGEOM_ELLIPSOID]
+    assert len(ellipsoids) == 5
+    for g in ellipsoids:
+        assert variant.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE
+        assert variant.geom_size[g, 0] == base.geom_size[g].min()
+    base_data, variant_data = mujoco.MjData(base), mujoco.MjData(variant)
+    mujoco.mj_kinematics(base, base_data)
+    mujoco.mj_kinematics(variant, variant_data)
+    base_top, top = table_top_geom(base), table_top_geom(variant)
+    assert variant.geom_type[top] == mujoco.mjtGeom.mjGEOM_PLANE
+    assert variant_data.geom_xpos[top, 2] == pytest.approx(base_data.geom_xpos[base_top, 2] + base.geom_size[base_top, 2])
+    table = variant.body(TABLE_BODY).id
+    assert [g for g in colliding(variant) if variant.geom_bodyid[g] == table] == [top]
+    assert colliding(variant) == colliding(base) - {g for g in colliding(base) if base.geom_bodyid[g] == table} | {top}
+    mjx.put_model(variant)  # MJX accepts the variant, not the scene it comes from
+    with pytest.raises(NotImplementedError):
+        mjx.put_model(base)

@@ -1,8 +1,8 @@
 """``exoglove bench env --backend mjx``: the MJX task's throughput and compile time on the JAX device,
 and its parity with the CPU env.
 
-Parity: the same seeded small actions (uniform in ±0.3) from the tomato can's synthetic reference
-state, on the MJX task in float64 and on the CPU env; the largest qpos difference over the steps. The
+Parity: the same actions from the tomato can's synthetic reference state on the MJX task in float64
+and on the CPU env (zero actions, and small random ones: see :func:`parity`); the largest differences. The
 throughput runs in JAX's default precision (float32), batched with ``jax.vmap``: ``env_steps_per_s`` is
 control steps (``frame_skip`` physics steps each) over all environments per second after compilation;
 ``compile_s`` is the time to compile the batched step (and ``reset_s`` to compile and run the reset).
@@ -35,21 +35,31 @@ def _reference(path: Path | None):
 
 def parity(steps: int, seed: int = 0, config: TrackingConfig = TrackingConfig(collision="mjx"),
            reference: Path | None = None) -> dict:
-    """Largest absolute differences (qpos, obs, reward) between the MJX task (float64) and the CPU
-    env over ``steps`` control steps of the same actions."""
+    """Largest absolute differences between the MJX task (float64) and the CPU env over ``steps``
+    control steps from the reference state, for three action sequences played side by side: zero
+    actions (the arm follows the reference, muscles at rest: ``parity_max_abs_qpos``, ``…_obs``,
+    ``…_reward``) and seeded random actions uniform in ±0.1 and ±:data:`PARITY_ACTION`
+    (``parity_max_abs_qpos_actions``: one value each)."""
     import dataclasses
 
     import jax
 
-    from exoglove.envs.mjx_tracking import MjxTrackingEnv, cpu_rollout, max_differences, rollout
+    from exoglove.envs.mjx_tracking import MjxTrackingEnv, cpu_rollout, rollout
 
     config = dataclasses.replace(config, episode_steps=steps)
     with jax.enable_x64(True):
         env = MjxTrackingEnv(_reference(reference), config)
-        actions = np.random.default_rng(seed).uniform(-PARITY_ACTION, PARITY_ACTION, (steps, 1, env.action_size))
-        differences = max_differences(rollout(env, actions, seed), cpu_rollout(env.cpu_env, actions, seed))
-    return {"parity_max_abs_qpos": differences["qpos"], "parity_max_abs_obs": differences["obs"],
-            "parity_max_abs_reward": differences["reward"], "parity_steps": steps}
+        actions = np.random.default_rng(seed).uniform(-PARITY_ACTION, PARITY_ACTION, (steps, 3, env.action_size))
+        actions[:, 0] = 0.0
+        actions[:, 1] /= 3.0
+        mjx_record = rollout(env, actions, seed)
+    cpu_record = cpu_rollout(env.cpu_env, actions, seed)
+    error = {name: np.abs(mjx_record[name] - cpu_record[name]) for name in ("qpos", "obs", "reward")}
+    return {"parity_max_abs_qpos": float(error["qpos"][:, 0].max()), "parity_max_abs_obs": float(error["obs"][:, 0].max()),
+            "parity_max_abs_reward": float(error["reward"][:, 0].max()),
+            "parity_max_abs_qpos_actions": {"0.1": float(error["qpos"][:, 1].max()),
+                                            str(PARITY_ACTION): float(error["qpos"][:, 2].max())},
+            "parity_steps": steps}
 
 
 def throughput(batch_size: int, steps: int, seed: int = 0, config: TrackingConfig = TrackingConfig(collision="mjx"),
