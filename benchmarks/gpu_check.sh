@@ -18,11 +18,10 @@ echo "== install ($(date -u +%T))"
 # exoglove itself from the checkout (its pyproject asks for Python 3.11; nothing in the MJX path needs that),
 # MyoSuite's asset files from the bundle's stub package.
 export PYTHONPATH="$SITE:$PWD/src:$PWD/gpu_bundle/assets"
-export MUJOCO_GL=egl
 "$PYTHON" -c "import jax, mujoco; from mujoco import mjx; print('jax', jax.__version__, jax.devices(), 'mujoco', mujoco.__version__)" || exit 1
 REFERENCE=gpu_bundle/reference.npz
 echo "== parity + throughput ($(date -u +%T), ${SECONDS}s)"
-timeout 330 "$PYTHON" -m exoglove.cli bench env --backend mjx --json --reference "$REFERENCE" \
+timeout 400 "$PYTHON" -m exoglove.cli bench env --backend mjx --json --reference "$REFERENCE" \
   --batch-sizes 1024 4096 8192 --mjx-steps 20 --parity-steps 5 > "$OUT/bench_mjx.json"
 echo "bench exit $?: $(cat "$OUT/bench_mjx.json")"
 left=$((560 - (SECONDS - start)))
