@@ -1,8 +1,10 @@
 """The MJX backend: the JAX task against the CPU env, Brax PPO into a run folder the CPU evaluates.
 
-CPU JAX compiles MJX's step slowly (minutes on a loaded 2-core machine), so each test compiles once:
-short episodes, a batch of two, and two physics steps per control step (``frame_skip`` is a task
-setting both backends share).
+CPU JAX compiles MJX's step slowly, so each of the two slow tests compiles it once: short episodes, a
+batch of two, two physics steps per control step in the parity test and one in the Brax run
+(``frame_skip`` is a task setting both backends share). Measured on the 2-core machine under load
+(load average 5–9): parity ≈ 270 s (130 s of it compiling the step), the Brax smoke run ≈ 275 s — over
+the 60 s the project aims at; XLA's CPU compile of MJX's step is the floor.
 """
 
 import json
