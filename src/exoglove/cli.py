@@ -17,6 +17,7 @@ from exoglove.envs.tracking import TrackingConfig
 from exoglove.files import check_writable_folder
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import load_impairment
+from exoglove.training.mjx_ppo import BraxPPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, TrainingSettings
 from exoglove.training.stages import STAGES
 
@@ -90,6 +91,8 @@ class ReferenceCheck:
     """The arm mount CMC runs on (replay and torque PD make it kinematic)."""
     contact: Literal["myodm", "grip"] = "myodm"
     """Contact friction: MyoSuite's, or ``grip`` (elliptic cone, impratio 10)."""
+    collision: Literal["mujoco", "mjx"] = "mujoco"
+    """Collision geometry: myodm's, or ``mjx`` (fingertip spheres, a table plane; what MJX can run)."""
 
     def run(self) -> None:
         from exoglove.envs.check import check_reference
@@ -97,7 +100,7 @@ class ReferenceCheck:
         from exoglove.references.motion import ReferenceMotion
 
         for path in _reference_files(self.files):
-            task = TrackingConfig(mount=self.mount, contact=self.contact)
+            task = TrackingConfig(mount=self.mount, contact=self.contact, collision=self.collision)
             result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad, task)
             if self.json:
                 print(json.dumps(result), flush=True)
@@ -253,6 +256,22 @@ class TrainManipulation(_TrainRun):
     """How the run learns."""
     tracking: TrackingConfig = STAGES["manipulation"].tracking()
     """The task."""
+    backend: Literal["cpu", "mjx"] = "cpu"
+    """``cpu``: SB3 PPO on MuJoCo C; ``mjx``: Brax PPO on MJX (JAX's device; needs ``--collision mjx``),
+    the policy exported to the same run-folder format."""
+    brax: BraxPPOConfig = BraxPPOConfig()
+    """Brax PPO settings (``--backend mjx`` only)."""
+
+    def run(self) -> None:
+        if self.backend == "cpu":
+            return super().run()
+        from exoglove.training.mjx_ppo import train_mjx
+
+        if self.resume:
+            raise UserError("--resume is not supported with --backend mjx; train into a new --out")
+        check_writable_folder(self.out)
+        folder, _ = train_mjx(self.out, self.run_config(), self.brax)
+        print(f"{folder.path}: trained to {folder.load_config().steps} steps on MJX -> {folder.final_model}")
 
     def run_config(self) -> RunConfig:
         init_from = str(self.init_from.resolve()) if self.init_from else None
@@ -482,7 +501,9 @@ class FigureCommands:
 
 @dataclasses.dataclass(frozen=True)
 class BenchEnv:
-    """Measure env steps/s side by side: raw mj_step, exoglove's env, MyoSuite's TrackEnv, the vec env."""
+    """Measure env steps/s side by side: raw mj_step, exoglove's env, MyoSuite's TrackEnv, the vec env;
+    with ``--backend mjx``, the MJX task on the JAX device: throughput, compile time and parity with
+    the CPU env."""
 
     steps: int = 600
     """Control steps per measurement."""
@@ -492,11 +513,30 @@ class BenchEnv:
     """Environments in the vectorised measurement."""
     json: bool = False
     """Print the result as one JSON object."""
+    backend: Literal["cpu", "mjx"] = "cpu"
+    """``cpu``: the CPU measurements above; ``mjx``: the MJX task (``--batch-sizes``, ``--mjx-steps``)."""
+    batch_sizes: tuple[int, ...] = (8,)
+    """MJX: batch sizes to measure (each compiles once)."""
+    mjx_steps: int = 5
+    """MJX: control steps per throughput measurement."""
+    parity_steps: int = 5
+    """MJX: control steps of the parity rollout against the CPU env."""
+    reference: Path | None = None
+    """MJX: reference npz to run (default: the tomato can's synthetic reference)."""
 
     def run(self) -> None:
-        from exoglove.envs.speed import benchmark_env
+        if self.backend == "mjx":
+            if min(self.batch_sizes, default=0) < 1 or self.mjx_steps < 1 or self.parity_steps < 1:
+                raise UserError("--batch-sizes (at least one), --mjx-steps and --parity-steps must be >= 1")
+            from exoglove.envs.mjx_speed import benchmark_mjx
+            from exoglove.training.mjx_ppo import require_jax
 
-        result = benchmark_env(self.steps, self.rounds, self.n_envs)
+            require_jax()
+            result = benchmark_mjx(self.batch_sizes, self.mjx_steps, self.parity_steps, reference=self.reference)
+        else:
+            from exoglove.envs.speed import benchmark_env
+
+            result = benchmark_env(self.steps, self.rounds, self.n_envs)
         if self.json:
             print(json.dumps(result))
         else:

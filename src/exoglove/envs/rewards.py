@@ -88,10 +88,13 @@ def rotation_error_rad(quat_wxyz: np.ndarray, target_quat_wxyz: np.ndarray,
     return 2.0 * np.arctan2(np.sqrt(np.sum(vector * vector, axis=-1)), scalar)
 
 
-def object_reward(position_error_m, rotation_error, config: RewardConfig):
-    """R_obj: λ1·exp(−α1·position error − β·rotation error)."""
+def object_reward(position_error_m, rotation_error, config: RewardConfig, exp=np.exp):
+    """R_obj: λ1·exp(−α1·position error − β·rotation error).
+
+    The terms are plain arithmetic on their arguments: scalars or (n,) arrays (the batched vec env's),
+    and with ``exp=jax.numpy.exp`` JAX arrays (the MJX task's) — one definition for every backend."""
     exponent = config.object_position_scale * position_error_m + config.object_rotation_scale * rotation_error
-    return config.object_weight * np.exp(-exponent)
+    return config.object_weight * exp(-exponent)
 
 
 def keypoint_weights(config: RewardConfig) -> np.ndarray:
@@ -99,25 +102,30 @@ def keypoint_weights(config: RewardConfig) -> np.ndarray:
     return np.array([1.0, config.thumb_tip_weight, 1.0, 1.0, 1.0, 1.0])
 
 
-def demo_reward(keypoint_errors_m: np.ndarray, config: RewardConfig):
+def demo_reward(keypoint_errors_m, config: RewardConfig):
     """R_demo: −λ2·α2·Σ_k w_k·error_k over the wrist and the five fingertips (the last axis)."""
-    weighted = np.asarray(keypoint_errors_m) @ keypoint_weights(config)
+    weighted = keypoint_errors_m @ keypoint_weights(config)
     return -config.demo_weight * config.demo_scale * weighted
 
 
-def wrist_object_reward(wrist_object_distance_m, config: RewardConfig):
+def wrist_object_reward(wrist_object_distance_m, config: RewardConfig, exp=np.exp):
     """MyoDex's pre-grasp term: exp(−scale·‖object − wrist‖), weighted."""
-    return config.wrist_object_weight * np.exp(-config.wrist_object_scale * wrist_object_distance_m)
+    return config.wrist_object_weight * exp(-config.wrist_object_scale * wrist_object_distance_m)
 
 
 def termination_penalty(terminated, demo, remaining_steps, config: RewardConfig):
     """MyoDex's termination penalty, plus the lost steps charged at ``demo`` (see ``RewardConfig``);
     0 where not ``terminated``."""
+    return np.where(terminated, termination_charge(demo, remaining_steps, config), 0.0)[()]
+
+
+def termination_charge(demo, remaining_steps, config: RewardConfig):
+    """What :func:`termination_penalty` adds on the step an episode terminates."""
     charge = demo * remaining_steps if config.charge_remaining_on_termination else 0.0
-    return np.where(terminated, config.termination_weight + charge, 0.0)[()]
+    return config.termination_weight + charge
 
 
 def lift_bonus(object_z_m, target_z_m, lift_z_m, config: RewardConfig):
     """MyoDex's lift bonus: paid when object and reference are both at or above ``lift_z_m``."""
-    lifted = (np.asarray(object_z_m) >= lift_z_m) & (np.asarray(target_z_m) >= lift_z_m)
+    lifted = (object_z_m >= lift_z_m) & (target_z_m >= lift_z_m)
     return config.lift_bonus_weight * lifted

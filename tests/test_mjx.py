@@ -1,0 +1,117 @@
+"""The MJX backend: the JAX task against the CPU env, Brax PPO into a run folder the CPU evaluates.
+
+CPU JAX compiles MJX's step slowly, so each of the two slow tests compiles it once: short episodes, a
+batch of two, two physics steps per control step in the parity test and one in the Brax run
+(``frame_skip`` is a task setting both backends share). Measured on the 2-core machine under load
+(load average 5–9): parity ≈ 270 s (130 s of it compiling the step), the Brax smoke run ≈ 275 s — over
+the 60 s the project aims at; XLA's CPU compile of MJX's step is the floor.
+"""
+
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from exoglove.cli import main
+from exoglove.envs.mjx_tracking import MjxTrackingEnv, cpu_rollout, max_differences, rollout
+from exoglove.envs.tracking import TrackingConfig
+from exoglove.errors import UserError
+from exoglove.references.synthetic import synthesize
+from exoglove.training.mjx_ppo import BraxPPOConfig, train_mjx
+from exoglove.training.ppo import PPOConfig
+from exoglove.training.runs import TrainingSettings
+from exoglove.training.stages import STAGES
+
+OBJECT = "005_tomato_soup_can"
+PARITY_STEPS = 4
+#: Parity tolerances (float64 on both sides). Measured: qpos within 3e-8 until the fingers first touch
+#: (step 4), then 1.7e-5; joint velocities then 8.6e-3 rad/s of up to 11.5 rad/s; rewards 4.4e-6. MJX
+#: and MuJoCo C differ in contact generation and solver details, so states drift apart once in contact.
+QPOS_TOLERANCE = 1e-4
+VELOCITY_TOLERANCE = 2e-2
+REWARD_TOLERANCE = 1e-4
+#: The observation's joint velocities (after the 29 joint positions).
+VELOCITIES = slice(29, 58)
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return synthesize(OBJECT)
+
+
+@pytest.fixture(scope="module")
+def parity(reference):
+    """The same small actions played on the MJX task (batch 2) and the CPU env, in float64."""
+    config = TrackingConfig(collision="mjx", frame_skip=2, episode_steps=PARITY_STEPS)
+    actions = np.random.default_rng(0).uniform(-0.3, 0.3, (PARITY_STEPS, 2, 45))
+    with jax.enable_x64(True):
+        env = MjxTrackingEnv(reference, config)
+        record = rollout(env, actions)
+    return record, cpu_rollout(env.cpu_env, actions)
+
+
+def test_the_mjx_task_matches_the_cpu_env_over_an_episode(parity):
+    mjx_record, cpu_record = parity
+    differences = max_differences(mjx_record, cpu_record)
+    assert differences["qpos"] <= QPOS_TOLERANCE
+    obs_error = np.abs(mjx_record["obs"] - cpu_record["obs"])
+    assert obs_error[..., VELOCITIES].max() <= VELOCITY_TOLERANCE
+    obs_error[..., VELOCITIES] = 0.0
+    assert obs_error.max() <= QPOS_TOLERANCE
+    assert differences["reward"] <= REWARD_TOLERANCE
+    for name in ("object_error_m", "accumulated_error_m", "pip_wrist_m", "reward_demo", "reward_object"):
+        assert differences[name] <= REWARD_TOLERANCE, name
+    for name in ("success", "success_rate", "lift_phase", "lift_success_rate", "reference_step", "physics_diverged"):
+        assert differences[name] == 0.0, name
+    assert mjx_record["done"][-1].tolist() == [1.0, 1.0] and not mjx_record["done"][:-1].any()
+    assert mjx_record["reward"].std() > 0  # the actions moved the hand: the rewards are not a constant
+
+
+@pytest.mark.parametrize("field, value", [("feedforward", "cmc"), ("muscle_action", "synergy"),
+                                          ("collision", "mujoco")])
+def test_the_mjx_task_refuses_what_it_cannot_run_naming_the_field(reference, field, value):
+    config = TrackingConfig(**{"collision": "mjx", field: value})
+    with pytest.raises(UserError, match=rf"^TrackingConfig\.{field}='{value}' is not supported by the MJX backend; valid: "):
+        MjxTrackingEnv(reference, config)
+
+
+def test_a_brax_smoke_run_writes_a_run_folder_that_evaluate_runs(reference, tmp_path, capsys):
+    path = reference.save(tmp_path / "reference.npz")
+    tracking = TrackingConfig(collision="mjx", frame_skip=1, episode_steps=8)
+    settings = TrainingSettings(ppo=PPOConfig(net_arch=(16, 8)), eval_trials=1)
+    config = STAGES["manipulation"].run_config([path], steps=40, settings=settings, tracking=tracking)
+    brax = BraxPPOConfig(num_envs=4, batch_size=4, num_minibatches=1, unroll_length=5, num_updates_per_batch=1,
+                         num_evals=3, brax_evals=False)  # two updates of 20 env steps
+    folder, (make_policy, params) = train_mjx(tmp_path / "run", config, brax, progress=False)
+    for name in ("config.json", "metadata.json", "brax_ppo.json", "final/model.zip", "final/vecnormalize.pkl"):
+        assert (folder.path / name).is_file(), name
+    curve = folder.learning_curve.read_text().splitlines()
+    assert len(curve) == 4 and curve[0].startswith("env_steps,")  # header, before and after each update
+    assert [row.split(",")[0] for row in curve[1:]] == ["0", "20", "40"]
+    assert folder.load_config().steps == 40
+
+    from exoglove.training.policies import load_run_policy
+
+    cpu_policy, env_steps, _ = load_run_policy(folder.path)
+    assert env_steps == 40
+    observations = np.random.default_rng(1).normal(size=(6, params[0].mean.shape[0])).astype(np.float32)
+    brax_actions = np.asarray(make_policy(params, deterministic=True)(observations, jax.random.PRNGKey(0))[0])
+    exported = np.stack([cpu_policy(o) for o in observations])
+    np.testing.assert_allclose(exported, np.clip(brax_actions, -1, 1), atol=1e-5)
+    assert np.abs(brax_actions).max() > 1e-3  # a real network, not zeros
+
+    main(["evaluate", str(folder.path), "--trials", "1", "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert result["trials"] == 1 and result["env_steps"] == 40 and 0.0 <= result["success_rate"]["mean"] <= 1.0
+
+
+def test_training_on_mjx_refuses_the_cpu_collision_geometry_in_one_line(reference, tmp_path, capsys):
+    path = reference.save(tmp_path / "reference.npz")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "manipulation", "--references", str(path), "--steps", "10", "--out", str(tmp_path / "run"),
+              "--backend", "mjx"])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err == ("exoglove: error: TrackingConfig.collision='mujoco' is not supported by the MJX "
+                                       "backend; valid: 'mjx' (MJX has no ellipsoid–box or cylinder–box collision)\n")
+    assert not (tmp_path / "run").exists()
