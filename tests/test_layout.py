@@ -41,7 +41,8 @@ def test_no_module_imports_a_later_stage():
 
 
 def test_there_is_no_import_cycle():
-    graph = {module: {t for t in targets if t in _imports()} for module, targets in _imports().items()}
+    imports = _imports()
+    graph = {module: {t for t in targets if t in imports} for module, targets in imports.items()}
     graph.pop("exoglove")  # the package root registers the environments; it is imported by nothing inside
     visiting, done, cycles = set(), set(), []
 
