@@ -316,9 +316,13 @@ def run_pipeline(config: PipelineConfig, out: str | Path, plan: bool = False, ca
             stages.run("report", digest(evaluations, dataclasses.asdict(config)), None,
                        fields={"config": dataclasses.asdict(config)})
         return {"stages": stages.plan}
-    results = _results(config, stages.record, evaluations, impairment)
+    return _finish(stages, config, out, _results(config, stages.record, evaluations, impairment))
+
+
+def _finish(stages: _Stages, config: PipelineConfig, out: Path, results: dict) -> dict:
+    """Write ``results.json``, run the report stage, and write it again with the stage records."""
     write_json(out / "results.json", results)
-    stages.run("report", digest(evaluations, dataclasses.asdict(config)),
+    stages.run("report", digest(results["objects"], dataclasses.asdict(config)),
                lambda: {"report": str(_stage_report(config, out, results))}, fields={"config": dataclasses.asdict(config)})
     stages.bar.close()
     results["stages"] = stages.record
@@ -326,8 +330,8 @@ def run_pipeline(config: PipelineConfig, out: str | Path, plan: bool = False, ca
     return results
 
 
-#: Where ``--from-models`` finds each stage's committed run folder, relative to the models folder.
-MODEL_STAGES = {"prior": "prior", "transfer/with-prior": "transfer/with-prior", "transfer/scratch": "transfer/scratch"}
+#: Stages ``--from-models`` copies from the models folder when it holds them (same relative path).
+MODEL_STAGES = ("prior", "transfer/with-prior", "transfer/scratch")
 
 
 def run_from_models(config: PipelineConfig, out: str | Path, models: str | Path = "models") -> dict:
@@ -345,7 +349,7 @@ def run_from_models(config: PipelineConfig, out: str | Path, models: str | Path 
     available = tuple(name for name in config.objects if (models / "glove" / name / "config.json").is_file())
     if not available:
         raise UserError(f"{models} has no glove model (glove/<object>/config.json) for any of {', '.join(config.objects)}")
-    folders = {stage: models / place for stage, place in MODEL_STAGES.items() if (models / place / "config.json").is_file()}
+    folders = {stage: models / stage for stage in MODEL_STAGES if (models / stage / "config.json").is_file()}
     for name in available:
         folders[f"manipulation/{name}"] = models / "manipulation" / name
         folders[f"glove/{name}"] = models / "glove" / name
@@ -355,20 +359,12 @@ def run_from_models(config: PipelineConfig, out: str | Path, models: str | Path 
     missing = [name for name in config.objects if name not in available]
     config = dataclasses.replace(config, objects=available)
     impairment = RunFolder(folders[f"glove/{available[0]}"]).load_config().impairment
-    stages = _Stages(out, total=len(folders) + 2 * len(available) + 1)
+    stages = _Stages(out, total=len(folders) + len(available) + 1)  # copies, evaluations, report
     keys = {stage: stages.run(stage, _folder_key(folder), lambda s=stage, f=folder: _copy_model(f, out / s),
                               fields={"model": str(folder)})["key"] for stage, folder in folders.items()}
     evaluations = {name: _evaluation_stage(stages, config, out, name, keys[f"glove/{name}"]) for name in available}
     results = _results(config, stages.record, evaluations, impairment)
-    results["objects_without_models"] = missing
-    results["from_models"] = str(models)
-    write_json(out / "results.json", results)
-    stages.run("report", digest(evaluations, dataclasses.asdict(config)),
-               lambda: {"report": str(_stage_report(config, out, results))}, fields={"config": dataclasses.asdict(config)})
-    stages.bar.close()
-    results["stages"] = stages.record
-    write_json(out / "results.json", results)
-    return results
+    return _finish(stages, config, out, {**results, "objects_without_models": missing, "from_models": str(models)})
 
 
 def _check_model_inputs(folder: Path) -> None:

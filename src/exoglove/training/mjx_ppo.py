@@ -20,7 +20,6 @@ import functools
 import json
 import math
 import time
-from importlib import metadata
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -29,7 +28,7 @@ import tyro
 
 from exoglove.errors import UserError
 from exoglove.files import write_json
-from exoglove.training.runs import RunConfig, RunFolder
+from exoglove.training.runs import RunConfig, RunFolder, package_versions
 
 #: What ``brax_ppo.json`` records the versions of.
 JAX_PACKAGES = ("jax", "jaxlib", "brax", "mujoco-mjx", "flax", "optax")
@@ -149,14 +148,8 @@ def export_policy(params: Any, env, config: RunConfig, env_steps: int):
 def _write_settings(folder: RunFolder, brax: BraxPPOConfig) -> None:
     import jax
 
-    versions = {}
-    for name in JAX_PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
     write_json(folder.path / "brax_ppo.json", {"backend": "mjx", "brax": dataclasses.asdict(brax),
-                                               "device": str(jax.devices()[0]), "versions": versions})
+                                               "device": str(jax.devices()[0]), "versions": package_versions(JAX_PACKAGES)})
 
 
 def require_jax() -> None:

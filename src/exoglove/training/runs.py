@@ -121,15 +121,20 @@ def _git_sha() -> str | None:
     return out.stdout.strip() or None
 
 
-def provenance() -> dict:
-    """Git SHA, package versions and machine of this process."""
+def package_versions(names: tuple[str, ...]) -> dict[str, str | None]:
+    """The installed version of each distribution in ``names`` (None where it is not installed)."""
     versions = {}
-    for name in PACKAGES:
+    for name in names:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
-    return {"git_sha": _git_sha(), "versions": versions, "python": platform.python_version(),
+    return versions
+
+
+def provenance() -> dict:
+    """Git SHA, package versions and machine of this process."""
+    return {"git_sha": _git_sha(), "versions": package_versions(PACKAGES), "python": platform.python_version(),
             "machine": f"{platform.machine()} {platform.processor()}".strip(), "system": platform.platform()}
 
 
