@@ -261,3 +261,33 @@ def test_the_synthetic_demo_grasp_passes_the_check_once_made_executable():
     assert replay(plain)["lift_success_rate"] <= 0.1
     assert replay(executable)["lift_success_rate"] >= 0.9
     assert torque_pd(executable)["lift_success_rate"] >= 0.8
+
+
+def test_an_approach_lifted_clear_of_the_table_keeps_the_forearm_on_its_reference(paper_sequences, tmp_path):
+    """The chef can's keypoint-IK approach brushes the table (between frames 0 and 2); the contact
+    turns the forearm (pro_sup 0.3 -> 2.3 rad, no supinator turns it back) and the grasp is lost.
+    Lifted by the arm mount to 2 cm clearance, the approach keeps it, and with ideal fingers the
+    muscle-driven forearm and wrist follow the reference (measured p95 joint error 1.01 -> 0.07 rad)."""
+    from exoglove.envs.oracles import cmc
+    from exoglove.envs.tracking import TrackingConfig
+    from exoglove.references.grasp import ExecutableGrasp
+
+    [source] = [p for p in paper_sequences if "141754" in p.name]
+    [plain], _ = import_references([source], tmp_path, progress=False)
+    config = GraspConfig(approach_lift_clearance_m=0.02)
+    builder = ExecutableGrasp(plain.reference, config)
+    approach = builder.approach(grasp_frame(plain.reference, config) - config.touch_frames - config.closing_frames)
+    lift = approach[:, 2] - ExecutableGrasp(plain.reference).approach(len(approach) - 1)[:, 2]
+    # the recorded hand starts beside the table's edge, below its top, where the mount cannot lift it:
+    # the approach waits at the first clear frame
+    start = next(f for f in range(len(approach)) if not np.array_equal(approach[f], approach[0])) - 1
+    assert start >= 2 and builder.first_clear_frame(approach) == 0
+    assert lift[-1] == 0.0 and lift[start:].max() > 0.02 and np.all(lift[start:] >= 0.0)
+    full = np.arange(start, len(approach) - 1 - 2 * int(config.approach_lift_smoothing_frames))
+    assert min(builder._table_distance_m(f, approach[f]) for f in full) >= 0.019
+    task = TrackingConfig(mount="positioner", contact="grip")
+    fingers = ("thumb", "index", "middle", "ring", "little")
+    brushing = cmc(make_executable(plain.reference), task=task, ideal_joint_groups=fingers)
+    lifted = cmc(make_executable(plain.reference, config), task=task, ideal_joint_groups=fingers)
+    assert brushing["hand_joint_error_rad"]["p95"] > 0.5
+    assert lifted["hand_joint_error_rad"]["p95"] < 0.15

@@ -15,6 +15,7 @@ from exoglove.errors import UserError
 from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.files import check_writable_folder
+from exoglove.references.grasp import GraspConfig
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import load_impairment
 from exoglove.training.mjx_ppo import BraxPPOConfig
@@ -39,6 +40,8 @@ class ReferenceImport:
     executable: bool = False
     """Make each grasp executable after the keypoint IK (fingers on the object, not through it; see
     ``exoglove.references.grasp``)."""
+    grasp: GraspConfig = GraspConfig()
+    """Settings of the executable-grasp stage (used with ``--executable``)."""
 
     def run(self) -> None:
         from exoglove.references.importing import import_references
@@ -46,11 +49,10 @@ class ReferenceImport:
         if not self.src:
             raise UserError("reference import needs at least one SRC file or folder")
         check_writable_folder(self.out)
-        from exoglove.references.grasp import GraspConfig
         from exoglove.references.penetration import MAX_PENETRATION_M
 
         results, skipped = import_references(list(self.src), self.out, progress=not self.json, strict=self.strict,
-                                             grasp=GraspConfig() if self.executable else None)
+                                             grasp=self.grasp if self.executable else None)
         for skip in skipped:
             print(skip.message, file=sys.stderr)
         for result in results:

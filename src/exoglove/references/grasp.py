@@ -15,7 +15,10 @@ longer than the subject's and six points leave the finger posture open). This st
    posture (contacts at :attr:`GraspConfig.touch_m` outside the surface) is solved the same way.
 3. **Approach** (frames before the closing): the IK frames, corrected where a hand part comes closer
    to the object than :attr:`GraspConfig.approach_clearance_m` or to the table than
-   :attr:`GraspConfig.table_clearance_m` (otherwise a finger slides under the object and tips it).
+   :attr:`GraspConfig.table_clearance_m` (otherwise a finger slides under the object and tips it);
+   optionally (:attr:`GraspConfig.approach_lift_clearance_m`) lifted by the arm mount to a larger
+   clearance from the table, frames and the control steps between them, so that the simulated hand
+   does not brush the table on its way in.
 4. **Closing**: postures solved like the grasp with the contact target moving on a cosine ramp from
    the approach clearance to the touch posture's, then linearly to the squeeze of the grasp at ``g``
    (each solve starts from the blend of its neighbours, so the fingers close without passing through
@@ -35,6 +38,7 @@ from typing import Literal
 
 import mujoco
 import numpy as np
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
@@ -46,6 +50,12 @@ from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGER_FLEXION_JOINTS,
                                  shared_scene)
 from exoglove.sim.table import table_top_geom
 
+#: The arm-mount joint that moves the hand vertically (a slide along the world's z axis, metres).
+MOUNT_HEIGHT_JOINT = "ARTz"
+#: How far below the top of its range the mount's height stays when the approach is lifted (metres).
+MOUNT_RANGE_MARGIN_M = 0.001
+#: Most lifts tried per approach frame by :meth:`ExecutableGrasp.approach_lift_m`.
+APPROACH_LIFT_ITERATIONS = 20
 #: Bodies whose surfaces make a grasp's contacts (every digit's, :data:`exoglove.sim.scene.DIGIT_BODIES`).
 CONTACT_BODIES = tuple(body for bodies in DIGIT_BODIES.values() for body in bodies)
 
@@ -65,6 +75,16 @@ class GraspConfig:
     """Clearance every hand part keeps from the object before the closing."""
     table_clearance_m: float = 0.001
     """Clearance every hand part keeps from the table."""
+    approach_lift_clearance_m: float | None = None
+    """If set, the clearance every hand part keeps from the table during the approach, at each frame
+    and halfway to the next (the control steps interpolate the frames linearly in joint space): where
+    the approach comes closer, the arm mount lifts the whole hand (a smooth lift profile, back to zero
+    at the last approach frame, within the mount's height range: where that binds, less; frames before the
+    first clear one hold its posture). A hand that brushes the table on its way in is turned at the forearm
+    by the contact, and the MyoHand has no supinator to turn it back (the chef can's approach: pro_sup
+    runs from 0.3 to 2.3 rad). ``None``: no lift (the references the committed models trained on)."""
+    approach_lift_smoothing_frames: float = 2.0
+    """Standard deviation (frames) of the Gaussian that smooths the approach lift profile."""
     human_contact_m: float = 0.02
     """A phalanx gets a contact target when, in the keypoint-IK posture at the grasp frame, it is this
     close to the object or inside it (the phalanges the human used); the others only keep clear."""
@@ -246,7 +266,54 @@ class ExecutableGrasp:
             if not self._approach_is_clear(frame, out[frame]):
                 out[frame] = self.posture(frame, 0.5 * (previous + out[frame]), contact_m=None).x
             previous = out[frame]
+        if self.config.approach_lift_clearance_m is not None:
+            out[:, ARM_JOINTS.index(MOUNT_HEIGHT_JOINT)] += self.approach_lift_m(out)
+            start = self.first_clear_frame(out)
+            out[:start] = out[start]
         return out
+
+    def first_clear_frame(self, approach: np.ndarray) -> int:
+        """The first approach frame that keeps :attr:`GraspConfig.approach_lift_clearance_m` from the table,
+        itself and halfway to the next (0 if none does): a recorded hand that starts beside the table's edge,
+        below its top, where the mount cannot lift it, waits there instead."""
+        for frame in range(len(approach) - 1):
+            if self._clearing_lift_m(frame, approach[frame], approach[frame + 1]) == 0.0:
+                return frame
+        return 0
+
+    def _table_distance_m(self, frame: int, hand_qpos: np.ndarray) -> float:
+        scene = self.scene
+        scene.place(hand_qpos, self.poses[frame])
+        return min(scene.distance(g, [scene.table], distmax=0.1) for g in scene.hand)
+
+    def _clearing_lift_m(self, frame: int, hand_qpos: np.ndarray, next_qpos: np.ndarray) -> float:
+        """The smallest vertical lift (metres, to a millimetre) that puts the hand at ``frame`` and halfway to
+        ``next_qpos`` the clearance away from the table. Iterated: beside the table's edge a lift does not
+        add clearance until the hand is above the top."""
+        clearance, height, lift = self.config.approach_lift_clearance_m, ARM_JOINTS.index(MOUNT_HEIGHT_JOINT), 0.0
+        for _ in range(APPROACH_LIFT_ITERATIONS):
+            raised = hand_qpos.copy(), 0.5 * (hand_qpos + next_qpos)
+            for posture in raised:
+                posture[height] += lift
+            short = clearance - min(self._table_distance_m(frame, posture) for posture in raised)
+            if short <= 1e-3:
+                break
+            lift += short
+        return lift
+
+    def approach_lift_m(self, approach: np.ndarray) -> np.ndarray:
+        """Per approach frame, how far the arm mount lifts the hand so that it keeps
+        :attr:`GraspConfig.approach_lift_clearance_m` from the table (see there); 0 at the last frame."""
+        config, last = self.config, len(approach) - 1
+        need = np.array([self._clearing_lift_m(frame, approach[frame], approach[min(frame + 1, last)])
+                         for frame in range(last + 1)])
+        sigma = config.approach_lift_smoothing_frames
+        window = 2 * int(np.ceil(2 * sigma)) + 1
+        lift = np.maximum(gaussian_filter1d(maximum_filter1d(need, window, mode="nearest"), sigma, mode="nearest"), need)
+        taper = np.clip((last - np.arange(last + 1)) / max(2 * sigma, 1.0), 0.0, 1.0)
+        height = ARM_JOINTS.index(MOUNT_HEIGHT_JOINT)
+        headroom = np.maximum(self.scene.high[height] - MOUNT_RANGE_MARGIN_M - approach[:, height], 0.0)
+        return np.minimum(lift * taper, headroom)
 
     def _wrist_pose(self, hand_qpos: np.ndarray, frame: int) -> tuple[np.ndarray, Rotation]:
         self.scene.place(hand_qpos, self.poses[frame])
