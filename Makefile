@@ -22,4 +22,4 @@ demo: install
 	$(BIN)/exoglove run --config demo --out runs/demo
 
 test: install
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile

@@ -145,7 +145,8 @@ def torque_pd(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squ
 
 
 def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: TrackingConfig = TrackingConfig(),
-        ideal_joint_groups: Sequence[str] = ()) -> dict:
+        ideal_joint_groups: Sequence[str] = (),
+        observe: Callable[[mujoco.MjModel, mujoco.MjData, int, np.ndarray], None] | None = None) -> dict:
     """The muscle-level oracle: computed muscle control with the task's feed-forward settings
     (``task.feedforward_cmc``, ``task.feedforward_squeeze_rad`` while the reference touches the
     object: what residual control's action 0 does) drives the hand, healthy or weakened by
@@ -156,7 +157,10 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: 
     that fails: on their joints the muscles' torque is replaced, every substep, by exactly the torque
     CMC asks for (``qfrc_applied`` = desired − the muscles'), as if ideal actuators drove them; the
     muscles still drive the other joints. With every group ideal this is a joint-torque PD oracle
-    with CMC's gains."""
+    with CMC's gains.
+
+    ``observe(model, data, control_step, target_hand_qpos)``, if given, is called once per control
+    step, after the solve, with the state the step starts from (forces of its last ``mj_forward``)."""
     model = task_scene(reference.object_name, task, impairment)
     control = ComputedMuscleControl(model, task.feedforward_cmc, model.opt.timestep * task.frame_skip)
     touches = reference_contact_steps(reference, control.dt)
@@ -173,6 +177,8 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: 
             data.ctrl[control.muscles] = control.excitations(data, end, velocity)
             unmet.append(np.abs(control.unmet_torque_nm).max())
             held["step"] = step
+            if observe is not None:
+                observe(model, data, step, target)
         if len(ideal):
             mujoco.mj_forward(model, data)
             desired = control.desired_torque(data, target + squeeze * touches[step], velocity)
