@@ -1,0 +1,54 @@
+"""Which executable-grasp settings give a grasp the muscles carry: build the executable reference for
+each combination of a few ``GraspConfig`` settings and score it with the CMC oracle on the residual
+policies' scene (positioner mount, grip contacts) — the muscle-level oracle as the grasp's selector.
+
+    .venv/bin/python benchmarks/grasp_search.py PLAIN_REFERENCE.npz [--lift 0.02] [--out DIR]
+
+PLAIN_REFERENCE is a keypoint-IK reference (``exoglove reference import`` without ``--executable``).
+Prints one Markdown row per setting: the settings, keypoint error (median / p95), CMC success and
+lift-phase success (%); with ``--out`` it saves each reference there, named by its row number.
+"""
+
+import argparse
+import dataclasses
+import itertools
+from pathlib import Path
+
+import numpy as np
+
+from exoglove.envs.oracles import cmc
+from exoglove.envs.tracking import TrackingConfig
+from exoglove.references.grasp import GraspConfig, make_executable
+from exoglove.references.motion import ReferenceMotion
+
+#: The settings searched (each a GraspConfig field and its values).
+SEARCH = {"grasp_starts": [(0.0,), (0.35,), (0.7,)], "squeeze_m": [0.001, 0.002, 0.003],
+          "enclosure": ["normals", "centroid"]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("reference")
+    parser.add_argument("--lift", type=float, default=0.02, help="approach_lift_clearance_m (m); 0: none")
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args()
+    plain = ReferenceMotion.load(args.reference)
+    task = TrackingConfig(mount="positioner", contact="grip")
+    print("| # | " + " | ".join(SEARCH) + " | keypoint error median / p95 (cm) | CMC success | CMC lift-phase |")
+    print("| --- " * (len(SEARCH) + 4) + "|")
+    for row, values in enumerate(itertools.product(*SEARCH.values())):
+        config = GraspConfig(approach_lift_clearance_m=args.lift or None, **dict(zip(SEARCH, values)))
+        reference = make_executable(plain, config)
+        if args.out:
+            args.out.mkdir(parents=True, exist_ok=True)
+            reference.save(args.out / f"{row:02d}-{plain.name}.npz")
+        result = cmc(reference, task=task)
+        error = reference.retarget_error_m
+        lift = result["lift_success_rate"]
+        print(f"| {row} | " + " | ".join(map(str, values)) + f" | {100 * np.median(error):.2f} / "
+              f"{100 * np.percentile(error, 95):.2f} | {100 * result['success_rate']:.1f} | "
+              f"{'n/a' if lift is None else f'{100 * lift:.1f}'} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
