@@ -10,7 +10,6 @@ lift-phase success (%); with ``--out`` it saves each reference there, named by i
 """
 
 import argparse
-import dataclasses
 import itertools
 from pathlib import Path
 
