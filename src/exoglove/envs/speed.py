@@ -12,6 +12,7 @@ import functools
 import os
 import platform
 import statistics
+import threading
 import time
 
 import mujoco
@@ -49,26 +50,66 @@ def _time_env(env, actions: np.ndarray) -> float:
     return len(actions) / (time.perf_counter() - start)
 
 
-def raw_physics_rate(env: TrackingEnv, actions: np.ndarray, episode_steps: int = EPISODE_STEPS) -> float:
-    """Control steps per second of ``mj_step`` × frame_skip alone on one core, in ``env``'s scene with the
-    controls its :meth:`~TrackingEnv.apply_action` makes of ``actions``, from its seed-0 initial state
-    (again every ``episode_steps``)."""
+def _raw_controls(env: TrackingEnv, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The controls ``env``'s :meth:`~TrackingEnv.apply_action` makes of ``actions`` (one row per control
+    step), and its seed-0 initial qpos."""
     controls = []
     for action in actions:
         env.apply_action(action)
         controls.append(env.data.ctrl.copy())
     env.reset(seed=0)
-    initial_qpos = env.data.qpos.copy()
-    model, data = env.model, mujoco.MjData(env.model)
-    start = time.perf_counter()
+    return np.array(controls), env.data.qpos.copy()
+
+
+def _step_raw(model: mujoco.MjModel, datas: list[mujoco.MjData], controls: np.ndarray, initial_qpos: np.ndarray,
+              frame_skip: int, episode_steps: int) -> None:
+    """Each control step, ``mj_step`` × ``frame_skip`` in each of ``datas`` in turn (as a vec env's
+    thread steps its environments), every one from ``initial_qpos`` again every ``episode_steps``."""
     for step, ctrl in enumerate(controls):
-        if step % episode_steps == 0:
-            mujoco.mj_resetData(model, data)
-            data.qpos[:] = initial_qpos
-            mujoco.mj_forward(model, data)
-        data.ctrl[:] = ctrl
-        mujoco.mj_step(model, data, nstep=env.config.frame_skip)
+        for data in datas:
+            if step % episode_steps == 0:
+                mujoco.mj_resetData(model, data)
+                data.qpos[:] = initial_qpos
+                mujoco.mj_forward(model, data)
+            data.ctrl[:] = ctrl
+            mujoco.mj_step(model, data, nstep=frame_skip)
+
+
+def raw_physics_rate(env: TrackingEnv, actions: np.ndarray, episode_steps: int = EPISODE_STEPS) -> float:
+    """Control steps per second of ``mj_step`` × frame_skip alone on one core, in ``env``'s scene with the
+    controls its :meth:`~TrackingEnv.apply_action` makes of ``actions``, from its seed-0 initial state
+    (again every ``episode_steps``)."""
+    controls, initial_qpos = _raw_controls(env, actions)
+    data = mujoco.MjData(env.model)
+    start = time.perf_counter()
+    _step_raw(env.model, [data], controls, initial_qpos, env.config.frame_skip, episode_steps)
     return len(controls) / (time.perf_counter() - start)
+
+
+def parallel_raw_physics_rate(env: TrackingEnv, actions: np.ndarray, n_threads: int, datas_per_thread: int = 1,
+                              episode_steps: int = EPISODE_STEPS) -> float:
+    """Control steps per second, all threads together, of :func:`raw_physics_rate`'s physics on
+    ``n_threads`` threads at once, each stepping ``datas_per_thread`` ``MjData`` of its own in turn
+    (``mj_step`` releases the GIL): ``n_threads`` = cores with one ``MjData`` each is what the machine's
+    cores give raw physics when all are busy (shared caches and memory bandwidth, turbo, hyperthreads);
+    more ``MjData`` per thread adds the cost of their cache misses, as a vec env's thread has."""
+    controls, initial_qpos = _raw_controls(env, actions)
+    model, frame_skip = env.model, env.config.frame_skip
+    groups = [[mujoco.MjData(model) for _ in range(datas_per_thread)] for _ in range(n_threads)]
+    start_line = threading.Barrier(n_threads + 1)
+
+    def run(datas: list[mujoco.MjData]) -> None:
+        start_line.wait()
+        _step_raw(model, datas, controls, initial_qpos, frame_skip, episode_steps)
+
+    threads = [threading.Thread(target=run, args=(datas,)) for datas in groups]
+    for thread in threads:
+        thread.start()
+    start_line.wait()
+    start = time.perf_counter()
+    for thread in threads:
+        thread.join()
+    return n_threads * datas_per_thread * len(controls) / (time.perf_counter() - start)
 
 
 def _time_vec(model: mujoco.MjModel, n_envs: int, n_threads: int, steps: int, seed: int) -> float:

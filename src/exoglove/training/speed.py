@@ -1,5 +1,6 @@
 """Training throughput: PPO env steps/s including its updates, beside the vec env alone and raw physics
-on one core, same task; the ratios are to ``cores`` × raw physics (what perfect scaling would give)."""
+on one core, same task; the ratios are to ``cores`` × raw physics (what perfect scaling would give) and to
+raw physics on every core at once (what this machine's cores give: the ceiling)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import time
 
 import numpy as np
 
-from exoglove.envs.speed import machine, raw_physics_rate
+from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate
 from exoglove.envs.tracking import prior_config
 from exoglove.envs.vector import available_cores
 from exoglove.references.synthetic import synthesize
@@ -24,9 +25,19 @@ def _random_actions(shape: tuple[int, ...], seed: int) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-1, 1, shape).astype(np.float32)
 
 
-def _raw_rate(env_fns, seed: int) -> float:
+def _raw_rates(env_fns, seed: int, cores: int) -> tuple[float, float, float, float]:
+    """Raw physics env steps/s: one ``MjData`` on one core; one per core on every core at once; the
+    vec env's layout (``len(env_fns) / cores`` ``MjData`` per core) on every core at once; and the
+    process CPU ms per env step of the second."""
     env = env_fns[0]()
-    return raw_physics_rate(env, _random_actions((RAW_STEPS, env.action_space.shape[0]), seed))
+    actions = _random_actions((RAW_STEPS, env.action_space.shape[0]), seed)
+    per_thread = max(len(env_fns) // cores, 1)
+    one = raw_physics_rate(env, actions)
+    cpu_s = time.process_time()
+    parallel = parallel_raw_physics_rate(env, actions, cores)
+    cpu_ms = 1e3 * (time.process_time() - cpu_s) / (cores * RAW_STEPS)
+    layout = parallel_raw_physics_rate(env, actions[:max(RAW_STEPS // per_thread, EPISODE_STEPS)], cores, per_thread)
+    return one, parallel, layout, cpu_ms
 
 
 class _Clock:
@@ -73,15 +84,20 @@ def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, se
     config, cores = PPOConfig(), available_cores()
     samples: dict[str, list] = {"raw": [], "vec": [], "training": []}
     for _ in range(rounds):
-        samples["raw"].append(_raw_rate(env_fns, seed))
+        samples["raw"].append(_raw_rates(env_fns, seed, cores))
         samples["vec"].append(_vec_env_rate(env_fns, steps, seed))
         samples["training"].append(_training_rate(env_fns, steps, seed, config))
-    raw = float(np.median(samples["raw"]))
+    raw, raw_parallel, raw_layout, raw_parallel_cpu_ms = np.median(samples["raw"], axis=0).tolist()
     (vec, vec_main_ms, vec_cpu_ms), (training, training_main_ms, training_cpu_ms) = (
         np.median(samples[key], axis=0).tolist() for key in ("vec", "training"))
     return {"raw_env_steps_per_s": raw, "cores": cores, "vec_env_steps_per_s": vec,
             "training_env_steps_per_s": training, "vec_env_ratio": vec / (cores * raw),
             "training_ratio": training / (cores * raw), "training_over_vec_env": training / vec,
+            # the ceiling: raw physics on every core at once, one MjData each (and in the vec env's layout)
+            "raw_parallel_env_steps_per_s": raw_parallel, "raw_parallel_scaling": raw_parallel / (cores * raw),
+            "raw_parallel_vec_layout_env_steps_per_s": raw_layout,
+            "raw_parallel_cpu_ms_per_env_step": raw_parallel_cpu_ms,
+            "vec_env_parallel_ratio": vec / raw_parallel, "training_parallel_ratio": training / raw_parallel,
             # CPU per env step: the main thread's part cannot overlap the physics threads (a loaded
             # machine inflates wall-clock rates more than these)
             "vec_env_main_thread_cpu_ms_per_env_step": vec_main_ms,
