@@ -133,3 +133,90 @@ def test_the_mjx_collision_variant_keeps_only_what_mjx_can_collide():
     mjx.put_model(variant)  # MJX accepts the variant, not the scene it comes from
     with pytest.raises(NotImplementedError):
         mjx.put_model(base)
+
+
+def _rollout(task, reference, steps: int = 91) -> tuple[np.ndarray, dict, int]:
+    """Object centre of mass per step under action 0 (the task's feed-forward), the last info, and the
+    most digits that touched the object at once."""
+    from exoglove.envs.tracking import TrackingEnv
+
+    env = TrackingEnv(reference, task)
+    env.reset(seed=0)
+    positions, info, digits = [], {}, 0
+    for _ in range(steps):
+        _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        positions.append(env.data.xipos[env.scene_index.object_com].copy())
+        digits = max(digits, env.contacts()[0])
+        if terminated or truncated:
+            break
+    return np.array(positions), info, digits
+
+
+@pytest.fixture(scope="module")
+def grip_task():
+    """The committed tomato-can policy's task (positioner mount, grip contacts, CMC feed-forward),
+    terminations off."""
+    from exoglove.envs.cmc import CMCConfig
+    from exoglove.envs.tracking import TrackingConfig
+
+    return TrackingConfig(mount="positioner", contact="grip", arm_offset_scale=0.02, feedforward="cmc",
+                          feedforward_cmc=CMCConfig(finger_kp=10.0, finger_kd=0.04), demo_targets="reference_hand",
+                          terminate_object_error_m=None, terminate_wrist_object_m=None)
+
+
+def test_physics_options_change_the_compiled_model_and_the_defaults_do_not():
+    from exoglove.sim.idle_pairs import IDLE_HAND_BODY_PAIRS
+    from exoglove.sim.scene import PhysicsConfig, hand_geoms
+
+    plain = build_scene("005_tomato_soup_can")
+    assert build_scene("005_tomato_soup_can", physics=PhysicsConfig()).nexclude == plain.nexclude == 5
+    assert plain.opt.tolerance == 1e-8
+    model = build_scene("005_tomato_soup_can", physics=PhysicsConfig(solver_tolerance=1e-6, exclude_idle_hand_pairs=True))
+    assert model.opt.tolerance == 1e-6
+    assert model.nexclude == plain.nexclude + len(IDLE_HAND_BODY_PAIRS) == 157
+    excluded = {frozenset((s >> 16, s & 0xFFFF)) for s in map(int, model.exclude_signature)}
+    hand_bodies = set(model.geom_bodyid[hand_geoms(model)].tolist())
+    for a, b in IDLE_HAND_BODY_PAIRS:
+        assert frozenset((model.body(a).id, model.body(b).id)) in excluded
+        assert {model.body(a).id, model.body(b).id} <= hand_bodies
+    # the pairs that make a grasp's finger contacts stay: neighbouring fingers, thumb on the index finger
+    for a, b in (("distph2", "distph3"), ("distal_thumb", "distph2"), ("midph3", "midph4")):
+        assert frozenset((model.body(a).id, model.body(b).id)) not in excluded
+
+
+def test_excluding_the_idle_hand_pairs_leaves_a_grasp_rollout_exactly_as_it_was(grip_task):
+    import dataclasses
+
+    from exoglove.references.synthetic import synthesize
+    from exoglove.sim.scene import PhysicsConfig
+
+    reference = synthesize("005_tomato_soup_can")
+    before, before_info, digits = _rollout(grip_task, reference)
+    after, after_info, _ = _rollout(dataclasses.replace(grip_task, physics=PhysicsConfig(exclude_idle_hand_pairs=True)),
+                                    reference)
+    assert digits >= 2 and before[:, 2].max() - before[0, 2] > 0.003  # the feed-forward grasps and moves the can
+    np.testing.assert_array_equal(after, before)
+    assert after_info["success_rate"] == before_info["success_rate"]
+
+
+def test_a_looser_solver_tolerance_keeps_a_grasp_rollout_within_5_mm(grip_task):
+    import dataclasses
+
+    from exoglove.references.synthetic import synthesize
+    from exoglove.sim.scene import PhysicsConfig
+
+    reference = synthesize("005_tomato_soup_can")
+    before, before_info, _ = _rollout(grip_task, reference)
+    after, after_info, _ = _rollout(dataclasses.replace(grip_task, physics=PhysicsConfig(solver_tolerance=1e-6)), reference)
+    deviation_m = np.linalg.norm(after - before, axis=1)
+    assert len(after) == len(before) == reference.frames
+    assert 0 < deviation_m.max() < 0.005  # it changes the physics, by millimetres
+    assert abs(after_info["success_rate"] - before_info["success_rate"]) <= 0.05
+
+
+def test_a_solver_tolerance_outside_0_1_is_refused():
+    from exoglove.errors import UserError
+    from exoglove.sim.scene import PhysicsConfig
+
+    with pytest.raises(UserError, match="physics.solver_tolerance"):
+        PhysicsConfig(solver_tolerance=0.0)

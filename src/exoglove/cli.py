@@ -17,6 +17,7 @@ from exoglove.envs.tracking import TrackingConfig
 from exoglove.files import check_writable_folder
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import load_impairment
+from exoglove.sim.scene import PhysicsConfig
 from exoglove.training.mjx_ppo import BraxPPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, TrainingSettings
 from exoglove.training.stages import STAGES
@@ -93,6 +94,8 @@ class ReferenceCheck:
     """Contact friction: MyoSuite's, or ``grip`` (elliptic cone, impratio 10)."""
     collision: Literal["mujoco", "mjx"] = "mujoco"
     """Collision geometry: myodm's, or ``mjx`` (fingertip spheres, a table plane; what MJX can run)."""
+    physics: PhysicsConfig = PhysicsConfig()
+    """Solver and collision options (default: myodm's physics as it is)."""
 
     def run(self) -> None:
         from exoglove.envs.check import check_reference
@@ -100,7 +103,7 @@ class ReferenceCheck:
         from exoglove.references.motion import ReferenceMotion
 
         for path in _reference_files(self.files):
-            task = TrackingConfig(mount=self.mount, contact=self.contact, collision=self.collision)
+            task = TrackingConfig(mount=self.mount, contact=self.contact, collision=self.collision, physics=self.physics)
             result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad, task)
             if self.json:
                 print(json.dumps(result), flush=True)
@@ -317,6 +320,17 @@ class TrainCommands:
     ]
 
 
+def _physics_over_run(run_dir: Path, options: PhysicsConfig) -> PhysicsConfig | None:
+    """The run's physics with the options set in ``options`` (those not at their default) laid over;
+    ``None`` when none is set."""
+    default = PhysicsConfig()
+    changed = {f.name: getattr(options, f.name) for f in dataclasses.fields(PhysicsConfig)
+               if getattr(options, f.name) != getattr(default, f.name)}
+    if not changed:
+        return None
+    return dataclasses.replace(RunFolder(run_dir).load_config().tracking.physics, **changed)
+
+
 @dataclasses.dataclass(frozen=True)
 class Evaluate:
     """Success rate of a run's policy over deterministic trials (the paper's Table I)."""
@@ -331,12 +345,18 @@ class Evaluate:
     """Which policy: ``final``, ``latest`` (the newest intact checkpoint) or a checkpoint file."""
     json: bool = False
     """Print the result as one JSON object."""
+    physics: PhysicsConfig = PhysicsConfig()
+    """Physics options to check the policy on: each one set here replaces the run's own (the result then
+    is not written to the run's evaluation.json); default: the run's physics."""
 
     def run(self) -> None:
         from exoglove.evaluation.evaluate import describe
 
         if self.trials < 1:
             raise UserError(f"--trials must be >= 1, got {self.trials}")
+        physics = _physics_over_run(self.run_dir, self.physics)
+        if physics is not None and self.conditions:
+            raise UserError("--physics.* applies to a run's own evaluation, not to --conditions")
         if self.conditions:
             from exoglove.evaluation.conditions import evaluate_conditions
 
@@ -344,7 +364,7 @@ class Evaluate:
         else:
             from exoglove.evaluation.evaluate import evaluate_run
 
-            result = evaluate_run(self.run_dir, self.trials, which=self.model)
+            result = evaluate_run(self.run_dir, self.trials, which=self.model, physics=physics)
         print(json.dumps(result) if self.json else "\n".join(describe(result)))
 
 
@@ -602,11 +622,13 @@ class BenchTrain:
     """Interleaved rounds; the median is reported."""
     json: bool = False
     """Print the result as one JSON object."""
+    physics: PhysicsConfig = PhysicsConfig()
+    """Solver and collision options of the benchmark's scene (default: myodm's physics as it is)."""
 
     def run(self) -> None:
         from exoglove.training.speed import benchmark_training
 
-        result = benchmark_training(self.steps, self.n_envs, self.rounds)
+        result = benchmark_training(self.steps, self.n_envs, self.rounds, physics=self.physics)
         print(json.dumps(result) if self.json else "\n".join(f"{k}: {v}" for k, v in result.items()))
 
 

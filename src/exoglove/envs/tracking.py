@@ -39,7 +39,7 @@ from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_q
 from exoglove.sim.table import TABLE_BODY
 from exoglove.sim.glove import GLOVE_ACTUATORS
 from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGERTIP_SITES, HAND_QPOS_DIM, MIDDLE_PIP_JOINT, WRIST_BODY,
-                                 Collision, Contact, Mount, shared_scene, squeeze_offsets)
+                                 Collision, Contact, Mount, PhysicsConfig, shared_scene, squeeze_offsets)
 
 _INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "contact", "lift_bonus",
                                                    "termination")}
@@ -72,6 +72,9 @@ class TrackingConfig:
     """Collision geometry of the default scene: ``mujoco`` (myodm's) or ``mjx`` (fingertip spheres, a
     table plane: what MJX can collide; see ``exoglove.sim.scene.Collision``). The MJX backend needs
     ``mjx``; the CPU env runs either, so the two backends compare on ``mjx``."""
+    physics: PhysicsConfig = PhysicsConfig()
+    """Solver and collision options of the default scene that make the physics cheaper (default: none;
+    see ``exoglove.sim.scene.PhysicsConfig`` for what each was validated to keep)."""
     arm_action: Literal["reference_offset", "absolute"] = "reference_offset"
     """Arm-mount actions as offsets from the reference arm pose (faster learning) or absolute targets
     (MyoSuite)."""
@@ -144,9 +147,9 @@ PRIOR_TASK = {"mode": "prior", "start": "random_phase", "obs_noise_std": 0.03}
 
 
 def task_scene(object_name: str, config: TrackingConfig, impairment: Any = None, glove: Any = None) -> mujoco.MjModel:
-    """The shared scene of ``object_name`` with the task's mount, contacts and collision geometry (and
-    ``impairment``, ``glove``)."""
-    return shared_scene(object_name, impairment, glove, config.mount, config.contact, config.collision)
+    """The shared scene of ``object_name`` with the task's mount, contacts, collision geometry and physics
+    options (and ``impairment``, ``glove``)."""
+    return shared_scene(object_name, impairment, glove, config.mount, config.contact, config.collision, config.physics)
 
 
 def prior_config(**overrides: Any) -> TrackingConfig:

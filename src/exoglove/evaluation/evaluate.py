@@ -3,6 +3,7 @@ each success rate beside its floors (zero action, static object) on the same ref
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from exoglove.envs.tracking import TrackingEnv
@@ -12,27 +13,34 @@ from exoglove.envs.trials import evaluation_config, floors, run_trials, summariz
 from exoglove.training.policies import load_run_policy
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.runs import RunFolder
+from exoglove.sim.scene import PhysicsConfig
 
 
-def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0, which: str = "final") -> dict:
+def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0, which: str = "final",
+                 physics: PhysicsConfig | None = None) -> dict:
     """Success rate and lift-phase success rate (mean, std, per trial) of the run's policy on each of
     its references, with their ``floors`` (zero action, static object); ``which`` policy: ``final``
-    (the default; an unfinished run is refused), ``latest`` (newest intact checkpoint) or a checkpoint path.
+    (the default; an unfinished run is refused), ``latest`` (newest intact checkpoint) or a checkpoint path;
+    ``physics``: evaluate on these physics options instead of the run's own (a check of an option).
 
-    The result is also written to ``RUN_DIR/evaluation.json``. With one reference the object's
-    summary is the top level; with several, they are listed under ``references``.
+    The result is also written to ``RUN_DIR/evaluation.json`` (not with ``physics``: it is then in the
+    result, as ``physics``). With one reference the object's summary is the top level; with several, they
+    are listed under ``references``.
     """
     folder = RunFolder(run_dir)
     config = folder.load_config()
+    tracking = config.tracking if physics is None else dataclasses.replace(config.tracking, physics=physics)
     policy, env_steps, model = load_run_policy(folder.path, which)
     summaries = []
     for path in config.references:
         reference = ReferenceMotion.load(path)
-        env = TrackingEnv(reference, evaluation_config(config.tracking))
+        env = TrackingEnv(reference, evaluation_config(tracking))
         summary = summarize(run_trials(env, policy, trials, first_seed))
         summaries.append({"object": reference.object_name, "reference": reference.name, **summary,
                           "floors": floors(env, trials, first_seed), "env_steps": env_steps, "model": model})
     result = summaries[0] if len(summaries) == 1 else {"references": summaries, "env_steps": env_steps, "model": model}
+    if physics is not None:
+        return {**result, "physics": dataclasses.asdict(physics)}
     write_json(folder.path / "evaluation.json", result)
     return result
 

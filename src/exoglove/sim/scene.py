@@ -6,14 +6,17 @@ extended in memory.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Literal
 
 import mujoco
 import numpy as np
 
+from exoglove.errors import UserError
 from exoglove.sim.assets import tabletop_xml
 from exoglove.sim.glove import GloveConfig, add_glove
+from exoglove.sim.idle_pairs import IDLE_HAND_BODY_PAIRS
 from exoglove.sim.impairment import Impairment, apply_impairment
 from exoglove.sim.objects import add_object
 from exoglove.sim.table import TABLE_BODY
@@ -138,6 +141,34 @@ def make_collision_mjx(spec: mujoco.MjSpec) -> None:
     top.size = [top.size[0], top.size[1], PLANE_GRID_M]
 
 
+@dataclasses.dataclass(frozen=True)
+class PhysicsConfig:
+    """Solver and collision options that make the physics cheaper; the defaults keep myodm's model as it
+    is. Each option is validated on the executable tomato-can reference and the committed tomato-can
+    policy (BENCHMARKS.md, "Issue 14 ... session 6"): use one only where that tolerance is good enough."""
+
+    solver_tolerance: float | None = None
+    """Tolerance of MuJoCo's Newton solver (``opt.tolerance``, relative improvement at which it stops);
+    ``None``: myodm's 1e-8. 1e-6 cut the physics step by ~6–8% with the policy's results unchanged."""
+    exclude_idle_hand_pairs: bool = False
+    """Exclude the collisions of the hand body pairs that never came into contact in the executable
+    grasps (:data:`exoglove.sim.idle_pairs.IDLE_HAND_BODY_PAIRS`: 152 of 191 self-colliding pairs);
+    a motion that brings such a pair together passes through instead."""
+
+    def __post_init__(self):
+        if self.solver_tolerance is not None and not 0.0 < self.solver_tolerance < 1.0:
+            raise UserError(f"physics.solver_tolerance must be in (0, 1), got {self.solver_tolerance}")
+
+
+def apply_physics(spec: mujoco.MjSpec, physics: PhysicsConfig) -> None:
+    """Set ``physics``'s options on the scene (nothing for the defaults)."""
+    if physics.solver_tolerance is not None:
+        spec.option.tolerance = physics.solver_tolerance
+    if physics.exclude_idle_hand_pairs:
+        for body1, body2 in IDLE_HAND_BODY_PAIRS:
+            spec.add_exclude(bodyname1=body1, bodyname2=body2)
+
+
 def _colliding_geoms(spec: mujoco.MjSpec) -> list:
     return [g for g in spec.geoms if g.contype or g.conaffinity]
 
@@ -163,7 +194,8 @@ def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
 
 def build_scene_spec(object_name: str | None, impairment: Impairment | None = None,
                      glove: GloveConfig | None = None, mount: Mount = "actuated",
-                     contact: Contact = "myodm", collision: Collision = "mujoco") -> mujoco.MjSpec:
+                     contact: Contact = "myodm", collision: Collision = "mujoco",
+                     physics: PhysicsConfig = PhysicsConfig()) -> mujoco.MjSpec:
     """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``),
     the arm mount gravity-compensated, freed of the skeleton mesh's mass and stiffened
     (:func:`compensate_arm_gravity`, :func:`make_full_body_massless`, :func:`stiffen_arm_mount`), the
@@ -171,7 +203,7 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
     ``impairment``, the exoglove added if ``glove`` is given, and the mount made a positioner with
     ``mount="positioner"`` (:func:`make_mount_a_positioner`), and contacts that grip with
     ``contact="grip"`` (:func:`make_contacts_grip`), and MJX's collision geometry with
-    ``collision="mjx"`` (:func:`make_collision_mjx`)."""
+    ``collision="mjx"`` (:func:`make_collision_mjx`), and ``physics``'s options (:func:`apply_physics`)."""
     spec = mujoco.MjSpec.from_file(str(tabletop_xml()))
     spec.modelname = f"exoglove {object_name or 'hand only'}"
     make_full_body_massless(spec)
@@ -183,6 +215,7 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
         make_contacts_grip(spec)
     if collision == "mjx":
         make_collision_mjx(spec)
+    apply_physics(spec, physics)
     if impairment is not None:
         apply_impairment(spec, impairment)
     if glove is not None:
@@ -197,19 +230,19 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
 
 def build_scene(object_name: str | None, impairment: Impairment | None = None,
                 glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm",
-                collision: Collision = "mujoco") -> mujoco.MjModel:
+                collision: Collision = "mujoco", physics: PhysicsConfig = PhysicsConfig()) -> mujoco.MjModel:
     """Compile the scene for ``object_name``: 35 qpos (29 without object), 45 actuators (+3 with the
     glove), 39 muscles."""
-    return build_scene_spec(object_name, impairment, glove, mount, contact, collision).compile()
+    return build_scene_spec(object_name, impairment, glove, mount, contact, collision, physics).compile()
 
 
 @functools.cache
 def shared_scene(object_name: str | None, impairment: Impairment | None = None,
                  glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm",
-                 collision: Collision = "mujoco") -> mujoco.MjModel:
+                 collision: Collision = "mujoco", physics: PhysicsConfig = PhysicsConfig()) -> mujoco.MjModel:
     """A compiled scene shared by read-only users (geometry queries, kinematics, environments):
     never modify it."""
-    return build_scene(object_name, impairment, glove, mount, contact, collision)
+    return build_scene(object_name, impairment, glove, mount, contact, collision, physics)
 
 
 def pip_wrist_distance_m(model: mujoco.MjModel, data: mujoco.MjData) -> float:

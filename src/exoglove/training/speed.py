@@ -4,6 +4,7 @@ raw physics on every core at once (what this machine's cores give: the ceiling).
 
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 import time
 
@@ -13,6 +14,7 @@ from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rat
 from exoglove.envs.tracking import prior_config
 from exoglove.envs.vector import available_cores
 from exoglove.references.synthetic import synthesize
+from exoglove.sim.scene import PhysicsConfig
 from exoglove.training.envs import make_vec_env, normalized, tracking_env_fns
 from exoglove.training.ppo import PPOConfig, make_ppo
 
@@ -76,11 +78,12 @@ def _training_rate(env_fns, steps: int, seed: int, config: PPOConfig) -> tuple[f
     return clock.per_env_step(model.num_timesteps)
 
 
-def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, seed: int = 0) -> dict:
+def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, seed: int = 0,
+                       physics: PhysicsConfig = PhysicsConfig()) -> dict:
     """Raw physics on one core, the bare vec env and PPO (default hyperparameters) on the
-    behaviour-prior task, interleaved in ``rounds``; medians. Returns the ``exoglove bench train
-    --json`` object."""
-    env_fns = tracking_env_fns([synthesize(OBJECT)], prior_config(), n_envs)
+    behaviour-prior task with ``physics``'s options, interleaved in ``rounds``; medians. Returns the
+    ``exoglove bench train --json`` object."""
+    env_fns = tracking_env_fns([synthesize(OBJECT)], prior_config(physics=physics), n_envs)
     config, cores = PPOConfig(), available_cores()
     samples: dict[str, list] = {"raw": [], "vec": [], "training": []}
     for _ in range(rounds):
@@ -104,4 +107,5 @@ def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, se
             "vec_env_cpu_ms_per_env_step": vec_cpu_ms, "training_main_thread_cpu_ms_per_env_step": training_main_ms,
             "training_cpu_ms_per_env_step": training_cpu_ms,
             "n_envs": n_envs, "steps": steps, "rounds": rounds, "batch_size": config.batch_size,
-            "n_epochs": config.n_epochs, "steps_per_update": config.steps_per_update, **machine()}
+            "n_epochs": config.n_epochs, "steps_per_update": config.steps_per_update,
+            "physics": dataclasses.asdict(physics), **machine()}
