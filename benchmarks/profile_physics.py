@@ -2,7 +2,7 @@
 
     PYTHONPATH=src python benchmarks/profile_physics.py models/manipulation/005_tomato_soup_can \
         --reference runs/refs-exec/005_tomato_soup_can-20200709_142853.npz [more references] [--trials 3] \
-        [--solver-tolerance 1e-6] [--exclude-idle-hand-pairs] [--no-contacts]
+        [--solver-tolerance 1e-6] [--no-contacts]
 
 Plays the run's policy (deterministic, seeds 0..trials-1, the evaluation's reset noise) and action 0 (the
 task's feed-forward alone) on the run's task (its mount, contact, collision and physics options, with
@@ -16,8 +16,9 @@ the ``PhysicsConfig`` options given here laid over):
 The timers need a clock callback; a C clock is compiled with ``cc`` when there is one (else a Python
 callable, whose call overhead inflates the small stages: ``clock`` in the output says which).
 
-Prints one JSON object. The hand's self-pairs (both geoms on the arm mount or hand) that never came
-within the margin in any geom pair are ``hand_self_pairs_never_in_contact_bodies``.
+Prints one JSON object. The hand's body pairs (both on the arm mount or hand) none of whose geom pairs
+ever came within the margin are ``hand_self_pairs_never_in_contact_bodies`` (what
+``bench_physics_options.py --exclude-pairs`` excludes).
 """
 
 from __future__ import annotations
@@ -169,11 +170,10 @@ def main() -> None:
     parser.add_argument("--no-policy", action="store_true", help="only action 0 (the feed-forward)")
     parser.add_argument("--no-contacts", action="store_true", help="only the timers (1.)")
     parser.add_argument("--solver-tolerance", type=float, default=None)
-    parser.add_argument("--exclude-idle-hand-pairs", action="store_true")
     args = parser.parse_args()
     tracking = RunFolder(args.run_dir).load_config().tracking
-    options = {"solver_tolerance": args.solver_tolerance, "exclude_idle_hand_pairs": args.exclude_idle_hand_pairs}
-    physics = dataclasses.replace(tracking.physics, **{k: v for k, v in options.items() if v})
+    physics = tracking.physics if args.solver_tolerance is None else \
+        dataclasses.replace(tracking.physics, solver_tolerance=args.solver_tolerance)
     tracking = dataclasses.replace(tracking, physics=physics)
     references = [ReferenceMotion.load(path) for path in args.reference]
     env = TrackingEnv(references[0], evaluation_config(tracking))

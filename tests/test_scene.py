@@ -164,39 +164,16 @@ def grip_task():
                           terminate_object_error_m=None, terminate_wrist_object_m=None)
 
 
-def test_physics_options_change_the_compiled_model_and_the_defaults_do_not():
-    from exoglove.sim.idle_pairs import IDLE_HAND_BODY_PAIRS
-    from exoglove.sim.scene import PhysicsConfig, hand_geoms
-
-    plain = build_scene("005_tomato_soup_can")
-    assert build_scene("005_tomato_soup_can", physics=PhysicsConfig()).nexclude == plain.nexclude == 5
-    assert plain.opt.tolerance == 1e-8
-    model = build_scene("005_tomato_soup_can", physics=PhysicsConfig(solver_tolerance=1e-6, exclude_idle_hand_pairs=True))
-    assert model.opt.tolerance == 1e-6
-    assert model.nexclude == plain.nexclude + len(IDLE_HAND_BODY_PAIRS) == 157
-    excluded = {frozenset((s >> 16, s & 0xFFFF)) for s in map(int, model.exclude_signature)}
-    hand_bodies = set(model.geom_bodyid[hand_geoms(model)].tolist())
-    for a, b in IDLE_HAND_BODY_PAIRS:
-        assert frozenset((model.body(a).id, model.body(b).id)) in excluded
-        assert {model.body(a).id, model.body(b).id} <= hand_bodies
-    # the pairs that make a grasp's finger contacts stay: neighbouring fingers, thumb on the index finger
-    for a, b in (("distph2", "distph3"), ("distal_thumb", "distph2"), ("midph3", "midph4")):
-        assert frozenset((model.body(a).id, model.body(b).id)) not in excluded
-
-
-def test_excluding_the_idle_hand_pairs_leaves_a_grasp_rollout_exactly_as_it_was(grip_task):
-    import dataclasses
-
-    from exoglove.references.synthetic import synthesize
+def test_the_solver_tolerance_option_changes_the_compiled_model_and_the_default_does_not():
+    from exoglove.envs.tracking import TrackingConfig, task_scene
     from exoglove.sim.scene import PhysicsConfig
 
-    reference = synthesize("005_tomato_soup_can")
-    before, before_info, digits = _rollout(grip_task, reference)
-    after, after_info, _ = _rollout(dataclasses.replace(grip_task, physics=PhysicsConfig(exclude_idle_hand_pairs=True)),
-                                    reference)
-    assert digits >= 2 and before[:, 2].max() - before[0, 2] > 0.003  # the feed-forward grasps and moves the can
-    np.testing.assert_array_equal(after, before)
-    assert after_info["success_rate"] == before_info["success_rate"]
+    plain = build_scene("005_tomato_soup_can")
+    assert plain.opt.tolerance == build_scene("005_tomato_soup_can", physics=PhysicsConfig()).opt.tolerance == 1e-8
+    assert build_scene("005_tomato_soup_can", physics=PhysicsConfig(solver_tolerance=1e-6)).opt.tolerance == 1e-6
+    task = TrackingConfig(physics=PhysicsConfig(solver_tolerance=1e-6))
+    assert task_scene("005_tomato_soup_can", task).opt.tolerance == 1e-6  # the environments' scene has it
+    assert task_scene("005_tomato_soup_can", TrackingConfig()).opt.tolerance == 1e-8
 
 
 def test_a_looser_solver_tolerance_keeps_a_grasp_rollout_within_5_mm(grip_task):
@@ -206,9 +183,10 @@ def test_a_looser_solver_tolerance_keeps_a_grasp_rollout_within_5_mm(grip_task):
     from exoglove.sim.scene import PhysicsConfig
 
     reference = synthesize("005_tomato_soup_can")
-    before, before_info, _ = _rollout(grip_task, reference)
+    before, before_info, digits = _rollout(grip_task, reference)
     after, after_info, _ = _rollout(dataclasses.replace(grip_task, physics=PhysicsConfig(solver_tolerance=1e-6)), reference)
     deviation_m = np.linalg.norm(after - before, axis=1)
+    assert digits >= 2 and before[:, 2].max() - before[0, 2] > 0.003  # the feed-forward grasps and moves the can
     assert len(after) == len(before) == reference.frames
     assert 0 < deviation_m.max() < 0.005  # it changes the physics, by millimetres
     assert abs(after_info["success_rate"] - before_info["success_rate"]) <= 0.05

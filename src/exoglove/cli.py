@@ -95,7 +95,7 @@ class ReferenceCheck:
     collision: Literal["mujoco", "mjx"] = "mujoco"
     """Collision geometry: myodm's, or ``mjx`` (fingertip spheres, a table plane; what MJX can run)."""
     physics: PhysicsConfig = PhysicsConfig()
-    """Solver and collision options (default: myodm's physics as it is)."""
+    """Solver options (default: myodm's physics as it is)."""
 
     def run(self) -> None:
         from exoglove.envs.check import check_reference
@@ -623,7 +623,7 @@ class BenchTrain:
     json: bool = False
     """Print the result as one JSON object."""
     physics: PhysicsConfig = PhysicsConfig()
-    """Solver and collision options of the benchmark's scene (default: myodm's physics as it is)."""
+    """Solver options of the benchmark's scene (default: myodm's physics as it is)."""
 
     def run(self) -> None:
         from exoglove.training.speed import benchmark_training

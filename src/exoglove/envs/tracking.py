@@ -73,8 +73,8 @@ class TrackingConfig:
     table plane: what MJX can collide; see ``exoglove.sim.scene.Collision``). The MJX backend needs
     ``mjx``; the CPU env runs either, so the two backends compare on ``mjx``."""
     physics: PhysicsConfig = PhysicsConfig()
-    """Solver and collision options of the default scene that make the physics cheaper (default: none;
-    see ``exoglove.sim.scene.PhysicsConfig`` for what each was validated to keep)."""
+    """Solver options of the default scene that make the physics cheaper (default: none; see
+    ``exoglove.sim.scene.PhysicsConfig`` for what each was validated to keep)."""
     arm_action: Literal["reference_offset", "absolute"] = "reference_offset"
     """Arm-mount actions as offsets from the reference arm pose (faster learning) or absolute targets
     (MyoSuite)."""

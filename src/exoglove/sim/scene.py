@@ -16,7 +16,6 @@ import numpy as np
 from exoglove.errors import UserError
 from exoglove.sim.assets import tabletop_xml
 from exoglove.sim.glove import GloveConfig, add_glove
-from exoglove.sim.idle_pairs import IDLE_HAND_BODY_PAIRS
 from exoglove.sim.impairment import Impairment, apply_impairment
 from exoglove.sim.objects import add_object
 from exoglove.sim.table import TABLE_BODY
@@ -143,17 +142,14 @@ def make_collision_mjx(spec: mujoco.MjSpec) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class PhysicsConfig:
-    """Solver and collision options that make the physics cheaper; the defaults keep myodm's model as it
-    is. Each option is validated on the executable tomato-can reference and the committed tomato-can
-    policy (BENCHMARKS.md, "Issue 14 ... session 6"): use one only where that tolerance is good enough."""
+    """Solver options that make the physics cheaper; the defaults keep myodm's model as it is. Each
+    option is validated on the executable tomato-can reference and the committed tomato-can policy
+    (BENCHMARKS.md, "Issue 14 ... session 6"): use one only where that tolerance is good enough."""
 
     solver_tolerance: float | None = None
-    """Tolerance of MuJoCo's Newton solver (``opt.tolerance``, relative improvement at which it stops);
-    ``None``: myodm's 1e-8. 1e-6 cut the physics step by ~6–8% with the policy's results unchanged."""
-    exclude_idle_hand_pairs: bool = False
-    """Exclude the collisions of the hand body pairs that never came into contact in the executable
-    grasps (:data:`exoglove.sim.idle_pairs.IDLE_HAND_BODY_PAIRS`: 152 of 191 self-colliding pairs);
-    a motion that brings such a pair together passes through instead."""
+    """Tolerance of MuJoCo's Newton solver (``opt.tolerance``: the relative cost improvement at which it
+    stops iterating); ``None``: myodm's 1e-8. 1e-6 made the grasp's physics steps 6–9% cheaper with the
+    committed tomato-can policy's 30 trials and the reference's oracles unchanged in success."""
 
     def __post_init__(self):
         if self.solver_tolerance is not None and not 0.0 < self.solver_tolerance < 1.0:
@@ -164,9 +160,6 @@ def apply_physics(spec: mujoco.MjSpec, physics: PhysicsConfig) -> None:
     """Set ``physics``'s options on the scene (nothing for the defaults)."""
     if physics.solver_tolerance is not None:
         spec.option.tolerance = physics.solver_tolerance
-    if physics.exclude_idle_hand_pairs:
-        for body1, body2 in IDLE_HAND_BODY_PAIRS:
-            spec.add_exclude(bodyname1=body1, bodyname2=body2)
 
 
 def _colliding_geoms(spec: mujoco.MjSpec) -> list:
