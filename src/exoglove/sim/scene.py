@@ -148,7 +148,7 @@ class PhysicsConfig:
 
     solver_tolerance: float | None = None
     """Tolerance of MuJoCo's Newton solver (``opt.tolerance``: the relative cost improvement at which it
-    stops iterating); ``None``: myodm's 1e-8. 1e-6 made the grasp's physics steps 6–9% cheaper with the
+    stops iterating); ``None``: myodm's 1e-8. 1e-6 made the grasp's physics steps 4–9% cheaper with the
     committed tomato-can policy's 30 trials and the reference's oracles unchanged in success."""
 
     def __post_init__(self):
