@@ -1,0 +1,105 @@
+"""What one ``mj_step`` costs inside the vec env, beside raw physics, on ``exoglove bench train``'s task.
+
+    PYTHONPATH=src python benchmarks/bench_vec_physics.py [--threads 1 2] [--steps 256]
+
+The bench's vec env (16 environments, behaviour prior, synthetic tomato can) steps random actions with
+``n_threads`` physics threads while MuJoCo's step timer (a C clock, see ``profile_physics.py``) measures
+every ``mj_step`` in every environment's ``MjData``; then ``raw_physics_rate``'s loop (one ``MjData``,
+from the seed-0 first state again every 75 steps) does the same. Prints one JSON object per thread
+count: µs per ``mj_step`` (and its kinematics, collision and solver parts), contacts per step, the vec
+env's wall and CPU ms per env step, and the raw loop's µs per step and contacts. The difference
+between 1 thread and raw is the states (the prior's random-phase starts touch the object more than
+raw's first frame); between 2 threads and 1, running beside the main thread and each other.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from exoglove.envs import speed
+from exoglove.envs.tracking import prior_config
+from exoglove.references.synthetic import synthesize
+from exoglove.training.envs import make_vec_env, tracking_env_fns
+from exoglove.training.speed import RAW_STEPS, _random_actions
+
+TIMERS = {"step": mujoco.mjtTimer.mjTIMER_STEP, "kinematics": mujoco.mjtTimer.mjTIMER_POS_KINEMATICS,
+          "collision": mujoco.mjtTimer.mjTIMER_POS_COLLISION, "solver": mujoco.mjtTimer.mjTIMER_CONSTRAINT}
+
+
+def _take(data: mujoco.MjData, totals: dict) -> None:
+    """Add ``data``'s timers to ``totals`` and zero them (resets would clear them)."""
+    totals["steps"] += data.timer[mujoco.mjtTimer.mjTIMER_STEP].number
+    for name, timer in TIMERS.items():
+        totals[name] += data.timer[timer].duration
+    for timer in range(mujoco.mjtTimer.mjNTIMER):
+        data.timer[timer].duration, data.timer[timer].number = 0.0, 0
+
+
+def _per_step_us(totals: dict) -> dict:
+    return {name: 1e6 * totals[name] / totals["steps"] for name in TIMERS}
+
+
+def vec_physics(env_fns, n_threads: int, steps: int) -> dict:
+    vec = make_vec_env(env_fns, 0, n_threads=n_threads)
+    vec.reset()
+    envs = vec.venv.tracking_envs
+    actions = _random_actions((steps, len(envs), 45), 0)
+    totals, contacts = dict.fromkeys(["steps", *TIMERS], 0.0), []
+    for env in envs:
+        _take(env.data, dict(totals))
+    wall, cpu = time.perf_counter(), time.process_time()
+    for action in actions:
+        vec.step(action)
+        for env in envs:
+            _take(env.data, totals)
+            contacts.append(env.data.ncon)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    vec.close()
+    env_steps = steps * len(envs)
+    return {"n_threads": n_threads, "us_per_mj_step": _per_step_us(totals), "contacts_per_step": float(np.mean(contacts)),
+            "wall_ms_per_env_step": 1e3 * wall / env_steps, "cpu_ms_per_env_step": 1e3 * cpu / env_steps}
+
+
+def raw_physics(env) -> dict:
+    controls, initial_qpos = speed._raw_controls(env, _random_actions((RAW_STEPS, 45), 0))
+    data = mujoco.MjData(env.model)
+    totals, contacts = dict.fromkeys(["steps", *TIMERS], 0.0), []
+    for step, ctrl in enumerate(controls):  # raw_physics_rate's loop (speed._step_raw), timers read each step
+        if step % speed.EPISODE_STEPS == 0:
+            mujoco.mj_resetData(env.model, data)
+            data.qpos[:] = initial_qpos
+            mujoco.mj_forward(env.model, data)
+        data.ctrl[:] = ctrl
+        mujoco.mj_step(env.model, data, nstep=env.config.frame_skip)
+        _take(data, totals)
+        contacts.append(data.ncon)
+    return {"us_per_mj_step": _per_step_us(totals), "contacts_per_step": float(np.mean(contacts))}
+
+
+def main() -> None:
+    sys.path.insert(0, str(Path(__file__).parent))
+    from profile_physics import set_clock
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--steps", type=int, default=256, help="vec env steps (of 16 environments)")
+    args = parser.parse_args()
+    env_fns = tracking_env_fns([synthesize("005_tomato_soup_can")], prior_config(), 16)
+    with tempfile.TemporaryDirectory() as folder:
+        clock = set_clock(Path(folder))
+        for n_threads in args.threads:
+            print(json.dumps({**vec_physics(env_fns, n_threads, args.steps), "raw": raw_physics(env_fns[0]()),
+                              "clock": clock, **speed.machine()}), flush=True)
+    mujoco.set_mjcb_time(None)
+
+
+if __name__ == "__main__":
+    main()
