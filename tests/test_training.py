@@ -127,6 +127,13 @@ def test_evaluate_prints_the_table_one_json(hold_reference, tmp_path):
     assert result["success_rate"]["mean"] == pytest.approx(np.mean(rates))
     assert result["physics_diverged"] == 0
     assert json.loads((tmp_path / "run" / "evaluation.json").read_text()) == result
+    # a physics option is checked on the same policy without replacing the run's own evaluation
+    out = subprocess.run([EXOGLOVE, "evaluate", str(tmp_path / "run"), "--trials", "3", "--json",
+                          "--solver-tolerance", "1e-4"], check=True, capture_output=True, text=True).stdout
+    checked = json.loads(out.strip().splitlines()[-1])
+    assert checked["physics"] == {"solver_tolerance": 1e-4}
+    assert len(checked["success_rate"]["per_trial"]) == 3
+    assert json.loads((tmp_path / "run" / "evaluation.json").read_text()) == result
 
 
 def test_an_existing_run_is_not_overwritten(hold_reference, tmp_path):
