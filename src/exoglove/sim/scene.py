@@ -6,12 +6,14 @@ extended in memory.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Literal
 
 import mujoco
 import numpy as np
 
+from exoglove.errors import UserError
 from exoglove.sim.assets import tabletop_xml
 from exoglove.sim.glove import GloveConfig, add_glove
 from exoglove.sim.impairment import Impairment, apply_impairment
@@ -138,6 +140,28 @@ def make_collision_mjx(spec: mujoco.MjSpec) -> None:
     top.size = [top.size[0], top.size[1], PLANE_GRID_M]
 
 
+@dataclasses.dataclass(frozen=True)
+class PhysicsConfig:
+    """Solver options that make the physics cheaper; the defaults keep myodm's model as it is. Each
+    option is validated on the executable tomato-can reference and the committed tomato-can policy
+    (BENCHMARKS.md, "Issue 14 ... session 6"): use one only where that tolerance is good enough."""
+
+    solver_tolerance: float | None = None
+    """Tolerance of MuJoCo's Newton solver (``opt.tolerance``: the relative cost improvement at which it
+    stops iterating); ``None``: myodm's 1e-8. 1e-6 made the grasp's physics steps 4–9% cheaper with the
+    committed tomato-can policy's 30 trials and the reference's oracles unchanged in success."""
+
+    def __post_init__(self):
+        if self.solver_tolerance is not None and not 0.0 < self.solver_tolerance < 1.0:
+            raise UserError(f"physics.solver_tolerance must be in (0, 1), got {self.solver_tolerance}")
+
+
+def apply_physics(spec: mujoco.MjSpec, physics: PhysicsConfig) -> None:
+    """Set ``physics``'s options on the scene (nothing for the defaults)."""
+    if physics.solver_tolerance is not None:
+        spec.option.tolerance = physics.solver_tolerance
+
+
 def _colliding_geoms(spec: mujoco.MjSpec) -> list:
     return [g for g in spec.geoms if g.contype or g.conaffinity]
 
@@ -163,7 +187,8 @@ def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
 
 def build_scene_spec(object_name: str | None, impairment: Impairment | None = None,
                      glove: GloveConfig | None = None, mount: Mount = "actuated",
-                     contact: Contact = "myodm", collision: Collision = "mujoco") -> mujoco.MjSpec:
+                     contact: Contact = "myodm", collision: Collision = "mujoco",
+                     physics: PhysicsConfig = PhysicsConfig()) -> mujoco.MjSpec:
     """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``),
     the arm mount gravity-compensated, freed of the skeleton mesh's mass and stiffened
     (:func:`compensate_arm_gravity`, :func:`make_full_body_massless`, :func:`stiffen_arm_mount`), the
@@ -171,7 +196,7 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
     ``impairment``, the exoglove added if ``glove`` is given, and the mount made a positioner with
     ``mount="positioner"`` (:func:`make_mount_a_positioner`), and contacts that grip with
     ``contact="grip"`` (:func:`make_contacts_grip`), and MJX's collision geometry with
-    ``collision="mjx"`` (:func:`make_collision_mjx`)."""
+    ``collision="mjx"`` (:func:`make_collision_mjx`), and ``physics``'s options (:func:`apply_physics`)."""
     spec = mujoco.MjSpec.from_file(str(tabletop_xml()))
     spec.modelname = f"exoglove {object_name or 'hand only'}"
     make_full_body_massless(spec)
@@ -183,6 +208,7 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
         make_contacts_grip(spec)
     if collision == "mjx":
         make_collision_mjx(spec)
+    apply_physics(spec, physics)
     if impairment is not None:
         apply_impairment(spec, impairment)
     if glove is not None:
@@ -197,19 +223,19 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
 
 def build_scene(object_name: str | None, impairment: Impairment | None = None,
                 glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm",
-                collision: Collision = "mujoco") -> mujoco.MjModel:
+                collision: Collision = "mujoco", physics: PhysicsConfig = PhysicsConfig()) -> mujoco.MjModel:
     """Compile the scene for ``object_name``: 35 qpos (29 without object), 45 actuators (+3 with the
     glove), 39 muscles."""
-    return build_scene_spec(object_name, impairment, glove, mount, contact, collision).compile()
+    return build_scene_spec(object_name, impairment, glove, mount, contact, collision, physics).compile()
 
 
 @functools.cache
 def shared_scene(object_name: str | None, impairment: Impairment | None = None,
                  glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm",
-                 collision: Collision = "mujoco") -> mujoco.MjModel:
+                 collision: Collision = "mujoco", physics: PhysicsConfig = PhysicsConfig()) -> mujoco.MjModel:
     """A compiled scene shared by read-only users (geometry queries, kinematics, environments):
     never modify it."""
-    return build_scene(object_name, impairment, glove, mount, contact, collision)
+    return build_scene(object_name, impairment, glove, mount, contact, collision, physics)
 
 
 def pip_wrist_distance_m(model: mujoco.MjModel, data: mujoco.MjData) -> float:
