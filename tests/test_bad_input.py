@@ -210,3 +210,18 @@ def test_training_accepts_a_recording_wherever_a_reference_is_taken(tmp_path, pa
                              "--out", tmp_path / "other", "--init-from", tmp_path / "no-prior", *TINY_TRAIN)
     assert_user_error(missing_prior, "no-prior")
     assert not (tmp_path / "other").exists()  # refused before the recording was imported
+
+
+@pytest.mark.parametrize("flags, fragments", [
+    (["--approach-lift-clearance-m", "0.02"], ["need --executable"]),
+    (["--executable", "--approach-lift-clearance-m", "0.5"], ["--approach-lift-clearance-m", "(0.001, 0.1)", "0.5"]),
+    (["--executable", "--approach-lift-smoothing-frames", "0"], ["--approach-lift-smoothing-frames", "> 0"]),
+])
+def test_bad_executable_grasp_settings_are_refused_before_anything_is_written(tmp_path, paper_sequences, flags, fragments):
+    out = tmp_path / "refs"
+    assert_user_error(exoglove("reference", "import", paper_sequences[0], "--out", out, *flags), *fragments)
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_a_solver_tolerance_outside_its_range_is_refused_in_one_line(tomato):
+    assert_user_error(exoglove("reference", "check", tomato, "--solver-tolerance", "2"), "--solver-tolerance", "(0, 1)")

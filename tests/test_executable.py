@@ -76,8 +76,10 @@ def test_cmc_oracle_carries_the_executable_grasp_with_muscles_alone_and_sarcopen
 
     plain, executable = retargeted
     task = TrackingConfig(mount="positioner", contact="grip")
-    healthy = cmc(executable.reference, task=task)
+    observed = []
+    healthy = cmc(executable.reference, task=task, observe=lambda model, data, step, target: observed.append(step))
     assert healthy["lift_success_rate"] >= 0.9 and (healthy["kp"], healthy["squeeze_rad"]) == (10.0, 0.05)
+    assert observed == list(range(len(observed))) and len(observed) > 50  # once per control step, in order
     assert cmc(executable.reference, SARCOPENIA, task)["lift_success_rate"] <= 0.1
     assert cmc(plain.reference, task=task)["lift_success_rate"] <= 0.1
 
@@ -281,7 +283,7 @@ def test_an_approach_lifted_clear_of_the_table_keeps_the_forearm_on_its_referenc
     # the recorded hand starts beside the table's edge, below its top, where the mount cannot lift it:
     # the approach waits at the first clear frame
     start = next(f for f in range(len(approach)) if not np.array_equal(approach[f], approach[0])) - 1
-    assert start >= 2 and builder.first_clear_frame(approach) == 0
+    assert start >= 2 and builder._clearing_lift_m(0, approach[0], approach[1]) == 0.0
     assert lift[-1] == 0.0 and lift[start:].max() > 0.02 and np.all(lift[start:] >= 0.0)
     full = np.arange(start, len(approach) - 1 - 2 * int(config.approach_lift_smoothing_frames))
     assert min(builder._table_distance_m(f, approach[f]) for f in full) >= 0.019

@@ -49,6 +49,9 @@ class ReferenceImport:
 
         if not self.src:
             raise UserError("reference import needs at least one SRC file or folder")
+        if self.grasp != GraspConfig() and not self.executable:
+            raise UserError("the executable-grasp settings (e.g. --approach-lift-clearance-m) need --executable")
+        self.grasp.check()
         check_writable_folder(self.out)
         from exoglove.references.penetration import MAX_PENETRATION_M
 
@@ -358,7 +361,7 @@ class Evaluate:
             raise UserError(f"--trials must be >= 1, got {self.trials}")
         physics = _physics_over_run(self.run_dir, self.physics)
         if physics is not None and self.conditions:
-            raise UserError("--physics.* applies to a run's own evaluation, not to --conditions")
+            raise UserError("--solver-tolerance applies to a run's own evaluation, not to --conditions")
         if self.conditions:
             from exoglove.evaluation.conditions import evaluate_conditions
 

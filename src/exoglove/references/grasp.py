@@ -42,6 +42,7 @@ from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
+from exoglove.errors import UserError
 from exoglove.references.align import motion_onset_frame
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
@@ -54,8 +55,12 @@ from exoglove.sim.table import table_top_geom
 MOUNT_HEIGHT_JOINT = "ARTz"
 #: How far below the top of its range the mount's height stays when the approach is lifted (metres).
 MOUNT_RANGE_MARGIN_M = 0.001
-#: Most lifts tried per approach frame by :meth:`ExecutableGrasp.approach_lift_m`.
+#: Most lifts tried per approach frame by :meth:`ExecutableGrasp._clearing_lift_m`, and the shortfall
+#: (metres) it accepts: a frame within a millimetre of the clearance counts as clear.
 APPROACH_LIFT_ITERATIONS = 20
+APPROACH_LIFT_STEP_M = 0.001
+#: How far (metres) table distances are measured: clearances are asked below it.
+TABLE_DISTANCE_RANGE_M = 0.1
 #: Bodies whose surfaces make a grasp's contacts (every digit's, :data:`exoglove.sim.scene.DIGIT_BODIES`).
 CONTACT_BODIES = tuple(body for bodies in DIGIT_BODIES.values() for body in bodies)
 
@@ -85,6 +90,16 @@ class GraspConfig:
     runs from 0.3 to 2.3 rad). ``None``: no lift (the references the committed models trained on)."""
     approach_lift_smoothing_frames: float = 2.0
     """Standard deviation (frames) of the Gaussian that smooths the approach lift profile."""
+
+    def check(self) -> None:
+        """Refuse settings the stage cannot meet, one line naming the field (run when a grasp is built,
+        not when a command line is parsed)."""
+        clearance = self.approach_lift_clearance_m
+        if clearance is not None and not APPROACH_LIFT_STEP_M < clearance < TABLE_DISTANCE_RANGE_M:
+            raise UserError(f"--approach-lift-clearance-m (GraspConfig.approach_lift_clearance_m) must be in ({APPROACH_LIFT_STEP_M}, {TABLE_DISTANCE_RANGE_M}) m, "
+                            f"got {clearance}")
+        if not self.approach_lift_smoothing_frames > 0:
+            raise UserError(f"--approach-lift-smoothing-frames (GraspConfig.approach_lift_smoothing_frames) must be > 0, got {self.approach_lift_smoothing_frames}")
     human_contact_m: float = 0.02
     """A phalanx gets a contact target when, in the keypoint-IK posture at the grasp frame, it is this
     close to the object or inside it (the phalanges the human used); the others only keep clear."""
@@ -188,6 +203,7 @@ class ExecutableGrasp:
     """Builds the executable version of one retargeted reference (see the module docstring)."""
 
     def __init__(self, reference: ReferenceMotion, config: GraspConfig = GraspConfig()):
+        config.check()
         self.reference, self.config = reference, config
         self.scene = _Scene(reference)
         self.poses = object_qpos(reference.object_pos_m, reference.object_quat_wxyz)
@@ -269,34 +285,37 @@ class ExecutableGrasp:
         if self.config.approach_lift_clearance_m is not None:
             out[:, ARM_JOINTS.index(MOUNT_HEIGHT_JOINT)] += self.approach_lift_m(out)
             start = self.first_clear_frame(out)
-            out[:start] = out[start]
+            if start is not None:
+                out[:start] = out[start]
         return out
 
-    def first_clear_frame(self, approach: np.ndarray) -> int:
+    def first_clear_frame(self, approach: np.ndarray) -> int | None:
         """The first approach frame that keeps :attr:`GraspConfig.approach_lift_clearance_m` from the table,
-        itself and halfway to the next (0 if none does): a recorded hand that starts beside the table's edge,
-        below its top, where the mount cannot lift it, waits there instead."""
+        itself and halfway to the next (``None`` if none does): a recorded hand that starts beside the
+        table's edge, below its top, where the mount cannot lift it, waits there instead."""
         for frame in range(len(approach) - 1):
             if self._clearing_lift_m(frame, approach[frame], approach[frame + 1]) == 0.0:
                 return frame
-        return 0
+        return None
 
     def _table_distance_m(self, frame: int, hand_qpos: np.ndarray) -> float:
         scene = self.scene
         scene.place(hand_qpos, self.poses[frame])
-        return min(scene.distance(g, [scene.table], distmax=0.1) for g in scene.hand)
+        return min(scene.distance(g, [scene.table], distmax=TABLE_DISTANCE_RANGE_M) for g in scene.hand)
 
     def _clearing_lift_m(self, frame: int, hand_qpos: np.ndarray, next_qpos: np.ndarray) -> float:
         """The smallest vertical lift (metres, to a millimetre) that puts the hand at ``frame`` and halfway to
         ``next_qpos`` the clearance away from the table. Iterated: beside the table's edge a lift does not
-        add clearance until the hand is above the top."""
+        add clearance until the hand is above the top (each step adds the shortfall, so a hand just short
+        of the clearance beside the edge climbs by millimetres and may stop below the top after
+        :data:`APPROACH_LIFT_ITERATIONS`; :meth:`first_clear_frame` then holds the approach before it)."""
         clearance, height, lift = self.config.approach_lift_clearance_m, ARM_JOINTS.index(MOUNT_HEIGHT_JOINT), 0.0
         for _ in range(APPROACH_LIFT_ITERATIONS):
             raised = hand_qpos.copy(), 0.5 * (hand_qpos + next_qpos)
             for posture in raised:
                 posture[height] += lift
             short = clearance - min(self._table_distance_m(frame, posture) for posture in raised)
-            if short <= 1e-3:
+            if short <= APPROACH_LIFT_STEP_M:
                 break
             lift += short
         return lift

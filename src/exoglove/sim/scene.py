@@ -151,14 +151,15 @@ class PhysicsConfig:
     stops iterating); ``None``: myodm's 1e-8. 1e-6 made the grasp's physics steps 4–9% cheaper with the
     committed tomato-can policy's 30 trials and the reference's oracles unchanged in success."""
 
-    def __post_init__(self):
-        if self.solver_tolerance is not None and not 0.0 < self.solver_tolerance < 1.0:
-            raise UserError(f"physics.solver_tolerance must be in (0, 1), got {self.solver_tolerance}")
 
 
 def apply_physics(spec: mujoco.MjSpec, physics: PhysicsConfig) -> None:
-    """Set ``physics``'s options on the scene (nothing for the defaults)."""
+    """Set ``physics``'s options on the scene (nothing for the defaults); refuses a tolerance outside
+    (0, 1) with one line naming ``--solver-tolerance`` (checked here, when a command builds its scene,
+    not at parsing: the command line's parser would wrap the message in its own box)."""
     if physics.solver_tolerance is not None:
+        if not 0.0 < physics.solver_tolerance < 1.0:
+            raise UserError(f"--solver-tolerance (physics.solver_tolerance) must be in (0, 1), got {physics.solver_tolerance}")
         spec.option.tolerance = physics.solver_tolerance
 
 
