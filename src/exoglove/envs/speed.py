@@ -96,11 +96,14 @@ def parallel_raw_physics_rate(env: TrackingEnv, actions: np.ndarray, n_threads: 
     controls, initial_qpos = _raw_controls(env, actions)
     model, frame_skip = env.model, env.config.frame_skip
     groups = [[mujoco.MjData(model) for _ in range(datas_per_thread)] for _ in range(n_threads)]
-    start_line = threading.Barrier(n_threads + 1)
+    start_line, failures = threading.Barrier(n_threads + 1), []
 
     def run(datas: list[mujoco.MjData]) -> None:
         start_line.wait()
-        _step_raw(model, datas, controls, initial_qpos, frame_skip, episode_steps)
+        try:
+            _step_raw(model, datas, controls, initial_qpos, frame_skip, episode_steps)
+        except BaseException as error:  # re-raised in the calling thread: a failed thread is no rate
+            failures.append(error)
 
     threads = [threading.Thread(target=run, args=(datas,)) for datas in groups]
     for thread in threads:
@@ -109,7 +112,10 @@ def parallel_raw_physics_rate(env: TrackingEnv, actions: np.ndarray, n_threads: 
     start = time.perf_counter()
     for thread in threads:
         thread.join()
-    return n_threads * datas_per_thread * len(controls) / (time.perf_counter() - start)
+    elapsed_s = time.perf_counter() - start
+    if failures:
+        raise failures[0]
+    return n_threads * datas_per_thread * len(controls) / elapsed_s
 
 
 def _time_vec(model: mujoco.MjModel, n_envs: int, n_threads: int, steps: int, seed: int) -> float:
