@@ -192,9 +192,10 @@ def test_a_looser_solver_tolerance_keeps_a_grasp_rollout_within_5_mm(grip_task):
     assert abs(after_info["success_rate"] - before_info["success_rate"]) <= 0.05
 
 
-def test_a_solver_tolerance_outside_0_1_is_refused():
+@pytest.mark.parametrize("tolerance", [0.0, 1.0, -1e-6])
+def test_a_solver_tolerance_outside_0_1_is_refused_when_the_scene_is_built(tolerance):
     from exoglove.errors import UserError
     from exoglove.sim.scene import PhysicsConfig
 
-    with pytest.raises(UserError, match="physics.solver_tolerance"):
-        PhysicsConfig(solver_tolerance=0.0)
+    with pytest.raises(UserError, match=r"--solver-tolerance \(physics\.solver_tolerance\) must be in \(0, 1\)"):
+        build_scene("005_tomato_soup_can", physics=PhysicsConfig(solver_tolerance=tolerance))
