@@ -1,0 +1,71 @@
+"""Frames of a trained policy's episode from several angles, in one PNG (look before believing a number).
+
+    MUJOCO_GL=osmesa .venv/bin/python benchmarks/render_frames.py RUN_DIR --steps 30 45 60 90 \
+        [--azimuths 135 45 250] [--seed 0] --out docs/figures/NAME.png
+
+Rows: camera azimuths (elevation −20°, 0.45 m from the midpoint of wrist and object); columns: control
+steps of the deterministic episode from ``--seed`` (the evaluation's trial seed), the reference object
+pose as a green ghost, all geom groups shown.
+"""
+
+import argparse
+from pathlib import Path
+
+import imageio.v2 as imageio
+import mujoco
+import numpy as np
+
+from exoglove.envs.tracking import TrackingEnv
+from exoglove.envs.trials import evaluation_config
+from exoglove.evaluation.videos import EpisodeRenderer
+from exoglove.files import atomic_path
+from exoglove.references.motion import ReferenceMotion
+from exoglove.sim.render import add_ghost, hand_and_object_camera
+from exoglove.training.policies import load_run_policy
+from exoglove.training.runs import RunFolder
+
+
+def render(renderer: EpisodeRenderer, azimuth_deg: float) -> np.ndarray:
+    """The renderer's current state seen from ``azimuth_deg``."""
+    env = renderer.env
+    mujoco.mj_forward(env.model, env.data)
+    renderer.ghost.qpos[:] = env.reference_qpos()
+    mujoco.mj_kinematics(env.model, renderer.ghost)
+    camera = hand_and_object_camera(env.model, env.data, env.reference.object_name, 0.45, azimuth_deg, -20.0)
+    renderer.renderer.update_scene(env.data, camera=camera, scene_option=renderer.option)
+    add_ghost(renderer.renderer.scene, env.model, renderer.ghost, renderer.object_geoms)
+    return renderer.renderer.render().copy()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--steps", type=int, nargs="+", required=True)
+    parser.add_argument("--azimuths", type=float, nargs="+", default=[135.0, 45.0, 250.0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args()
+    config = RunFolder(args.run_dir).load_config()
+    policy, _, _ = load_run_policy(args.run_dir)
+    env = TrackingEnv(ReferenceMotion.load(config.references[0]), evaluation_config(config.tracking))
+    observation, _ = env.reset(seed=args.seed)
+    renderer = EpisodeRenderer(env, 400, 300)
+    columns, step = [], 0
+    try:
+        while step <= max(args.steps):
+            if step in args.steps:
+                columns.append(np.concatenate([render(renderer, a) for a in args.azimuths], axis=0))
+            observation, _, terminated, truncated, info = env.step(policy(observation))
+            step += 1
+            if terminated or truncated:
+                break
+    finally:
+        renderer.close()
+    image = np.concatenate(columns, axis=1)
+    with atomic_path(args.out) as path:
+        imageio.imwrite(path, image, format="png")
+    print(f"{args.out}: steps {args.steps[:len(columns)]}, azimuths {args.azimuths}")
+
+
+if __name__ == "__main__":
+    main()
