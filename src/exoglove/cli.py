@@ -15,7 +15,7 @@ from exoglove.errors import UserError
 from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.files import check_writable_folder
-from exoglove.references.grasp import GraspConfig
+from exoglove.references.grasp_config import GraspConfig
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import load_impairment
 from exoglove.sim.scene import PhysicsConfig

@@ -34,16 +34,13 @@ recorded per frame and keypoint (``retarget_error_m``).
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
 
 import mujoco
 import numpy as np
-from scipy.ndimage import gaussian_filter1d, maximum_filter1d
-from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from exoglove.errors import UserError
 from exoglove.references.align import motion_onset_frame
+from exoglove.references.grasp_config import APPROACH_LIFT_STEP_M, TABLE_DISTANCE_RANGE_M, GraspConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
@@ -51,94 +48,16 @@ from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGER_FLEXION_JOINTS,
                                  shared_scene)
 from exoglove.sim.table import table_top_geom
 
-#: The arm-mount joint that moves the hand vertically (a slide along the world's z axis, metres).
+#: The arm-mount joint that moves the hand vertically (a slide along the world's z axis, metres), and
+#: its index in ``hand_qpos``.
 MOUNT_HEIGHT_JOINT = "ARTz"
+MOUNT_HEIGHT = ARM_JOINTS.index(MOUNT_HEIGHT_JOINT)
 #: How far below the top of its range the mount's height stays when the approach is lifted (metres).
 MOUNT_RANGE_MARGIN_M = 0.001
-#: Most lifts tried per approach frame by :meth:`ExecutableGrasp._clearing_lift_m`, and the shortfall
-#: (metres) it accepts: a frame within a millimetre of the clearance counts as clear.
+#: Most lifts tried per approach frame by :meth:`ExecutableGrasp._clearing_lift_m`.
 APPROACH_LIFT_ITERATIONS = 20
-APPROACH_LIFT_STEP_M = 0.001
-#: How far (metres) table distances are measured: clearances are asked below it.
-TABLE_DISTANCE_RANGE_M = 0.1
 #: Bodies whose surfaces make a grasp's contacts (every digit's, :data:`exoglove.sim.scene.DIGIT_BODIES`).
 CONTACT_BODIES = tuple(body for bodies in DIGIT_BODIES.values() for body in bodies)
-
-
-@dataclasses.dataclass(frozen=True)
-class GraspConfig:
-    """Settings of the executable-grasp stage (metres, radians)."""
-
-    squeeze_m: float = 0.001
-    """Depth of the grasp's contacts inside the object surface (hand geoms are soft; load needs depth;
-    the solved contacts scatter about a millimetre around it)."""
-    touch_m: float = 0.0005
-    """Clearance of the contacts in the touch posture before the squeeze."""
-    max_other_depth_m: float = 0.0015
-    """Deepest any other hand part may sit inside the object at the grasp."""
-    approach_clearance_m: float = 0.005
-    """Clearance every hand part keeps from the object before the closing."""
-    table_clearance_m: float = 0.001
-    """Clearance every hand part keeps from the table."""
-    approach_lift_clearance_m: float | None = None
-    """If set, the clearance every hand part keeps from the table during the approach, at each frame
-    and halfway to the next (the control steps interpolate the frames linearly in joint space): where
-    the approach comes closer, the arm mount lifts the whole hand (a smooth lift profile, back to zero
-    at the last approach frame, within the mount's height range: where that binds, less; frames before the
-    first clear one hold its posture). A hand that brushes the table on its way in is turned at the forearm
-    by the contact, and the MyoHand has no supinator to turn it back (the chef can's approach: pro_sup
-    runs from 0.3 to 2.3 rad). ``None``: no lift (the references the committed models trained on)."""
-    approach_lift_smoothing_frames: float = 2.0
-    """Standard deviation (frames) of the Gaussian that smooths the approach lift profile."""
-
-    def check(self) -> None:
-        """Refuse settings the stage cannot meet, one line naming the field (run when a grasp is built,
-        not when a command line is parsed)."""
-        clearance = self.approach_lift_clearance_m
-        if clearance is not None and not APPROACH_LIFT_STEP_M < clearance < TABLE_DISTANCE_RANGE_M:
-            raise UserError(f"--approach-lift-clearance-m (GraspConfig.approach_lift_clearance_m) must be in ({APPROACH_LIFT_STEP_M}, {TABLE_DISTANCE_RANGE_M}) m, "
-                            f"got {clearance}")
-        if not self.approach_lift_smoothing_frames > 0:
-            raise UserError(f"--approach-lift-smoothing-frames (GraspConfig.approach_lift_smoothing_frames) must be > 0, got {self.approach_lift_smoothing_frames}")
-    human_contact_m: float = 0.02
-    """A phalanx gets a contact target when, in the keypoint-IK posture at the grasp frame, it is this
-    close to the object or inside it (the phalanges the human used); the others only keep clear."""
-    motion_onset_m: float = 0.003
-    """The grasp frame is set by the first frame whose object has moved this far."""
-    lead_frames: int = 2
-    """Frames between the grasp frame and the object's first motion."""
-    touch_frames: int = 2
-    """Frames from the touch posture to the grasp posture."""
-    closing_frames: int = 3
-    """Frames from the last approach posture to the touch posture."""
-    contact_weight: float = 10.0
-    """Weight of a contact residual (per metre)."""
-    clearance_weight: float = 20.0
-    """Weight of a clearance residual (per metre)."""
-    enclosure: Literal["normals", "centroid"] = "normals"
-    """What makes the contacts surround the object (a wrap or pinch with the thumb opposed, not a flat
-    hand on one side): ``normals``, the mean of the unit vectors from the object's centre of mass to
-    the contact points is pulled to zero (balanced contact directions); ``centroid``, the contacts'
-    centroid is pulled onto the centre of mass (a power wrap)."""
-    enclosure_weight: float = 0.3
-    """Weight of the enclosure residual (per unit vector; per metre with ``centroid``)."""
-    wrist_weight: float = 0.3
-    """Weight (per metre) of the wrist keypoint (low: the MyoHand's palm is longer than a human's, so
-    its wrist must sit further back than the recorded one)."""
-    thumb_weight: float = 2.0
-    """Weight of the thumb-tip keypoint."""
-    fingertip_weight: float = 0.3
-    """Weight of each of the other four fingertip keypoints (low: the recorded tips lie inside the
-    object for the MyoHand; the contact and enclosure terms place the fingers)."""
-    posture_weight: float = 0.01
-    """Weight pulling each joint toward the IK posture (per radian)."""
-    carry_rotation_scale_m: float = 0.1
-    """Metres per radian of wrist orientation error in the carry's fit."""
-    max_evaluations: int = 80
-    """Residual evaluations per least-squares solve (times the number of joints for the Jacobian)."""
-    grasp_starts: tuple[float, ...] = (0.0, 0.35, 0.7)
-    """The grasp posture is solved from the approach posture with the finger flexion joints this share
-    of the way to their closing limit (a power-grasp prior against straight fingers); the best fit wins."""
 
 
 def grasp_frame(reference: ReferenceMotion, config: GraspConfig = GraspConfig()) -> int:
@@ -196,6 +115,8 @@ class _Scene:
 
 def _solve(residuals, start: np.ndarray, low: np.ndarray, high: np.ndarray, evaluations: int):
     start = np.clip(start, low + 1e-9, high - 1e-9)
+    from scipy.optimize import least_squares  # deferred: only the solve needs it
+
     return least_squares(residuals, start, bounds=(low, high), max_nfev=evaluations, x_scale=1.0, diff_step=1e-4)
 
 
@@ -283,7 +204,7 @@ class ExecutableGrasp:
                 out[frame] = self.posture(frame, 0.5 * (previous + out[frame]), contact_m=None).x
             previous = out[frame]
         if self.config.approach_lift_clearance_m is not None:
-            out[:, ARM_JOINTS.index(MOUNT_HEIGHT_JOINT)] += self.approach_lift_m(out)
+            out[:, MOUNT_HEIGHT] += self.approach_lift_m(out)
             start = self.first_clear_frame(out)
             if start is not None:
                 out[:start] = out[start]
@@ -294,7 +215,7 @@ class ExecutableGrasp:
         itself and halfway to the next (``None`` if none does): a recorded hand that starts beside the
         table's edge, below its top, where the mount cannot lift it, waits there instead."""
         for frame in range(len(approach) - 1):
-            if self._clearing_lift_m(frame, approach[frame], approach[frame + 1]) == 0.0:
+            if self._table_shortfall_m(frame, approach[frame], approach[frame + 1]) <= APPROACH_LIFT_STEP_M:
                 return frame
         return None
 
@@ -309,20 +230,27 @@ class ExecutableGrasp:
         add clearance until the hand is above the top (each step adds the shortfall, so a hand just short
         of the clearance beside the edge climbs by millimetres and may stop below the top after
         :data:`APPROACH_LIFT_ITERATIONS`; :meth:`first_clear_frame` then holds the approach before it)."""
-        clearance, height, lift = self.config.approach_lift_clearance_m, ARM_JOINTS.index(MOUNT_HEIGHT_JOINT), 0.0
+        lift = 0.0
         for _ in range(APPROACH_LIFT_ITERATIONS):
-            raised = hand_qpos.copy(), 0.5 * (hand_qpos + next_qpos)
-            for posture in raised:
-                posture[height] += lift
-            short = clearance - min(self._table_distance_m(frame, posture) for posture in raised)
+            short = self._table_shortfall_m(frame, hand_qpos, next_qpos, lift)
             if short <= APPROACH_LIFT_STEP_M:
                 break
             lift += short
         return lift
 
+    def _table_shortfall_m(self, frame: int, hand_qpos: np.ndarray, next_qpos: np.ndarray, lift_m: float = 0.0) -> float:
+        """How much closer than the approach-lift clearance the hand comes to the table at ``frame`` and
+        halfway to ``next_qpos``, both raised by ``lift_m``."""
+        raised = hand_qpos.copy(), 0.5 * (hand_qpos + next_qpos)
+        for posture in raised:
+            posture[MOUNT_HEIGHT] += lift_m
+        return self.config.approach_lift_clearance_m - min(self._table_distance_m(frame, posture) for posture in raised)
+
     def approach_lift_m(self, approach: np.ndarray) -> np.ndarray:
         """Per approach frame, how far the arm mount lifts the hand so that it keeps
         :attr:`GraspConfig.approach_lift_clearance_m` from the table (see there); 0 at the last frame."""
+        from scipy.ndimage import gaussian_filter1d, maximum_filter1d  # deferred, as least_squares
+
         config, last = self.config, len(approach) - 1
         need = np.array([self._clearing_lift_m(frame, approach[frame], approach[min(frame + 1, last)])
                          for frame in range(last + 1)])
@@ -330,8 +258,7 @@ class ExecutableGrasp:
         window = 2 * int(np.ceil(2 * sigma)) + 1
         lift = np.maximum(gaussian_filter1d(maximum_filter1d(need, window, mode="nearest"), sigma, mode="nearest"), need)
         taper = np.clip((last - np.arange(last + 1)) / max(2 * sigma, 1.0), 0.0, 1.0)
-        height = ARM_JOINTS.index(MOUNT_HEIGHT_JOINT)
-        headroom = np.maximum(self.scene.high[height] - MOUNT_RANGE_MARGIN_M - approach[:, height], 0.0)
+        headroom = np.maximum(self.scene.high[MOUNT_HEIGHT] - MOUNT_RANGE_MARGIN_M - approach[:, MOUNT_HEIGHT], 0.0)
         return np.minimum(lift * taper, headroom)
 
     def _wrist_pose(self, hand_qpos: np.ndarray, frame: int) -> tuple[np.ndarray, Rotation]:

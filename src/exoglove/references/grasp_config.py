@@ -1,0 +1,93 @@
+"""Settings of the executable-grasp stage (:mod:`exoglove.references.grasp`), in a module of their own
+so that the command line offers them without importing the stage's solver (its retargeting imports
+mink and JAX: over a second at every start)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal
+
+from exoglove.errors import UserError
+
+#: The shortfall (metres) the approach lift accepts: a frame within a millimetre of the clearance counts
+#: as clear, so a clearance must exceed it.
+APPROACH_LIFT_STEP_M = 0.001
+#: How far (metres) table distances are measured: clearances are asked below it.
+TABLE_DISTANCE_RANGE_M = 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspConfig:
+    """Settings of the executable-grasp stage (metres, radians)."""
+
+    squeeze_m: float = 0.001
+    """Depth of the grasp's contacts inside the object surface (hand geoms are soft; load needs depth;
+    the solved contacts scatter about a millimetre around it)."""
+    touch_m: float = 0.0005
+    """Clearance of the contacts in the touch posture before the squeeze."""
+    max_other_depth_m: float = 0.0015
+    """Deepest any other hand part may sit inside the object at the grasp."""
+    approach_clearance_m: float = 0.005
+    """Clearance every hand part keeps from the object before the closing."""
+    table_clearance_m: float = 0.001
+    """Clearance every hand part keeps from the table."""
+    approach_lift_clearance_m: float | None = None
+    """If set, the clearance every hand part keeps from the table during the approach, at each frame
+    and halfway to the next (the control steps interpolate the frames linearly in joint space): where
+    the approach comes closer, the arm mount lifts the whole hand (a smooth lift profile, back to zero
+    at the last approach frame, within the mount's height range: where that binds, less; frames before the
+    first clear one hold its posture). A hand that brushes the table on its way in is turned at the forearm
+    by the contact, and the MyoHand has no supinator to turn it back (the chef can's approach: pro_sup
+    runs from 0.3 to 2.3 rad). ``None``: no lift (the references the committed models trained on)."""
+    approach_lift_smoothing_frames: float = 2.0
+    """Standard deviation (frames) of the Gaussian that smooths the approach lift profile."""
+
+    human_contact_m: float = 0.02
+    """A phalanx gets a contact target when, in the keypoint-IK posture at the grasp frame, it is this
+    close to the object or inside it (the phalanges the human used); the others only keep clear."""
+    motion_onset_m: float = 0.003
+    """The grasp frame is set by the first frame whose object has moved this far."""
+    lead_frames: int = 2
+    """Frames between the grasp frame and the object's first motion."""
+    touch_frames: int = 2
+    """Frames from the touch posture to the grasp posture."""
+    closing_frames: int = 3
+    """Frames from the last approach posture to the touch posture."""
+    contact_weight: float = 10.0
+    """Weight of a contact residual (per metre)."""
+    clearance_weight: float = 20.0
+    """Weight of a clearance residual (per metre)."""
+    enclosure: Literal["normals", "centroid"] = "normals"
+    """What makes the contacts surround the object (a wrap or pinch with the thumb opposed, not a flat
+    hand on one side): ``normals``, the mean of the unit vectors from the object's centre of mass to
+    the contact points is pulled to zero (balanced contact directions); ``centroid``, the contacts'
+    centroid is pulled onto the centre of mass (a power wrap)."""
+    enclosure_weight: float = 0.3
+    """Weight of the enclosure residual (per unit vector; per metre with ``centroid``)."""
+    wrist_weight: float = 0.3
+    """Weight (per metre) of the wrist keypoint (low: the MyoHand's palm is longer than a human's, so
+    its wrist must sit further back than the recorded one)."""
+    thumb_weight: float = 2.0
+    """Weight of the thumb-tip keypoint."""
+    fingertip_weight: float = 0.3
+    """Weight of each of the other four fingertip keypoints (low: the recorded tips lie inside the
+    object for the MyoHand; the contact and enclosure terms place the fingers)."""
+    posture_weight: float = 0.01
+    """Weight pulling each joint toward the IK posture (per radian)."""
+    carry_rotation_scale_m: float = 0.1
+    """Metres per radian of wrist orientation error in the carry's fit."""
+    max_evaluations: int = 80
+    """Residual evaluations per least-squares solve (times the number of joints for the Jacobian)."""
+    grasp_starts: tuple[float, ...] = (0.0, 0.35, 0.7)
+    """The grasp posture is solved from the approach posture with the finger flexion joints this share
+    of the way to their closing limit (a power-grasp prior against straight fingers); the best fit wins."""
+
+    def check(self) -> None:
+        """Refuse settings the stage cannot meet, one line naming the field (run when a grasp is built,
+        not when a command line is parsed)."""
+        clearance = self.approach_lift_clearance_m
+        if clearance is not None and not APPROACH_LIFT_STEP_M < clearance < TABLE_DISTANCE_RANGE_M:
+            raise UserError(f"--approach-lift-clearance-m (GraspConfig.approach_lift_clearance_m) must be in ({APPROACH_LIFT_STEP_M}, {TABLE_DISTANCE_RANGE_M}) m, "
+                            f"got {clearance}")
+        if not self.approach_lift_smoothing_frames > 0:
+            raise UserError(f"--approach-lift-smoothing-frames (GraspConfig.approach_lift_smoothing_frames) must be > 0, got {self.approach_lift_smoothing_frames}")
