@@ -127,10 +127,10 @@ PLANE_GRID_M = 0.05
 def make_collision_mjx(spec: mujoco.MjSpec) -> None:
     """The ``mjx`` collision geometry (see :data:`Collision`): fingertip ellipsoids → spheres, the
     table's top box → a plane at its top surface, the table's other boxes → no collision."""
-    for geom in _colliding_geoms(spec):
+    for geom in _colliding_geoms(spec.geoms):
         if geom.type == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
             geom.type, geom.size = mujoco.mjtGeom.mjGEOM_SPHERE, [min(geom.size), 0.0, 0.0]
-    table = [g for g in spec.body(TABLE_BODY).geoms if g.contype or g.conaffinity]
+    table = _colliding_geoms(spec.body(TABLE_BODY).geoms)
     top = max(table, key=lambda g: g.pos[2] + g.size[2])
     for geom in table:
         if geom is not top:
@@ -152,7 +152,6 @@ class PhysicsConfig:
     committed tomato-can policy's 30 trials and the reference's oracles unchanged in success."""
 
 
-
 def apply_physics(spec: mujoco.MjSpec, physics: PhysicsConfig) -> None:
     """Set ``physics``'s options on the scene (nothing for the defaults); refuses a tolerance outside
     (0, 1) with one line naming ``--solver-tolerance`` (checked here, when a command builds its scene,
@@ -163,8 +162,9 @@ def apply_physics(spec: mujoco.MjSpec, physics: PhysicsConfig) -> None:
         spec.option.tolerance = physics.solver_tolerance
 
 
-def _colliding_geoms(spec: mujoco.MjSpec) -> list:
-    return [g for g in spec.geoms if g.contype or g.conaffinity]
+def _colliding_geoms(geoms) -> list:
+    """Those of ``geoms`` (a spec's or a body's) that take part in collisions."""
+    return [g for g in geoms if g.contype or g.conaffinity]
 
 
 def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
