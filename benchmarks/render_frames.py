@@ -12,7 +12,6 @@ import argparse
 from pathlib import Path
 
 import imageio.v2 as imageio
-import mujoco
 import numpy as np
 
 from exoglove.envs.tracking import TrackingEnv
@@ -20,21 +19,8 @@ from exoglove.envs.trials import evaluation_config
 from exoglove.evaluation.videos import EpisodeRenderer
 from exoglove.files import atomic_path
 from exoglove.references.motion import ReferenceMotion
-from exoglove.sim.render import add_ghost, hand_and_object_camera
 from exoglove.training.policies import load_run_policy
 from exoglove.training.runs import RunFolder
-
-
-def render(renderer: EpisodeRenderer, azimuth_deg: float) -> np.ndarray:
-    """The renderer's current state seen from ``azimuth_deg``."""
-    env = renderer.env
-    mujoco.mj_forward(env.model, env.data)
-    renderer.ghost.qpos[:] = env.reference_qpos()
-    mujoco.mj_kinematics(env.model, renderer.ghost)
-    camera = hand_and_object_camera(env.model, env.data, env.reference.object_name, 0.45, azimuth_deg, -20.0)
-    renderer.renderer.update_scene(env.data, camera=camera, scene_option=renderer.option)
-    add_ghost(renderer.renderer.scene, env.model, renderer.ghost, renderer.object_geoms)
-    return renderer.renderer.render().copy()
 
 
 def main() -> None:
@@ -54,7 +40,8 @@ def main() -> None:
     try:
         while step <= max(args.steps):
             if step in args.steps:
-                columns.append(np.concatenate([render(renderer, a) for a in args.azimuths], axis=0))
+                views = [renderer.frame(distance_m=0.45, azimuth_deg=a, elevation_deg=-20.0) for a in args.azimuths]
+                columns.append(np.concatenate(views, axis=0))
             observation, _, terminated, truncated, info = env.step(policy(observation))
             step += 1
             if terminated or truncated:

@@ -34,18 +34,19 @@ class EpisodeRenderer:
         self.ghost = mujoco.MjData(env.model)
         self.object_geoms = subtree_geoms(env.model, env.reference.object_name)
 
-    def _scene(self) -> None:
+    def _scene(self, **camera: float) -> None:
         env = self.env
         mujoco.mj_forward(env.model, env.data)
         self.ghost.qpos[:] = env.reference_qpos()
         mujoco.mj_kinematics(env.model, self.ghost)
-        camera = hand_and_object_camera(env.model, env.data, env.reference.object_name)
-        self.renderer.update_scene(env.data, camera=camera, scene_option=self.option)
+        view = hand_and_object_camera(env.model, env.data, env.reference.object_name, **camera)
+        self.renderer.update_scene(env.data, camera=view, scene_option=self.option)
         add_ghost(self.renderer.scene, env.model, self.ghost, self.object_geoms)
 
-    def frame(self) -> np.ndarray:
-        """(height, width, 3) uint8 image of the current state."""
-        self._scene()
+    def frame(self, **camera: float) -> np.ndarray:
+        """(height, width, 3) uint8 image of the current state; ``camera``: settings of
+        :func:`~exoglove.sim.render.hand_and_object_camera` other than its defaults (e.g. ``azimuth_deg``)."""
+        self._scene(**camera)
         return self.renderer.render().copy()
 
     def segmentation(self) -> np.ndarray:
