@@ -155,3 +155,15 @@ def test_paper_config_rewards_r_demo_plus_r_obj_only(reference):
         assert reward == pytest.approx(info["reward_demo"] + info["reward_object"])
         assert info["reward_lift_bonus"] == 0.0 and info["reward_termination"] == 0.0
         assert not truncated
+
+
+def test_env_steps_count_the_prior_share_per_object():
+    """The committed Fig. 5 policy fine-tuned from the prior counts its own 61,440 steps plus the prior's
+    300k shared over the prior's six objects (11 sequences); the scratch one only its own."""
+    from exoglove.evaluation.evaluate import prior_share_env_steps
+    from exoglove.training.runs import RunFolder
+
+    with_prior = RunFolder("models/transfer/with-prior").load_config()
+    assert with_prior.init_from == "models/prior"
+    assert prior_share_env_steps(with_prior.init_from) == 303_104 // 6
+    assert prior_share_env_steps(RunFolder("models/transfer/scratch").load_config().init_from) == 0

@@ -19,7 +19,8 @@ from exoglove.sim.scene import PhysicsConfig
 def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0, which: str = "final",
                  physics: PhysicsConfig | None = None) -> dict:
     """Success rate and lift-phase success rate (mean, std, per trial) of the run's policy on each of
-    its references, with their ``floors`` (zero action, static object); ``which`` policy: ``final``
+    its references, with their ``floors`` (zero action, static object), and ``env_steps``: the policy's
+    own plus its share of the prior it was fine-tuned from (:func:`prior_share_env_steps`); ``which`` policy: ``final``
     (the default; an unfinished run is refused), ``latest`` (newest intact checkpoint) or a checkpoint path;
     ``physics``: evaluate on these physics options instead of the run's own (a check of an option).
 
@@ -31,6 +32,7 @@ def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0, whi
     config = folder.load_config()
     tracking = config.tracking if physics is None else dataclasses.replace(config.tracking, physics=physics)
     policy, env_steps, model = load_run_policy(folder.path, which)
+    env_steps += prior_share_env_steps(config.init_from)
     summaries = []
     for path in config.references:
         reference = ReferenceMotion.load(path)
@@ -43,6 +45,19 @@ def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0, whi
         return {**result, "physics": dataclasses.asdict(physics)}
     write_json(folder.path / "evaluation.json", result)
     return result
+
+
+def prior_share_env_steps(prior_run: str | None) -> int:
+    """The env steps of the behaviour prior a policy was fine-tuned from that count against one object:
+    the prior's own steps (its share of its own prior, recursively, included) divided by the number of
+    objects it was trained on (reference files are named ``<object>-<sequence>.npz``); 0 without a prior."""
+    if not prior_run:
+        return 0
+    prior = RunFolder(prior_run)
+    config = prior.load_config()
+    _, steps, _ = load_run_policy(prior.path)
+    objects = {Path(path).stem.split("-")[0] for path in config.references}
+    return (steps + prior_share_env_steps(config.init_from)) // len(objects)
 
 
 def _describe_summary(label: str, summary: dict) -> str:
