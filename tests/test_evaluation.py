@@ -8,7 +8,7 @@ import pytest
 
 from exoglove.envs.glove import GloveEnv
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv
-from exoglove.evaluation.recovery import MIN_MARGIN, clearly_above, mean_recovery, recovery
+from exoglove.evaluation.recovery import MIN_MARGIN, clearly_above, describe_recovery, mean_recovery, recovery
 from exoglove.envs.trials import evaluation_config, floors, run_trials, summarize, zero_action
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.synthetic import synthesize
@@ -50,6 +50,18 @@ def test_zero_action_floor_equals_a_zero_action_rollout_and_never_lifts(evaluate
     assert summary["lift_success_rate"]["mean"] == 0.0
 
 
+def test_a_feedforward_task_has_the_hand_at_rest_as_its_extra_floor(reference, evaluated):
+    """With the CMC feed-forward, action 0 is the feed-forward alone; ``no_feedforward`` is action 0 with it
+    off — the plain task's zero action, trial for trial. A glove's floor is its idle glove only."""
+    residual = TrackingEnv(reference, evaluation_config(TrackingConfig(feedforward="cmc")))
+    measured = floors(residual, trials=1)
+    assert measured["no_feedforward"] == floors(evaluated, trials=1)["zero_action"]
+    assert measured["zero_action"] != measured["no_feedforward"]  # the feed-forward moves the hand
+    assert evaluated.at_rest() is None
+    glove = GloveEnv(reference, TrackingConfig(feedforward="cmc"), lambda observation: np.zeros(45, np.float32), SARCOPENIA)
+    assert glove.at_rest() is None
+
+
 def test_lift_success_counts_only_lift_phase_steps(evaluated):
     result = run_trials(evaluated, zero_action(evaluated), 1)[0]
     lift, success = result.series["lift_phase"].astype(bool), result.series["success"].astype(bool)
@@ -86,7 +98,7 @@ def _conditions(healthy, impaired, assisted, lift=(0.9, 0.1, 0.6)):
 def test_recovery_ratios_against_hand_computed_values():
     conditions = _conditions(0.8, 0.4, 0.7)
     floor = {"success_rate": _rate([0.47] * 10), "lift_success_rate": _rate([0.0] * 10)}
-    result = recovery(conditions, floor)
+    result = recovery(conditions, {"zero_action": floor})
     assert result["paper"]["success_rate"] == pytest.approx(0.7 / 0.8)
     assert result["normalised"]["success_rate"] == pytest.approx((0.7 - 0.4) / (0.8 - 0.4))
     assert result["paper"]["lift_success_rate"] == pytest.approx(0.6 / 0.9)
@@ -97,12 +109,30 @@ def test_recovery_ratios_against_hand_computed_values():
 def test_recovery_is_not_valid_when_healthy_is_at_the_floor_or_below_impaired():
     floor = {"success_rate": _rate([0.478] * 10), "lift_success_rate": _rate([0.0] * 10)}
     # the situation of the first trained runs: healthy below doing nothing
-    at_floor = recovery(_conditions(0.361, 0.206, 0.273, lift=(0.0, 0.0, 0.0)), floor)
+    at_floor = recovery(_conditions(0.361, 0.206, 0.273, lift=(0.0, 0.0, 0.0)), {"zero_action": floor})
     assert at_floor["valid"] is False and "zero-action floor" in at_floor["reason"]
     assert at_floor["paper"]["lift_success_rate"] is None  # 0 / 0
-    below = recovery(_conditions(0.9, 0.95, 0.9), floor)
+    below = recovery(_conditions(0.9, 0.95, 0.9), {"zero_action": floor})
     assert below["valid"] is False and "not clearly above impaired" in below["reason"]
-    assert mean_recovery([at_floor, recovery(_conditions(0.8, 0.4, 0.7), floor)])["valid"] is False
+    assert mean_recovery([at_floor, recovery(_conditions(0.8, 0.4, 0.7), {"zero_action": floor})])["valid"] is False
+
+
+def test_recovery_with_a_feedforward_is_judged_against_the_hand_at_rest():
+    """The tomato can's case: the CMC feed-forward alone lifts in most trials (a controller, not doing
+    nothing); validity asks healthy above the hand at rest, the margin over the feed-forward is reported."""
+    feedforward = {"success_rate": _rate([1.0] * 26 + [0.4] * 4), "lift_success_rate": _rate([1.0] * 27 + [0.0] * 3)}
+    at_rest = {"success_rate": _rate([0.478] * 30), "lift_success_rate": _rate([0.0] * 30)}
+    conditions = _conditions(1.0, 0.65, 0.9, lift=(1.0, 0.32, 0.81))
+    result = recovery(conditions, {"zero_action": feedforward, "no_feedforward": at_rest})
+    assert result["valid"] is True, result["reason"]
+    # lift: 1.0 - 0.9 = 0.1 < 2 SE (2 * 0.3 / sqrt(30) = 0.110): not clearly above the feed-forward alone
+    assert result["above_feedforward"] == {"success_rate": True, "lift_success_rate": False}
+    judged_by_feedforward = recovery(conditions, {"zero_action": feedforward})
+    assert judged_by_feedforward["valid"] is False and "zero-action floor (90.0%)" in judged_by_feedforward["reason"]
+    assert "above_feedforward" not in judged_by_feedforward
+    assert describe_recovery(result).endswith("valid (healthy not clearly above the feed-forward alone on lift-phase success)")
+    at_rest_only = recovery(_conditions(0.5, 0.2, 0.4, lift=(0.0, 0.0, 0.0)), {"zero_action": feedforward, "no_feedforward": at_rest})
+    assert at_rest_only["valid"] is False and "hand-at-rest floor (47.8%)" in at_rest_only["reason"]
 
 
 def test_clearly_above_needs_the_margin_and_two_standard_errors():

@@ -53,6 +53,10 @@ class GloveEnv(TrackingEnv):
         self._tendons = self.model.actuator_trnid[self._index.glove, 0]
         self._last_observation: np.ndarray | None = None
 
+    def at_rest(self) -> None:
+        """No hand-at-rest floor: the glove's zero action (no pull) is its floor, the hand policy running."""
+        return None
+
     def _observation(self) -> np.ndarray:
         self._last_observation = super()._observation()
         return self._last_observation

@@ -655,6 +655,13 @@ class TrackingEnv(gym.Env):
                          "lift_success_rate": self._lift_success_rate()})
         return lost
 
+    def at_rest(self) -> TrackingEnv | None:
+        """This task on the same scene with the feed-forward off (action 0 is then the hand at rest:
+        :func:`exoglove.envs.trials.floors`' ``no_feedforward``); ``None`` without a feed-forward."""
+        if self.config.feedforward == "none":
+            return None
+        return TrackingEnv(self.reference, dataclasses.replace(self.config, feedforward="none"), model=self.model)
+
     def static_floor(self) -> float:
         """The paper's success rate of an object that never moves over the current episode: the share
         of its steps with the reference object within the success threshold of its start."""

@@ -137,8 +137,16 @@ def summarize(results: list[TrialResult], dt_s: float | None = None) -> dict:
 
 def floors(env: gym.Env, trials: int, first_seed: int = 0) -> dict:
     """What doing nothing scores on ``env`` as evaluated: ``zero_action`` (the same trials with
-    :func:`zero_action`: success and lift-phase success) and ``static`` (an object that never moves)."""
-    results = run_trials(env, zero_action(env), trials, first_seed)
-    summary = summarize(results)
-    return {"zero_action": {key: summary[key] for key in ("success_rate", "lift_success_rate")},
-            "static": env.unwrapped.static_floor()}
+    :func:`zero_action`: success and lift-phase success) and ``static`` (an object that never moves).
+    A task with a muscle feed-forward has a controller at action 0 (the feed-forward alone); its floors
+    add ``no_feedforward``: action 0 on the same scene and trials with the feed-forward off — the hand
+    at rest (muscles at MyoSuite's sigmoid of 0, arm on the reference path), as the plain task's zero action."""
+    def rates(on: gym.Env) -> dict:
+        summary = summarize(run_trials(on, zero_action(on), trials, first_seed))
+        return {key: summary[key] for key in ("success_rate", "lift_success_rate")}
+    task = env.unwrapped
+    result = {"zero_action": rates(env), "static": task.static_floor()}
+    at_rest = task.at_rest()
+    if at_rest is not None:
+        result["no_feedforward"] = rates(at_rest)
+    return result

@@ -88,7 +88,7 @@ def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tup
             series[f"{condition}/{key}"] = _stacked(results, key)
     result = {"object": reference.object_name, "reference": reference.name, "impairment": config.impairment.name,
               "conditions": summaries, "env_steps": run.glove_steps, "model": run.glove_model, "dt_s": env.dt,
-              "recovery": (recovery(summaries, summaries["healthy"]["floors"]["zero_action"])
+              "recovery": (recovery(summaries, summaries["healthy"]["floors"])
                            if set(CONDITIONS) <= set(summaries) else None)}
     folder = Path(glove_run)
     write_json(folder / "conditions.json", result)

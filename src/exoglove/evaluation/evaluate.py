@@ -8,7 +8,7 @@ from pathlib import Path
 
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.files import write_json
-from exoglove.evaluation.recovery import describe_recovery, percent
+from exoglove.evaluation.recovery import describe_recovery, percent, zero_action_floor
 from exoglove.envs.trials import evaluation_config, floors, run_trials, summarize
 from exoglove.training.policies import load_run_policy
 from exoglove.references.motion import ReferenceMotion
@@ -61,10 +61,10 @@ def prior_share_env_steps(prior_run: str | None) -> int:
 
 
 def _describe_summary(label: str, summary: dict) -> str:
-    success, lift, zero = summary["success_rate"], summary["lift_success_rate"], summary["floors"]["zero_action"]
+    success, lift, floors = summary["success_rate"], summary["lift_success_rate"], summary["floors"]
     return (f"{label}: success {percent(success['mean'])} ± {percent(success['std'])} (zero action "
-            f"{percent(zero['success_rate']['mean'])}, static {percent(summary['floors']['static'])}); lift-phase "
-            f"{percent(lift['mean'])} ± {percent(lift['std'])} (zero action {percent(zero['lift_success_rate']['mean'])}); "
+            f"{zero_action_floor(floors, 'success_rate')}, static {percent(floors['static'])}); lift-phase "
+            f"{percent(lift['mean'])} ± {percent(lift['std'])} (zero action {zero_action_floor(floors, 'lift_success_rate')}); "
             f"{summary['trials']} trials, {summary['physics_diverged']} diverged")
 
 

@@ -40,14 +40,23 @@ def _ratio(numerator: float | None, denominator: float | None) -> float | None:
     return numerator / denominator
 
 
-def recovery(conditions: dict[str, dict], healthy_floor: dict[str, dict]) -> dict:
+def recovery(conditions: dict[str, dict], healthy_floors: dict) -> dict:
     """Paper and normalised recovery for both metrics, and whether they are valid.
+
+    Valid when, on both metrics, the healthy hand is clearly above the hand doing nothing and clearly
+    above the impaired hand. "Doing nothing" is the healthy task's zero action, or, on a task with a
+    muscle feed-forward, the hand at rest (``no_feedforward``): the feed-forward alone is a controller,
+    and the healthy policy's margin over it is reported as ``above_feedforward`` (a finding, not a
+    condition of validity: it says how much the learnt residual adds, not whether the glove's ratio means
+    something).
 
     Args:
         conditions: Summaries of ``healthy``, ``impaired`` and ``assisted`` (as ``summarize`` gives).
-        healthy_floor: The zero-action floor on the healthy hand (``floors(...)["zero_action"]``).
+        healthy_floors: The healthy hand's floors (``floors(...)``: ``zero_action``, with a feed-forward
+            also ``no_feedforward``).
     """
-    paper, normalised, problems = {}, {}, []
+    at_rest = healthy_floors.get("no_feedforward", healthy_floors["zero_action"])
+    paper, normalised, problems, above_feedforward = {}, {}, [], {}
     for metric in METRICS:
         healthy, impaired, assisted = (conditions[c][metric] for c in ("healthy", "impaired", "assisted"))
         paper[metric] = _ratio(assisted["mean"], healthy["mean"])
@@ -55,19 +64,30 @@ def recovery(conditions: dict[str, dict], healthy_floor: dict[str, dict]) -> dic
         regained = None if assisted["mean"] is None or impaired["mean"] is None else assisted["mean"] - impaired["mean"]
         normalised[metric] = _ratio(regained, lost)
         label = "paper success" if metric == "success_rate" else "lift-phase success"
-        if not clearly_above(healthy, healthy_floor[metric]):
-            problems.append(f"healthy {label} ({percent(healthy['mean'])}) is not clearly above the zero-action "
-                            f"floor ({percent(healthy_floor[metric]['mean'])})")
+        if not clearly_above(healthy, at_rest[metric]):
+            floor = "hand-at-rest" if "no_feedforward" in healthy_floors else "zero-action"
+            problems.append(f"healthy {label} ({percent(healthy['mean'])}) is not clearly above the {floor} "
+                            f"floor ({percent(at_rest[metric]['mean'])})")
         if not clearly_above(healthy, impaired):
             problems.append(f"healthy {label} ({percent(healthy['mean'])}) is not clearly above impaired "
                             f"({percent(impaired['mean'])})")
-    reason = "; ".join(problems) if problems else "healthy is clearly above the zero-action floor and the impaired hand on both metrics"
-    return {"paper": paper, "normalised": normalised, "valid": not problems, "reason": reason}
+        if "no_feedforward" in healthy_floors:
+            above_feedforward[metric] = clearly_above(healthy, healthy_floors["zero_action"][metric])
+    reason = "; ".join(problems) if problems else "healthy is clearly above the hand doing nothing and the impaired hand on both metrics"
+    result = {"paper": paper, "normalised": normalised, "valid": not problems, "reason": reason}
+    return {**result, "above_feedforward": above_feedforward} if above_feedforward else result
 
 
 def percent(value: float | None) -> str:
     """A share as a percentage with one decimal (``n/a`` when undefined)."""
     return "n/a" if value is None else f"{100 * value:.1f}%"
+
+
+def zero_action_floor(floors: dict, metric: str) -> str:
+    """The zero-action floor of ``metric`` as a percentage, with the hand-at-rest floor beside it on a
+    task with a feed-forward (``91.7% (at rest 47.8%)``)."""
+    text = percent(floors["zero_action"][metric]["mean"])
+    return f"{text} (at rest {percent(floors['no_feedforward'][metric]['mean'])})" if "no_feedforward" in floors else text
 
 
 def mean_recovery(recoveries: list[dict]) -> dict:
@@ -85,4 +105,7 @@ def describe_recovery(result: dict) -> str:
     """One line: both ratios on both metrics as percentages, then valid or why not."""
     ratios = ", ".join(f"{kind} {percent(result[kind]['success_rate'])} (lift-phase {percent(result[kind]['lift_success_rate'])})"
                        for kind in ("paper", "normalised"))
-    return f"recovery {ratios}; " + ("valid" if result["valid"] else f"not valid yet: {result['reason']}")
+    below = [("paper success" if m == "success_rate" else "lift-phase success")
+             for m, above in result.get("above_feedforward", {}).items() if not above]
+    note = f" (healthy not clearly above the feed-forward alone on {' and '.join(below)})" if below else ""
+    return f"recovery {ratios}; " + ("valid" if result["valid"] else f"not valid yet: {result['reason']}") + note

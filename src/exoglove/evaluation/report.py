@@ -11,7 +11,7 @@ import html
 import json
 from pathlib import Path
 
-from exoglove.evaluation.recovery import describe_recovery, percent
+from exoglove.evaluation.recovery import describe_recovery, percent, zero_action_floor
 from exoglove.files import write_text
 
 #: The paper's Table I (healthy success rates after 26M steps) and its recovery ratio.
@@ -50,11 +50,10 @@ def _success_table(objects: dict[str, dict]) -> str:
     rows = []
     for name, result in objects.items():
         for condition, summary in result["conditions"].items():
-            zero = summary["floors"]["zero_action"]
             paper = _percent_or_dash(PAPER_SUCCESS.get(name)) if condition == "healthy" else ""
             rows.append(f"<tr><td>{html.escape(name)}</td><td>{condition}</td><td>{_rate(summary['success_rate'])}</td>"
-                        f"<td>{percent(zero['success_rate']['mean'])}</td><td>{percent(summary['floors']['static'])}</td>"
-                        f"<td>{_rate(summary['lift_success_rate'])}</td><td>{percent(zero['lift_success_rate']['mean'])}</td>"
+                        f"<td>{zero_action_floor(summary['floors'], 'success_rate')}</td><td>{percent(summary['floors']['static'])}</td>"
+                        f"<td>{_rate(summary['lift_success_rate'])}</td><td>{zero_action_floor(summary['floors'], 'lift_success_rate')}</td>"
                         f"<td>{paper}</td></tr>")
         if result.get("recovery"):
             rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='7'>{html.escape(describe_recovery(result['recovery']))}"
