@@ -5,11 +5,12 @@
 The bench's vec env (16 environments, behaviour prior, synthetic tomato can) steps random actions with
 ``n_threads`` physics threads while MuJoCo's step timer (a C clock, see ``profile_physics.py``) measures
 every ``mj_step`` in every environment's ``MjData``; then ``raw_physics_rate``'s loop (one ``MjData``,
-from the seed-0 first state again every 75 steps) does the same. Prints one JSON object per thread
-count: µs per ``mj_step`` (and its kinematics, collision and solver parts), contacts per step, the vec
-env's wall and CPU ms per env step, and the raw loop's µs per step and contacts. The difference
-between 1 thread and raw is the states (the prior's random-phase starts touch the object more than
-raw's first frame); between 2 threads and 1, running beside the main thread and each other.
+replaying the task's own episodes: seeded random-phase starts, the task's controls) does the same.
+Prints one JSON object per thread count: µs per ``mj_step`` (and its kinematics, collision and solver
+parts), contacts per step, the vec env's wall and CPU ms per env step, and the raw loop's µs per step
+and contacts. Between 1 thread and raw: the task's states under other random actions (until session 6
+raw started every episode at the first frame: 1.13× cheaper); between 2 threads and 1, running beside
+the main thread and each other.
 """
 
 from __future__ import annotations
@@ -69,18 +70,17 @@ def vec_physics(env_fns, n_threads: int, steps: int) -> dict:
 
 
 def raw_physics(env) -> dict:
-    controls, initial_qpos = speed._raw_controls(env, _random_actions((RAW_STEPS, 45), 0))
+    episodes = speed.task_episodes(env, _random_actions((RAW_STEPS, 45), 0))
     data = mujoco.MjData(env.model)
     totals, contacts = dict.fromkeys(["steps", *TIMERS], 0.0), []
-    for step, ctrl in enumerate(controls):  # raw_physics_rate's loop (speed._step_raw), timers read each step
-        if step % speed.EPISODE_STEPS == 0:
-            mujoco.mj_resetData(env.model, data)
-            data.qpos[:] = initial_qpos
-            mujoco.mj_forward(env.model, data)
-        data.ctrl[:] = ctrl
-        mujoco.mj_step(env.model, data, nstep=env.config.frame_skip)
-        _take(data, totals)
-        contacts.append(data.ncon)
+    for state, controls in episodes:  # raw_physics_rate's loop (speed._step_raw), timers read each step
+        mujoco.mj_setState(env.model, data, state, speed.STATE)
+        mujoco.mj_forward(env.model, data)
+        for ctrl in controls:
+            data.ctrl[:] = ctrl
+            mujoco.mj_step(env.model, data, nstep=env.config.frame_skip)
+            _take(data, totals)
+            contacts.append(data.ncon)
     return {"us_per_mj_step": _per_step_us(totals), "contacts_per_step": float(np.mean(contacts))}
 
 

@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from exoglove.envs.speed import _raw_controls, _step_raw, parallel_raw_physics_rate
+from exoglove.envs.speed import _step_raw, parallel_raw_physics_rate, task_episodes
 from exoglove.envs.tracking import prior_config
 from exoglove.references.synthetic import synthesize
 from exoglove.training.envs import tracking_env_fns
@@ -19,17 +19,28 @@ def env():
     return tracking_env_fns([synthesize(OBJECT)], prior_config(), 1)[0]()
 
 
-def test_stepping_several_datas_in_turn_gives_each_the_physics_of_one_alone(env):
+def test_raw_physics_replays_the_tasks_own_episodes(env):
+    """The raw loop steps what the task steps: from each episode's start (seeded, random phase) with the
+    task's controls it reaches the task's own states, bit for bit; several datas in turn each get the
+    physics of one alone."""
     actions = np.random.default_rng(0).uniform(-1, 1, (12, env.action_space.shape[0]))
-    controls, initial_qpos = _raw_controls(env, actions)
+    episodes = task_episodes(env, actions, episode_steps=5)
+    assert [len(controls) for _, controls in episodes] == [5, 5, 2]
+    env.reset(seed=2)  # the third episode, by the task itself
+    start_qpos = env.data.qpos.copy()
+    for action in actions[10:]:
+        env.step(action)
     alone, pair = mujoco.MjData(env.model), [mujoco.MjData(env.model) for _ in range(2)]
-    _step_raw(env.model, [alone], controls, initial_qpos, env.config.frame_skip, episode_steps=5)
-    _step_raw(env.model, pair, controls, initial_qpos, env.config.frame_skip, episode_steps=5)
-    assert np.abs(alone.qpos - initial_qpos).max() > 1e-3  # it moved
+    assert _step_raw(env.model, [alone], episodes, env.config.frame_skip) == 12
+    assert _step_raw(env.model, pair, episodes, env.config.frame_skip) == 24
+    assert np.abs(alone.qpos - start_qpos).max() > 1e-4  # it moved
+    np.testing.assert_array_equal(alone.qpos, env.data.qpos)
     for data in pair:
         np.testing.assert_array_equal(data.qpos, alone.qpos)
-        assert data.time == pytest.approx(alone.time)  # the reset every 5 steps ran: 2 steps since the last one
-    assert alone.time == pytest.approx(2 * env.config.frame_skip * env.model.opt.timestep)
+    env.reset(seed=0)
+    first_start = env.data.qpos.copy()
+    env.reset(seed=1)
+    assert np.abs(env.data.qpos - first_start).max() > 1e-3  # the episodes start at different phases
 
 
 def test_parallel_raw_physics_counts_every_thread_and_data(env):

@@ -50,40 +50,58 @@ def _time_env(env, actions: np.ndarray) -> float:
     return len(actions) / (time.perf_counter() - start)
 
 
-def _raw_controls(env: TrackingEnv, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The controls ``env``'s :meth:`~TrackingEnv.apply_action` makes of ``actions`` (one row per control
-    step), and its seed-0 initial qpos."""
-    controls = []
-    for action in actions:
-        env.apply_action(action)
-        controls.append(env.data.ctrl.copy())
+#: What a raw episode starts from: the whole integration state (time, qpos, qvel, muscle activations, ...).
+STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+def task_episodes(env: TrackingEnv, actions: np.ndarray, episode_steps: int = EPISODE_STEPS) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The task's own episodes under ``actions`` (one row per control step), seeds 0, 1, ...: each one's
+    initial state (``mj_getState``, :data:`STATE`) and the controls ``env.step`` applied, until
+    ``episode_steps`` or until the task ended it — so that raw physics steps the states the task visits
+    (the prior's random-phase starts put the hand on the can: 1.13× the cost of starting every episode
+    at the first frame, measured in session 6)."""
+    episodes, used, seed = [], 0, 0
+    while used < len(actions):
+        env.reset(seed=seed)
+        seed += 1
+        state = np.empty(mujoco.mj_stateSize(env.model, STATE))
+        mujoco.mj_getState(env.model, env.data, state, STATE)
+        controls = []
+        for action in actions[used:used + episode_steps]:
+            _, _, terminated, truncated, _ = env.step(action)
+            controls.append(env.data.ctrl.copy())
+            if terminated or truncated:
+                break
+        used += len(controls)
+        episodes.append((state, np.array(controls)))
     env.reset(seed=0)
-    return np.array(controls), env.data.qpos.copy()
+    return episodes
 
 
-def _step_raw(model: mujoco.MjModel, datas: list[mujoco.MjData], controls: np.ndarray, initial_qpos: np.ndarray,
-              frame_skip: int, episode_steps: int) -> None:
-    """Each control step, ``mj_step`` × ``frame_skip`` in each of ``datas`` in turn (as a vec env's
-    thread steps its environments), every one from ``initial_qpos`` again every ``episode_steps``."""
-    for step, ctrl in enumerate(controls):
+def _step_raw(model: mujoco.MjModel, datas: list[mujoco.MjData], episodes: list[tuple[np.ndarray, np.ndarray]],
+              frame_skip: int) -> int:
+    """Each episode of :func:`task_episodes` in each of ``datas``: its initial state, then per control step
+    ``mj_step`` × ``frame_skip`` in each data in turn (as a vec env's thread steps its environments).
+    Returns the control steps stepped (all datas)."""
+    for state, controls in episodes:
         for data in datas:
-            if step % episode_steps == 0:
-                mujoco.mj_resetData(model, data)
-                data.qpos[:] = initial_qpos
-                mujoco.mj_forward(model, data)
-            data.ctrl[:] = ctrl
-            mujoco.mj_step(model, data, nstep=frame_skip)
+            mujoco.mj_setState(model, data, state, STATE)
+            mujoco.mj_forward(model, data)
+        for ctrl in controls:
+            for data in datas:
+                data.ctrl[:] = ctrl
+                mujoco.mj_step(model, data, nstep=frame_skip)
+    return len(datas) * sum(len(controls) for _, controls in episodes)
 
 
 def raw_physics_rate(env: TrackingEnv, actions: np.ndarray, episode_steps: int = EPISODE_STEPS) -> float:
-    """Control steps per second of ``mj_step`` × frame_skip alone on one core, in ``env``'s scene with the
-    controls its :meth:`~TrackingEnv.apply_action` makes of ``actions``, from its seed-0 initial state
-    (again every ``episode_steps``)."""
-    controls, initial_qpos = _raw_controls(env, actions)
+    """Control steps per second of ``mj_step`` × frame_skip alone on one core, replaying ``env``'s own
+    episodes under ``actions`` (:func:`task_episodes`: its starts, its controls)."""
+    episodes = task_episodes(env, actions, episode_steps)
     data = mujoco.MjData(env.model)
     start = time.perf_counter()
-    _step_raw(env.model, [data], controls, initial_qpos, env.config.frame_skip, episode_steps)
-    return len(controls) / (time.perf_counter() - start)
+    steps = _step_raw(env.model, [data], episodes, env.config.frame_skip)
+    return steps / (time.perf_counter() - start)
 
 
 def parallel_raw_physics_rate(env: TrackingEnv, actions: np.ndarray, n_threads: int, datas_per_thread: int = 1,
@@ -93,7 +111,7 @@ def parallel_raw_physics_rate(env: TrackingEnv, actions: np.ndarray, n_threads: 
     (``mj_step`` releases the GIL): ``n_threads`` = cores with one ``MjData`` each is what the machine's
     cores give raw physics when all are busy (shared caches and memory bandwidth, turbo, hyperthreads);
     more ``MjData`` per thread adds the cost of their cache misses, as a vec env's thread has."""
-    controls, initial_qpos = _raw_controls(env, actions)
+    episodes = task_episodes(env, actions, episode_steps)
     model, frame_skip = env.model, env.config.frame_skip
     groups = [[mujoco.MjData(model) for _ in range(datas_per_thread)] for _ in range(n_threads)]
     start_line, failures = threading.Barrier(n_threads + 1), []
@@ -101,7 +119,7 @@ def parallel_raw_physics_rate(env: TrackingEnv, actions: np.ndarray, n_threads: 
     def run(datas: list[mujoco.MjData]) -> None:
         start_line.wait()
         try:
-            _step_raw(model, datas, controls, initial_qpos, frame_skip, episode_steps)
+            _step_raw(model, datas, episodes, frame_skip)
         except BaseException as error:  # re-raised in the calling thread: a failed thread is no rate
             failures.append(error)
 
@@ -115,7 +133,7 @@ def parallel_raw_physics_rate(env: TrackingEnv, actions: np.ndarray, n_threads: 
     elapsed_s = time.perf_counter() - start
     if failures:
         raise failures[0]
-    return n_threads * datas_per_thread * len(controls) / elapsed_s
+    return n_threads * datas_per_thread * sum(len(controls) for _, controls in episodes) / elapsed_s
 
 
 def _time_vec(model: mujoco.MjModel, n_envs: int, n_threads: int, steps: int, seed: int) -> float:
