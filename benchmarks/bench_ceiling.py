@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate
+from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate, task_episodes
 from exoglove.envs.tracking import prior_config
 from exoglove.references.synthetic import synthesize
 from exoglove.training.envs import tracking_env_fns
@@ -43,9 +43,9 @@ def _actions(steps: int, nu: int, seed: int = 0) -> np.ndarray:
 
 def _process_rate(start_line, steps: int, results) -> None:
     env = _env()
-    actions = _actions(steps, env.action_space.shape[0])
+    episodes = task_episodes(env, _actions(steps, env.action_space.shape[0]))
     start_line.wait()
-    results.put(raw_physics_rate(env, actions))
+    results.put(raw_physics_rate(env, episodes))
 
 
 def processes_rate(n: int, steps: int) -> float:
@@ -84,11 +84,11 @@ def main() -> None:
     variants = {f"threads {t} x datas {d}": (t, d) for t in (1, 2) for d in args.datas}
     samples: dict[str, list[float]] = {name: [] for name in [*variants, "processes 1", "processes 2"]}
     cpu: dict[str, list[float]] = {name: [] for name in samples}
-    raw_physics_rate(env, actions)  # warm-up: the first run in a process is slower
+    episodes = {datas: task_episodes(env, actions[:max(args.steps // datas, EPISODE_STEPS)]) for datas in args.datas}
+    raw_physics_rate(env, episodes[args.datas[0]])  # warm-up: the first run in a process is slower
     for _ in range(args.rounds):
         for name, (threads, datas) in variants.items():
-            steps = max(args.steps // datas, EPISODE_STEPS)
-            rate, used = _timed(lambda: parallel_raw_physics_rate(env, actions[:steps], threads, datas))
+            rate, used = _timed(lambda: parallel_raw_physics_rate(env, episodes[datas], threads, datas))
             samples[name].append(rate)
             cpu[name].append(used)
         for n in (1, 2):

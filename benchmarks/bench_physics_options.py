@@ -27,7 +27,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from exoglove.envs.speed import machine, raw_physics_rate
+from exoglove.envs.speed import machine, raw_physics_rate, task_episodes
 from exoglove.envs.tracking import TrackingEnv, prior_config
 from exoglove.envs.trials import evaluation_config, run_trial, zero_action
 from exoglove.references.motion import ReferenceMotion
@@ -83,11 +83,12 @@ def main() -> None:
     samples = {name: {"grasp_step_us": [], "bench_raw_env_steps_per_s": []} for name in grasp}
     with tempfile.TemporaryDirectory() as folder:
         clock = set_clock(Path(folder))
-        raw_physics_rate(bench["default"], actions)  # warm-up
+        episodes = {name: task_episodes(env, actions) for name, env in bench.items()}
+        raw_physics_rate(bench["default"], episodes["default"])  # warm-up
         for _ in range(args.rounds):
             for name, env in grasp.items():
                 samples[name]["grasp_step_us"].append(grasp_step_us(env, [policy, zero_action(env)], args.trials))
-                samples[name]["bench_raw_env_steps_per_s"].append(raw_physics_rate(bench[name], actions))
+                samples[name]["bench_raw_env_steps_per_s"].append(raw_physics_rate(bench[name], episodes[name]))
     mujoco.set_mjcb_time(None)
     median = {name: {k: statistics.median(v) for k, v in s.items()} for name, s in samples.items()}
     base = median["default"]

@@ -45,7 +45,7 @@ def test_raw_physics_replays_the_tasks_own_episodes(env):
 
 def test_parallel_raw_physics_counts_every_thread_and_data(env):
     actions = np.random.default_rng(0).uniform(-1, 1, (8, env.action_space.shape[0]))
-    rate = parallel_raw_physics_rate(env, actions, n_threads=2, datas_per_thread=2)
+    rate = parallel_raw_physics_rate(env, task_episodes(env, actions), n_threads=2, datas_per_thread=2)
     assert 10 < rate < 1e6
 
 

@@ -94,24 +94,22 @@ def _step_raw(model: mujoco.MjModel, datas: list[mujoco.MjData], episodes: list[
     return len(datas) * sum(len(controls) for _, controls in episodes)
 
 
-def raw_physics_rate(env: TrackingEnv, actions: np.ndarray, episode_steps: int = EPISODE_STEPS) -> float:
+def raw_physics_rate(env: TrackingEnv, episodes: list[tuple[np.ndarray, np.ndarray]]) -> float:
     """Control steps per second of ``mj_step`` × frame_skip alone on one core, replaying ``env``'s own
-    episodes under ``actions`` (:func:`task_episodes`: its starts, its controls)."""
-    episodes = task_episodes(env, actions, episode_steps)
+    ``episodes`` (:func:`task_episodes`: its starts, its controls)."""
     data = mujoco.MjData(env.model)
     start = time.perf_counter()
     steps = _step_raw(env.model, [data], episodes, env.config.frame_skip)
     return steps / (time.perf_counter() - start)
 
 
-def parallel_raw_physics_rate(env: TrackingEnv, actions: np.ndarray, n_threads: int, datas_per_thread: int = 1,
-                              episode_steps: int = EPISODE_STEPS) -> float:
+def parallel_raw_physics_rate(env: TrackingEnv, episodes: list[tuple[np.ndarray, np.ndarray]], n_threads: int,
+                              datas_per_thread: int = 1) -> float:
     """Control steps per second, all threads together, of :func:`raw_physics_rate`'s physics on
     ``n_threads`` threads at once, each stepping ``datas_per_thread`` ``MjData`` of its own in turn
     (``mj_step`` releases the GIL): ``n_threads`` = cores with one ``MjData`` each is what the machine's
     cores give raw physics when all are busy (shared caches and memory bandwidth, turbo, hyperthreads);
     more ``MjData`` per thread adds the cost of their cache misses, as a vec env's thread has."""
-    episodes = task_episodes(env, actions, episode_steps)
     model, frame_skip = env.model, env.config.frame_skip
     groups = [[mujoco.MjData(model) for _ in range(datas_per_thread)] for _ in range(n_threads)]
     start_line, failures = threading.Barrier(n_threads + 1), []
@@ -166,7 +164,7 @@ def benchmark_env(steps: int = 600, rounds: int = 3, n_envs: int = 16, seed: int
     actions = np.random.default_rng(seed).uniform(-1, 1, (steps, model.nu)).astype(np.float32)
     samples: dict[str, list[float]] = {k: [] for k in ("raw", "env", "myosuite", "vec", "vec_1")}
     for _ in range(rounds):
-        samples["raw"].append(raw_physics_rate(ours, actions))
+        samples["raw"].append(raw_physics_rate(ours, task_episodes(ours, actions)))
         samples["env"].append(_time_env(ours, actions))
         samples["myosuite"].append(_time_env(myosuite, actions.astype(np.float64)))
         vec_steps = max(steps // n_envs, 20)

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate
+from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate, task_episodes
 from exoglove.envs.tracking import prior_config
 from exoglove.envs.vector import available_cores
 from exoglove.references.synthetic import synthesize
@@ -34,11 +34,13 @@ def _raw_rates(env_fns, seed: int, cores: int) -> tuple[float, float, float, flo
     env = env_fns[0]()
     actions = _random_actions((RAW_STEPS, env.action_space.shape[0]), seed)
     per_thread = max(len(env_fns) // cores, 1)
-    one = raw_physics_rate(env, actions)
+    episodes = task_episodes(env, actions)
+    one = raw_physics_rate(env, episodes)
     cpu_s = time.process_time()
-    parallel = parallel_raw_physics_rate(env, actions, cores)
+    parallel = parallel_raw_physics_rate(env, episodes, cores)
     cpu_ms = 1e3 * (time.process_time() - cpu_s) / (cores * RAW_STEPS)
-    layout = parallel_raw_physics_rate(env, actions[:max(RAW_STEPS // per_thread, EPISODE_STEPS)], cores, per_thread)
+    layout = parallel_raw_physics_rate(env, task_episodes(env, actions[:max(RAW_STEPS // per_thread, EPISODE_STEPS)]),
+                                       cores, per_thread)
     return one, parallel, layout, cpu_ms
 
 
