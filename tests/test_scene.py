@@ -199,3 +199,19 @@ def test_a_solver_tolerance_outside_0_1_is_refused_when_the_scene_is_built(toler
 
     with pytest.raises(UserError, match=r"--solver-tolerance \(physics\.solver_tolerance\) must be in \(0, 1\)"):
         build_scene("005_tomato_soup_can", physics=PhysicsConfig(solver_tolerance=tolerance))
+
+
+def test_the_actuator_mount_reach_widens_each_mount_joint_to_its_actuator_range():
+    """ARTz's myodm range (±0.1 m) binds the 18–27 cm lifts; ``mount_reach="actuators"`` gives each mount
+    joint its position actuator's control range (never less) and changes nothing else."""
+    model, wide = build_scene("005_tomato_soup_can"), build_scene("005_tomato_soup_can", mount_reach="actuators")
+    for name in ARM_JOINTS:
+        low, high = model.joint(name).range
+        control = model.actuator(f"A_{name}").ctrlrange
+        np.testing.assert_allclose(wide.joint(name).range, [min(low, control[0]), max(high, control[1])])
+    np.testing.assert_allclose(model.joint("ARTz").range, [-0.1, 0.1])
+    np.testing.assert_allclose(wide.joint("ARTz").range, [-0.5, 0.3])
+    arm = [model.joint(name).id for name in ARM_JOINTS]
+    others = np.setdiff1d(np.arange(model.njnt), arm)
+    np.testing.assert_array_equal(wide.jnt_range[others], model.jnt_range[others])
+    np.testing.assert_array_equal(wide.actuator_ctrlrange, model.actuator_ctrlrange)

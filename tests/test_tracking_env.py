@@ -14,6 +14,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from exoglove.envs import env_id, rewards
 from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv, prior_config
+from exoglove.errors import UserError
 from exoglove.references.keypoints import DEXYCB_JOINTS, TRACKED_KEYPOINTS
 from exoglove.references.synthetic import synthesize
 
@@ -306,3 +307,15 @@ def test_synergy_actions_drive_the_muscles_through_myosuites_pretrained_sar(refe
     plain.reset(seed=0)
     plain.apply_action(action[:45])
     np.testing.assert_array_equal(raw.data.ctrl, plain.data.ctrl)  # φ = 0: the plain muscle actions
+
+
+def test_a_reference_solved_for_the_wider_mount_is_refused_on_the_narrower_one(reference):
+    """A grasp solved with ``mount_reach="actuators"`` lifts the hand beyond myodm's mount range; a task on
+    the narrower mount refuses it in one line naming the flag, the wider one takes it."""
+    solved = dataclasses.replace(reference, provenance={**reference.provenance,
+                                                          "executable_grasp": {"mount_reach": "actuators"}})
+    with pytest.raises(UserError, match=r"^[^\n]*--mount-reach actuators$"):
+        TrackingEnv(solved, TrackingConfig())
+    env = TrackingEnv(solved, TrackingConfig(mount_reach="actuators"))
+    assert env.model.joint("ARTz").range[1] == pytest.approx(0.3)
+    assert TrackingEnv(reference, TrackingConfig(mount_reach="actuators")).model.joint("ARTz").range[1] == pytest.approx(0.3)

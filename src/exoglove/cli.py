@@ -95,6 +95,9 @@ class ReferenceCheck:
     """Flexion offset of the torque-PD oracle's targets while the reference touches the object."""
     mount: Literal["actuated", "positioner"] = "actuated"
     """The arm mount CMC runs on (replay and torque PD make it kinematic)."""
+    mount_reach: Literal["model", "actuators"] = "model"
+    """The arm mount's joint ranges: myodm's, or widened to its actuators' control ranges (for
+    references imported with ``--mount-reach actuators``)."""
     contact: Literal["myodm", "grip"] = "myodm"
     """Contact friction: MyoSuite's, or ``grip`` (elliptic cone, impratio 10)."""
     collision: Literal["mujoco", "mjx"] = "mujoco"
@@ -108,7 +111,8 @@ class ReferenceCheck:
         from exoglove.references.motion import ReferenceMotion
 
         for path in _reference_files(self.files):
-            task = TrackingConfig(mount=self.mount, contact=self.contact, collision=self.collision, physics=self.physics)
+            task = TrackingConfig(mount=self.mount, mount_reach=self.mount_reach, contact=self.contact,
+                                  collision=self.collision, physics=self.physics)
             result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad, task)
             if self.json:
                 print(json.dumps(result), flush=True)

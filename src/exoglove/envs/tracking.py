@@ -39,7 +39,7 @@ from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_q
 from exoglove.sim.table import TABLE_BODY
 from exoglove.sim.glove import GLOVE_ACTUATORS
 from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGERTIP_SITES, HAND_QPOS_DIM, MIDDLE_PIP_JOINT, WRIST_BODY,
-                                 Collision, Contact, Mount, PhysicsConfig, shared_scene, squeeze_offsets)
+                                 Collision, Contact, Mount, MountReach, PhysicsConfig, shared_scene, squeeze_offsets)
 
 _INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "contact", "lift_bonus",
                                                    "termination")}
@@ -65,6 +65,10 @@ class TrackingConfig:
     mount: Mount = "actuated"
     """The arm mount of the default scene: ``actuated`` (stiffened myodm position actuators) or
     ``positioner`` (follows its targets within millimetres; see ``exoglove.sim.scene.Mount``)."""
+    mount_reach: MountReach = "model"
+    """How far the default scene's arm mount reaches: ``model`` (myodm's joint ranges) or ``actuators``
+    (widened to the mount actuators' control ranges; see ``exoglove.sim.scene.MountReach``): a reference
+    imported with ``--mount-reach actuators`` needs it."""
     contact: Contact = "myodm"
     """Friction of the default scene's contacts: ``myodm`` (MyoSuite's) or ``grip`` (elliptic cone,
     impratio 10; see ``exoglove.sim.scene.Contact``)."""
@@ -149,7 +153,17 @@ PRIOR_TASK = {"mode": "prior", "start": "random_phase", "obs_noise_std": 0.03}
 def task_scene(object_name: str, config: TrackingConfig, impairment: Any = None, glove: Any = None) -> mujoco.MjModel:
     """The shared scene of ``object_name`` with the task's mount, contacts, collision geometry and physics
     options (and ``impairment``, ``glove``)."""
-    return shared_scene(object_name, impairment, glove, config.mount, config.contact, config.collision, config.physics)
+    return shared_scene(object_name, impairment, glove, config.mount, config.contact, config.collision, config.physics,
+                        config.mount_reach)
+
+
+def check_mount_reach(reference: ReferenceMotion, config: TrackingConfig) -> None:
+    """Refuse a reference whose grasp was solved for a wider-reaching arm mount than the task's (its
+    carry would run into the task's joint limits), one line naming the flag."""
+    solved_for = reference.provenance.get("executable_grasp", {}).get("mount_reach", "model")
+    if solved_for == "actuators" and config.mount_reach != "actuators":
+        raise UserError(f"{reference.name}: its grasp was solved for the arm mount's actuator reach (reference import "
+                        f"--mount-reach actuators); this task's mount reach is {config.mount_reach!r}: pass --mount-reach actuators")
 
 
 def prior_config(**overrides: Any) -> TrackingConfig:
@@ -322,6 +336,7 @@ class TrackingEnv(gym.Env):
     def __init__(self, reference: ReferenceMotion, config: TrackingConfig = TrackingConfig(),
                  model: mujoco.MjModel | None = None, render_mode: str | None = None):
         self.reference, self.config, self.render_mode = reference, config, render_mode
+        check_mount_reach(reference, config)
         self.model = model if model is not None else task_scene(reference.object_name, config)
         self.data = mujoco.MjData(self.model)
         self._index = _SceneIndex(self.model, reference.object_name)

@@ -44,8 +44,8 @@ from exoglove.references.grasp_config import APPROACH_LIFT_STEP_M, TABLE_DISTANC
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
-from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGER_FLEXION_JOINTS, HAND_QPOS_DIM, WRIST_BODY, hand_geoms,
-                                 shared_scene)
+from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGER_FLEXION_JOINTS, HAND_QPOS_DIM, WRIST_BODY, MountReach,
+                                 hand_geoms, shared_scene)
 from exoglove.sim.table import table_top_geom
 
 #: The arm-mount joint that moves the hand vertically (a slide along the world's z axis, metres), and
@@ -70,8 +70,8 @@ def grasp_frame(reference: ReferenceMotion, config: GraspConfig = GraspConfig())
 class _Scene:
     """Hand, object and table of one reference, with the geom groups the residuals measure."""
 
-    def __init__(self, reference: ReferenceMotion):
-        self.model = shared_scene(reference.object_name)
+    def __init__(self, reference: ReferenceMotion, mount_reach: MountReach = "model"):
+        self.model = shared_scene(reference.object_name, mount_reach=mount_reach)
         self.data = mujoco.MjData(self.model)
         self.object_geoms = object_collision_geoms(self.model, reference.object_name)
         self.table = table_top_geom(self.model)
@@ -126,7 +126,7 @@ class ExecutableGrasp:
     def __init__(self, reference: ReferenceMotion, config: GraspConfig = GraspConfig()):
         config.check()
         self.reference, self.config = reference, config
-        self.scene = _Scene(reference)
+        self.scene = _Scene(reference, config.mount_reach)
         self.poses = object_qpos(reference.object_pos_m, reference.object_quat_wxyz)
         self.targets = reference.tracked_keypoints_m()
         self.weights = np.array([config.wrist_weight, config.thumb_weight, *[config.fingertip_weight] * 4])[:, None]

@@ -8,6 +8,7 @@ import dataclasses
 from typing import Literal
 
 from exoglove.errors import UserError
+from exoglove.sim.scene import MountReach
 
 #: The shortfall (metres) the approach lift accepts: a frame within a millimetre of the clearance counts
 #: as clear, so a clearance must exceed it.
@@ -81,6 +82,12 @@ class GraspConfig:
     grasp_starts: tuple[float, ...] = (0.0, 0.35, 0.7)
     """The grasp posture is solved from the approach posture with the finger flexion joints this share
     of the way to their closing limit (a power-grasp prior against straight fingers); the best fit wins."""
+    mount_reach: MountReach = "model"
+    """The arm mount's reach the grasp is solved for: ``model`` (myodm's joint ranges: ARTz ±0.1 m, where
+    a reference lifting the object 18–27 cm binds and its carry presses the object into the hand) or
+    ``actuators`` (the ranges widened to the mount actuators' control ranges). A reference solved with
+    ``actuators`` is trained and checked with ``--mount-reach actuators`` (the environment refuses it
+    otherwise)."""
 
     def check(self) -> None:
         """Refuse settings the stage cannot meet, one line naming the field (run when a grasp is built,

@@ -78,6 +78,11 @@ def stiffen_arm_mount(spec: mujoco.MjSpec) -> None:
 #: targets within millimetres and that contacts cannot push (it stands in for a human arm that
 #: carries the hand where the recording says; the study is about the hand).
 Mount = Literal["actuated", "positioner"]
+#: How far the arm mount reaches: ``model``, the myodm joint ranges (ARTz ±0.1 m, ARRy ±0.5 rad: the
+#: references that lift the object 18–27 cm run into them, and their carry presses the object into the
+#: hand where they bind); ``actuators``, each mount joint's range widened to its position actuator's
+#: control range (ARTz −0.5…0.3 m, ARRy ±1.75 rad; :func:`widen_mount_to_actuators`).
+MountReach = Literal["model", "actuators"]
 #: Armature of each mount joint as a positioner (kg; kg·m² for the hinges).
 POSITIONER_ARMATURE = 100.0
 #: Position gain of each mount joint as a positioner (N/m; N·m/rad): ω = √(kp / armature) = 100 rad/s.
@@ -101,6 +106,13 @@ def make_mount_a_positioner(spec: mujoco.MjSpec) -> None:
 #: friction, a held object creeps out of a grip); ``grip``, an elliptic cone with impratio 10, what
 #: MuJoCo's documentation advises for grasping (friction constraints harder than normal ones, so
 #: contacts do not slip under load). 1.01–1.09× an oracle run's cost (``benchmarks/bench_oracles.py``).
+def widen_mount_to_actuators(spec: mujoco.MjSpec) -> None:
+    """Widen each arm-mount joint's range to its position actuator's control range (never narrower)."""
+    for joint_name in ARM_JOINTS:
+        joint, actuator = spec.joint(joint_name), spec.actuator(f"A_{joint_name}")
+        joint.range = [min(joint.range[0], actuator.ctrlrange[0]), max(joint.range[1], actuator.ctrlrange[1])]
+
+
 Contact = Literal["myodm", "grip"]
 #: Friction-to-normal impedance ratio of the ``grip`` contact setting.
 GRIP_IMPRATIO = 10.0
@@ -189,7 +201,7 @@ def compensate_arm_gravity(spec: mujoco.MjSpec) -> int:
 def build_scene_spec(object_name: str | None, impairment: Impairment | None = None,
                      glove: GloveConfig | None = None, mount: Mount = "actuated",
                      contact: Contact = "myodm", collision: Collision = "mujoco",
-                     physics: PhysicsConfig = PhysicsConfig()) -> mujoco.MjSpec:
+                     physics: PhysicsConfig = PhysicsConfig(), mount_reach: MountReach = "model") -> mujoco.MjSpec:
     """Return the editable scene: myodm's tabletop with ``object_name`` (or no object if ``None``),
     the arm mount gravity-compensated, freed of the skeleton mesh's mass and stiffened
     (:func:`compensate_arm_gravity`, :func:`make_full_body_massless`, :func:`stiffen_arm_mount`), the
@@ -197,7 +209,8 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
     ``impairment``, the exoglove added if ``glove`` is given, and the mount made a positioner with
     ``mount="positioner"`` (:func:`make_mount_a_positioner`), and contacts that grip with
     ``contact="grip"`` (:func:`make_contacts_grip`), and MJX's collision geometry with
-    ``collision="mjx"`` (:func:`make_collision_mjx`), and ``physics``'s options (:func:`apply_physics`)."""
+    ``collision="mjx"`` (:func:`make_collision_mjx`), and ``physics``'s options (:func:`apply_physics`),
+    and the mount's ranges widened with ``mount_reach="actuators"`` (:func:`widen_mount_to_actuators`)."""
     spec = mujoco.MjSpec.from_file(str(tabletop_xml()))
     spec.modelname = f"exoglove {object_name or 'hand only'}"
     make_full_body_massless(spec)
@@ -205,6 +218,8 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
     stiffen_arm_mount(spec)
     if mount == "positioner":
         make_mount_a_positioner(spec)
+    if mount_reach == "actuators":
+        widen_mount_to_actuators(spec)
     if contact == "grip":
         make_contacts_grip(spec)
     if collision == "mjx":
@@ -224,19 +239,21 @@ def build_scene_spec(object_name: str | None, impairment: Impairment | None = No
 
 def build_scene(object_name: str | None, impairment: Impairment | None = None,
                 glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm",
-                collision: Collision = "mujoco", physics: PhysicsConfig = PhysicsConfig()) -> mujoco.MjModel:
+                collision: Collision = "mujoco", physics: PhysicsConfig = PhysicsConfig(),
+                mount_reach: MountReach = "model") -> mujoco.MjModel:
     """Compile the scene for ``object_name``: 35 qpos (29 without object), 45 actuators (+3 with the
     glove), 39 muscles."""
-    return build_scene_spec(object_name, impairment, glove, mount, contact, collision, physics).compile()
+    return build_scene_spec(object_name, impairment, glove, mount, contact, collision, physics, mount_reach).compile()
 
 
 @functools.cache
 def shared_scene(object_name: str | None, impairment: Impairment | None = None,
                  glove: GloveConfig | None = None, mount: Mount = "actuated", contact: Contact = "myodm",
-                 collision: Collision = "mujoco", physics: PhysicsConfig = PhysicsConfig()) -> mujoco.MjModel:
+                 collision: Collision = "mujoco", physics: PhysicsConfig = PhysicsConfig(),
+                 mount_reach: MountReach = "model") -> mujoco.MjModel:
     """A compiled scene shared by read-only users (geometry queries, kinematics, environments):
     never modify it."""
-    return build_scene(object_name, impairment, glove, mount, contact, collision, physics)
+    return build_scene(object_name, impairment, glove, mount, contact, collision, physics, mount_reach)
 
 
 def pip_wrist_distance_m(model: mujoco.MjModel, data: mujoco.MjData) -> float:
