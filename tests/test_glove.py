@@ -97,6 +97,28 @@ def test_the_force_limit_holds():
     assert data.actuator_force[model.actuator("glove_contraction").id] == pytest.approx(-15.0)
 
 
+def test_a_four_finger_glove_flexes_the_ring_and_little_fingers_the_default_leaves_alone():
+    """``fingers`` routes the contraction and extension cables along the named fingers: pulled, the
+    four-finger glove flexes ring and little PIP joints, the paper's two-finger glove does not touch them."""
+    flexion = {}
+    for fingers in (("index", "middle"), ("index", "middle", "ring", "little")):
+        model = build_scene(None, None, GloveConfig(fingers=fingers))
+        data = mujoco.MjData(model)
+        data.ctrl[model.actuator("glove_contraction").id] = 1.0
+        mujoco.mj_step(model, data, nstep=250)
+        flexion[len(fingers)] = {j: data.qpos[model.jnt_qposadr[model.joint(j).id]] for j in ("pm2_flexion", "pm4_flexion", "pm5_flexion")}
+        sites = [model.site(int(model.wrap_objid[a])).name for a in range(model.nwrap)
+                 if model.wrap_type[a] == mujoco.mjtWrap.mjWRAP_SITE]
+        assert any("_ring_" in s for s in sites) == (len(fingers) == 4)
+    assert flexion[4]["pm4_flexion"] > flexion[2]["pm4_flexion"] + 0.1
+    assert flexion[4]["pm5_flexion"] > flexion[2]["pm5_flexion"] + 0.1
+    assert flexion[2]["pm2_flexion"] > 0.1 and flexion[4]["pm2_flexion"] > 0.1  # the index flexes with both
+    with pytest.raises(GloveError, match="fingers"):
+        GloveConfig(fingers=("index", "index"))
+    with pytest.raises(GloveError, match="fingers"):
+        GloveConfig(fingers=())
+
+
 def test_probe_command_prints_json():
     out = subprocess.run([EXOGLOVE, "glove", "probe", "--impairment", "sarcopenia", "--force-limit", "30", "--json"],
                          check=True, capture_output=True, text=True).stdout

@@ -1,4 +1,5 @@
-"""The virtual soft exoglove: tendons on the index and middle fingers and a thumb-opposition cable.
+"""The virtual soft exoglove: tendons on the index and middle fingers (or the fingers
+``GloveConfig.fingers`` names) and a thumb-opposition cable.
 
 Modelled on tendon-driven soft gloves (Exo-Glove Poly; Rho et al., RA-L 2021): a cable runs from an
 actuator on the forearm through sheaths sewn on the glove and ends at the fingertip; the sheath is
@@ -8,7 +9,8 @@ it flexes the finger (contraction), on the dorsal side it extends it (extension)
 is a spatial tendon through sites on the metacarpal and the proximal, middle and distal phalanges
 (one over each knuckle, one mid-segment, like the glove's sheaths); one
 actuator pulls the contraction cables of both fingers and one the extension cables, each cable
-branching at the wrist over a pulley (divisor 2, a whiffletree: each finger gets half the tension).
+branching at the wrist over a pulley (divisor 2, a whiffletree: each finger gets half the tension; with
+more fingers, an equal share each).
 A third actuator pulls a cable from the thumb metacarpal across the palm, so it can only rotate the
 thumb inward (opposition at the CMC joint), never out.
 
@@ -16,12 +18,13 @@ Assumptions: the glove is massless and adds no contact geometry (fabric is thin 
 fingers' collision capsules); sheath friction is a constant tendon friction loss (default 0.5 N) and
 there are no other sheath losses; cables are inextensible and can only pull (commands in [0, 1]);
 routing sites sit ``sheath_offset_m`` from the bone axis. Actuator forces are limited to
-``*_force_limit_n`` (the whole cable; each finger branch carries half).
+``*_force_limit_n`` (the whole cable; each finger branch carries its share).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal
 
 import mujoco
 import numpy as np
@@ -36,7 +39,11 @@ GLOVE_TENDONS = ("glove_contraction_cable", "glove_extension_cable", "glove_thum
 _FINGERS = {
     "index": ("secondmc", "proxph2", "midph2", "distph2", "IFtip", "mcp2_flexion"),
     "middle": ("thirdmc", "proxph3", "midph3", "distph3", "MFtip", "mcp3_flexion"),
+    "ring": ("fourthmc", "proxph4", "midph4", "distph4", "RFtip", "mcp4_flexion"),
+    "little": ("fifthmc", "proxph5", "midph5", "distph5", "LFtip", "mcp5_flexion"),
 }
+#: The fingers a glove's contraction and extension cables can run along.
+Finger = Literal["index", "middle", "ring", "little"]
 _GLOVE_RGBA = {"palmar": [0.1, 0.4, 0.9, 1.0], "dorsal": [0.95, 0.55, 0.1, 1.0], "thumb": [0.2, 0.8, 0.3, 1.0]}
 
 
@@ -58,8 +65,13 @@ class GloveConfig:
     """Distance of the cable from the bone axis (m)."""
     sheath_friction_n: float = 0.5
     """Friction loss of each cable in its sheaths (N)."""
+    fingers: tuple[Finger, ...] = ("index", "middle")
+    """The fingers the contraction and extension cables run along (the paper's glove: index and middle);
+    each cable branches over a whiffletree, every finger getting an equal share of its pull."""
 
     def __post_init__(self):
+        if not self.fingers or len(set(self.fingers)) != len(self.fingers) or not set(self.fingers) <= set(_FINGERS):
+            raise GloveError(f"glove fingers = {list(self.fingers)}: give each of {', '.join(_FINGERS)} at most once, at least one")
         for field in ("contraction_force_limit_n", "extension_force_limit_n", "thumb_force_limit_n"):
             value = getattr(self, field)
             if not 0.0 < value <= 500.0:
@@ -162,7 +174,7 @@ def add_glove(spec: mujoco.MjSpec, config: GloveConfig = GloveConfig()) -> None:
         exit_site = _add_site(spec, hand, "lunate", f"glove_{side}_exit", wrist + 0.015 * toward_forearm + offset,
                               _GLOVE_RGBA[side])
         split_site = _add_site(spec, hand, "lunate", f"glove_{side}_split", wrist + offset, _GLOVE_RGBA[side])
-        branches = [_finger_sites(spec, hand, finger, side, config) for finger in _FINGERS]
+        branches = [_finger_sites(spec, hand, finger, side, config) for finger in config.fingers]
         kind = "contraction" if side == "palmar" else "extension"
         _add_cable(spec, f"glove_{kind}_cable", branches, [exit_site, split_site], config, _GLOVE_RGBA[side])
     thumb_offset = config.sheath_offset_m * palmar
