@@ -18,7 +18,7 @@ from exoglove.files import check_writable_folder
 from exoglove.references.grasp_config import GraspConfig
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import load_impairment
-from exoglove.sim.scene import PhysicsConfig
+from exoglove.sim.scene import MountReach, PhysicsConfig
 from exoglove.training.mjx_ppo import BraxPPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, TrainingSettings
 from exoglove.training.stages import STAGES
@@ -95,7 +95,7 @@ class ReferenceCheck:
     """Flexion offset of the torque-PD oracle's targets while the reference touches the object."""
     mount: Literal["actuated", "positioner"] = "actuated"
     """The arm mount CMC runs on (replay and torque PD make it kinematic)."""
-    mount_reach: Literal["model", "actuators"] = "model"
+    mount_reach: MountReach = "model"
     """The arm mount's joint ranges: myodm's, or widened to its actuators' control ranges (for
     references imported with ``--mount-reach actuators``)."""
     contact: Literal["myodm", "grip"] = "myodm"

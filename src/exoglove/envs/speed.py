@@ -91,7 +91,12 @@ def _step_raw(model: mujoco.MjModel, datas: list[mujoco.MjData], episodes: list[
             for data in datas:
                 data.ctrl[:] = ctrl
                 mujoco.mj_step(model, data, nstep=frame_skip)
-    return len(datas) * sum(len(controls) for _, controls in episodes)
+    return len(datas) * _control_steps(episodes)
+
+
+def _control_steps(episodes: list[tuple[np.ndarray, np.ndarray]]) -> int:
+    """Control steps of :func:`task_episodes`' episodes, all together."""
+    return sum(len(controls) for _, controls in episodes)
 
 
 def raw_physics_rate(env: TrackingEnv, episodes: list[tuple[np.ndarray, np.ndarray]]) -> float:
@@ -131,7 +136,7 @@ def parallel_raw_physics_rate(env: TrackingEnv, episodes: list[tuple[np.ndarray,
     elapsed_s = time.perf_counter() - start
     if failures:
         raise failures[0]
-    return n_threads * datas_per_thread * sum(len(controls) for _, controls in episodes) / elapsed_s
+    return n_threads * datas_per_thread * _control_steps(episodes) / elapsed_s
 
 
 def _time_vec(model: mujoco.MjModel, n_envs: int, n_threads: int, steps: int, seed: int) -> float:

@@ -14,6 +14,8 @@ from __future__ import annotations
 import math
 
 METRICS = ("success_rate", "lift_success_rate")
+#: How a person reads each metric's name.
+METRIC_LABELS = {"success_rate": "paper success", "lift_success_rate": "lift-phase success"}
 #: "Clearly above": by at least this much (a share of steps) and by two standard errors of the difference.
 MIN_MARGIN = 0.05
 
@@ -63,7 +65,7 @@ def recovery(conditions: dict[str, dict], healthy_floors: dict) -> dict:
         lost = None if healthy["mean"] is None or impaired["mean"] is None else healthy["mean"] - impaired["mean"]
         regained = None if assisted["mean"] is None or impaired["mean"] is None else assisted["mean"] - impaired["mean"]
         normalised[metric] = _ratio(regained, lost)
-        label = "paper success" if metric == "success_rate" else "lift-phase success"
+        label = METRIC_LABELS[metric]
         if not clearly_above(healthy, at_rest[metric]):
             floor = "hand-at-rest" if "no_feedforward" in healthy_floors else "zero-action"
             problems.append(f"healthy {label} ({percent(healthy['mean'])}) is not clearly above the {floor} "
@@ -105,7 +107,6 @@ def describe_recovery(result: dict) -> str:
     """One line: both ratios on both metrics as percentages, then valid or why not."""
     ratios = ", ".join(f"{kind} {percent(result[kind]['success_rate'])} (lift-phase {percent(result[kind]['lift_success_rate'])})"
                        for kind in ("paper", "normalised"))
-    below = [("paper success" if m == "success_rate" else "lift-phase success")
-             for m, above in result.get("above_feedforward", {}).items() if not above]
+    below = [METRIC_LABELS[m] for m, above in result.get("above_feedforward", {}).items() if not above]
     note = f" (healthy not clearly above the feed-forward alone on {' and '.join(below)})" if below else ""
     return f"recovery {ratios}; " + ("valid" if result["valid"] else f"not valid yet: {result['reason']}") + note

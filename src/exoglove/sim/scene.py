@@ -102,10 +102,6 @@ def make_mount_a_positioner(spec: mujoco.MjSpec) -> None:
         actuator.forcelimited = False
 
 
-#: How contacts resolve friction: ``myodm``, MyoSuite's settings (pyramidal cone, impratio 1: soft
-#: friction, a held object creeps out of a grip); ``grip``, an elliptic cone with impratio 10, what
-#: MuJoCo's documentation advises for grasping (friction constraints harder than normal ones, so
-#: contacts do not slip under load). 1.01–1.09× an oracle run's cost (``benchmarks/bench_oracles.py``).
 def widen_mount_to_actuators(spec: mujoco.MjSpec) -> None:
     """Widen each arm-mount joint's range to its position actuator's control range (never narrower)."""
     for joint_name in ARM_JOINTS:
@@ -113,6 +109,10 @@ def widen_mount_to_actuators(spec: mujoco.MjSpec) -> None:
         joint.range = [min(joint.range[0], actuator.ctrlrange[0]), max(joint.range[1], actuator.ctrlrange[1])]
 
 
+#: How contacts resolve friction: ``myodm``, MyoSuite's settings (pyramidal cone, impratio 1: soft
+#: friction, a held object creeps out of a grip); ``grip``, an elliptic cone with impratio 10, what
+#: MuJoCo's documentation advises for grasping (friction constraints harder than normal ones, so
+#: contacts do not slip under load). 1.01–1.09× an oracle run's cost (``benchmarks/bench_oracles.py``).
 Contact = Literal["myodm", "grip"]
 #: Friction-to-normal impedance ratio of the ``grip`` contact setting.
 GRIP_IMPRATIO = 10.0
