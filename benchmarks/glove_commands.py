@@ -2,9 +2,11 @@
 sarcopenic hand, its frozen hand policy), before any learning: feasibility before learning, for the glove.
 
     .venv/bin/python benchmarks/glove_commands.py GLOVE_RUN [--commands 1,0,0 0,0,1 ...] [--from-steps 0 40]
-        [--fingers index middle ring little] [--thumb-force-limit-n 20] [--contraction-force-limit-n 80] [--trials 3]
+        [--fingers index middle ring little] [--thumb-force-limit-n 20] [--contraction-force-limit-n 80]
+        [--extra-cables thumb_flexion thumb_extension] [--extra-cable-force-limit-n 20] [--trials 3]
 
-Each command (contraction, extension, thumb in [0, 1]) is held from reference step k on (0 before it);
+Each command (contraction, extension, thumb, then the extra cables', in [0, 1]) is held from reference
+step k on (0 before it);
 the glove design is the run's with the given fields replaced. Prints one Markdown row per design,
 step and command: success and lift-phase success (%) and the mean summed cable force; then the healthy
 hand's and the idle glove's rows as the bounds.
@@ -18,6 +20,7 @@ import numpy as np
 from exoglove.envs.glove import GloveEnv
 from exoglove.envs.trials import evaluation_config, run_trials, summarize
 from exoglove.evaluation.conditions import load_glove_run
+from exoglove.sim.glove import glove_actuators
 from exoglove.training.policies import load_run_policy
 
 
@@ -29,18 +32,23 @@ def main() -> None:
     parser.add_argument("--fingers", nargs="+")
     parser.add_argument("--thumb-force-limit-n", type=float)
     parser.add_argument("--contraction-force-limit-n", type=float)
+    parser.add_argument("--extra-cables", nargs="+")
+    parser.add_argument("--extra-cable-force-limit-n", type=float)
     parser.add_argument("--trials", type=int, default=3)
     args = parser.parse_args()
     run = load_glove_run(args.glove_run)  # its glove policy is not used: only its task, design and hand
     config, hand = run.config, load_run_policy(run.config.hand_run)[0]
     changes = {k: v for k, v in (("fingers", tuple(args.fingers) if args.fingers else None),
                                  ("thumb_force_limit_n", args.thumb_force_limit_n),
-                                 ("contraction_force_limit_n", args.contraction_force_limit_n)) if v is not None}
+                                 ("contraction_force_limit_n", args.contraction_force_limit_n),
+                                 ("extra_cables", tuple(args.extra_cables) if args.extra_cables else None),
+                                 ("extra_cable_force_limit_n", args.extra_cable_force_limit_n)) if v is not None}
     glove = dataclasses.replace(config.glove, **changes)
     env = GloveEnv(run.reference, evaluation_config(config.tracking), hand, config.impairment, glove)
     print(f"glove: {glove}; lift phase from step {int(np.flatnonzero(env.lift_phase)[0])}\n")
-    print("| from step | command (contraction, extension, thumb) | success | lift-phase | cable force (N) |\n| --- | --- | --- | --- | --- |")
-    idle = np.zeros(3, np.float32)
+    print(f"| from step | command ({', '.join(glove_actuators(glove))}) | success | lift-phase | cable force (N) |\n"
+          "| --- | --- | --- | --- | --- |")
+    idle = np.zeros(env.action_space.shape, np.float32)
     for start in args.from_steps:
         for text in args.commands:
             command = np.array([float(v) for v in text.split(",")], np.float32)

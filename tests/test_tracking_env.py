@@ -309,6 +309,17 @@ def test_synergy_actions_drive_the_muscles_through_myosuites_pretrained_sar(refe
     np.testing.assert_array_equal(raw.data.ctrl, plain.data.ctrl)  # φ = 0: the plain muscle actions
 
 
+def test_the_synergy_space_leaves_standard_output_clean():
+    """MyoSuite prints a banner on stdout when imported; finding and loading its SAR must not, or a
+    synergy run's ``evaluate --json`` output stops being JSON (it did in session 8)."""
+    import subprocess
+    import sys
+
+    code = "from exoglove.envs.synergies import synergy_map; W, b = synergy_map(); print(W.shape)"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout == "(20, 39)\n"
+
+
 def test_a_reference_solved_for_the_wider_mount_is_refused_on_the_narrower_one(reference):
     """A grasp solved with ``mount_reach="actuators"`` lifts the hand beyond myodm's mount range; a task on
     the narrower mount refuses it in one line naming the flag, the wider one takes it."""

@@ -19,7 +19,7 @@ import numpy as np
 from exoglove.envs.curriculum import CurriculumConfig
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv, task_scene
 from exoglove.references.motion import ReferenceMotion
-from exoglove.sim.glove import GLOVE_ACTUATORS, GloveConfig
+from exoglove.sim.glove import GloveConfig, glove_actuators
 from exoglove.sim.impairment import Impairment
 
 HandPolicy = Callable[[np.ndarray], np.ndarray]
@@ -46,10 +46,11 @@ class GloveEnv(TrackingEnv):
         model = model if model is not None else task_scene(reference.object_name, config, impairment, glove)
         # the hand policy's training curriculum is over: the glove is trained without object assist
         super().__init__(reference, dataclasses.replace(config, curriculum=CurriculumConfig()), model=model)
-        if len(self._index.glove) != len(GLOVE_ACTUATORS):
-            raise ValueError("GloveEnv needs a scene with the exoglove's three actuators")
+        self._actuator_names = glove_actuators(glove)
+        if [self.model.actuator(i).name for i in self._index.glove] != list(self._actuator_names):
+            raise ValueError(f"GloveEnv needs a scene with the glove's actuators {', '.join(self._actuator_names)}")
         self.hand_policy = hand_policy
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (len(GLOVE_ACTUATORS),), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (len(self._actuator_names),), np.float32)
         self._tendons = self.model.actuator_trnid[self._index.glove, 0]
         self._last_observation: np.ndarray | None = None
 
@@ -71,7 +72,7 @@ class GloveEnv(TrackingEnv):
         forces = self.data.actuator_force[self._index.glove]
         info["glove_force_n"] = float(-forces.sum())
         info["glove_power_w"] = float(forces @ self.data.ten_velocity[self._tendons])
-        for name, force in zip(GLOVE_ACTUATORS, forces):
+        for name, force in zip(self._actuator_names, forces):
             info[f"{name}_force_n"] = float(-force)
         effort = self._weights.glove_effort_weight * info["glove_force_n"]
         info["reward_glove_effort"] = effort

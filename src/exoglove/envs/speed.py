@@ -8,10 +8,12 @@ rounds and the median is reported, because these machines are noisy.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import platform
 import statistics
+import sys
 import threading
 import time
 
@@ -29,7 +31,8 @@ EPISODE_STEPS = 75
 
 
 def _myosuite_env():
-    from myosuite.utils import gym as myosuite_gym
+    with contextlib.redirect_stdout(sys.stderr):  # MyoSuite prints its banner on stdout: keep --json output clean
+        from myosuite.utils import gym as myosuite_gym
 
     return myosuite_gym.make(MYOSUITE_TASK, Termimate_obj_fail=False).unwrapped
 

@@ -12,6 +12,7 @@ are evaluated once, with scikit-learn's own ``inverse_transform``, into one matr
 from __future__ import annotations
 
 import functools
+import importlib.util
 import warnings
 from pathlib import Path
 
@@ -24,10 +25,9 @@ SAR_FILES = ("normalizer.pkl", "ica.pkl", "pca.pkl")
 
 
 def sar_folder() -> Path:
-    """MyoSuite's pretrained manipulation SAR."""
-    import myosuite
-
-    return Path(myosuite.__file__).parent / "agents" / "SAR_pretrained" / "manipulation"
+    """MyoSuite's pretrained manipulation SAR (found without importing MyoSuite, which prints its
+    banner on standard output and would break ``--json`` output)."""
+    return Path(importlib.util.find_spec("myosuite").origin).parent / "agents" / "SAR_pretrained" / "manipulation"
 
 
 @functools.cache

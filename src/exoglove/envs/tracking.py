@@ -37,7 +37,7 @@ from exoglove.envs.schedule import ReferenceSchedule, positional_encoding, refer
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
 from exoglove.sim.table import TABLE_BODY
-from exoglove.sim.glove import GLOVE_ACTUATORS
+from exoglove.sim.glove import ALL_GLOVE_ACTUATORS
 from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGERTIP_SITES, HAND_QPOS_DIM, MIDDLE_PIP_JOINT, WRIST_BODY,
                                  Collision, Contact, Mount, MountReach, PhysicsConfig, shared_scene, squeeze_offsets)
 
@@ -271,7 +271,7 @@ class _SceneIndex:
     @staticmethod
     def _glove_ids(model: mujoco.MjModel) -> np.ndarray:
         names = {model.actuator(i).name: i for i in range(model.nu)}
-        return np.array([names[n] for n in GLOVE_ACTUATORS if n in names], dtype=int)
+        return np.array([names[n] for n in ALL_GLOVE_ACTUATORS if n in names], dtype=int)
 
     def __init__(self, model: mujoco.MjModel, object_name: str):
         try:

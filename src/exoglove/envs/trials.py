@@ -21,13 +21,13 @@ import numpy as np
 
 from exoglove.envs.curriculum import CurriculumConfig
 from exoglove.envs.tracking import TrackingConfig
-from exoglove.sim.glove import GLOVE_ACTUATORS
+from exoglove.sim.glove import ALL_GLOVE_ACTUATORS
 
 #: Per-step ``info`` values recorded for every trial.
 SERIES = ("object_error_m", "accumulated_error_m", "pip_wrist_m", "mean_activation", "reward_demo", "success",
           "lift_phase")
 #: Recorded too when the environment reports them (the glove environment does).
-OPTIONAL_SERIES = ("glove_force_n", "glove_power_w") + tuple(f"{name}_force_n" for name in GLOVE_ACTUATORS)
+OPTIONAL_SERIES = ("glove_force_n", "glove_power_w") + tuple(f"{name}_force_n" for name in ALL_GLOVE_ACTUATORS)
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """observation -> action."""
@@ -122,7 +122,8 @@ def summarize(results: list[TrialResult], dt_s: float | None = None) -> dict:
     if dt_s is not None and results and "glove_force_n" in results[0].series:
         extra = {"glove_force_n": float(np.mean([r.series["glove_force_n"].mean() for r in results])),
                  "glove_work_j": float(np.mean([r.series["glove_power_w"].sum() * dt_s for r in results])),
-                 "glove_cable_force_n": {name: _cable_use(results, f"{name}_force_n") for name in GLOVE_ACTUATORS}}
+                 "glove_cable_force_n": {name: _cable_use(results, f"{name}_force_n") for name in ALL_GLOVE_ACTUATORS
+                                         if f"{name}_force_n" in results[0].series}}
     return {
         "mean_activation": float(np.mean([r.series["mean_activation"].mean() for r in results])),
         **extra,

@@ -12,7 +12,12 @@ actuator pulls the contraction cables of both fingers and one the extension cabl
 branching at the wrist over a pulley (divisor 2, a whiffletree: each finger gets half the tension; with
 more fingers, an equal share each).
 A third actuator pulls a cable from the thumb metacarpal across the palm, so it can only rotate the
-thumb inward (opposition at the CMC joint), never out.
+thumb inward (opposition at the CMC joint), never out. A design may add cables along the thumb to its
+tip (``GloveConfig.extra_cables``; not in the paper's glove), each with its own actuator after the
+three: ``thumb_flexion`` on the palmar side (the line of FPL) and ``thumb_extension`` on the dorsal
+side (the line of EPL), routed like the finger cables from the wrist strap; and ``wrist_extension``,
+anchored on a forearm strap instead (``wrist_anchor_m`` proximal of the wrist), over the back of the
+wrist to the third metacarpal (the line of ECRB): the one cable that puts a moment on the wrist.
 
 Assumptions: the glove is massless and adds no contact geometry (fabric is thin next to the
 fingers' collision capsules); sheath friction is a constant tendon friction loss (default 0.5 N) and
@@ -31,10 +36,15 @@ import numpy as np
 
 from exoglove.errors import UserError
 
-#: The glove's actuators in action order.
+#: The paper's glove's actuators in action order.
 GLOVE_ACTUATORS = ("glove_contraction", "glove_extension", "glove_thumb")
-#: The glove's tendons.
+#: The paper's glove's tendons.
 GLOVE_TENDONS = ("glove_contraction_cable", "glove_extension_cable", "glove_thumb_cable")
+#: Cables a design may add, each with its own actuator ``glove_<cable>`` after the paper's three.
+ExtraCable = Literal["thumb_flexion", "thumb_extension", "wrist_extension"]
+EXTRA_CABLES: tuple[ExtraCable, ...] = ("thumb_flexion", "thumb_extension", "wrist_extension")
+#: Every actuator a glove design can have, in action order.
+ALL_GLOVE_ACTUATORS = GLOVE_ACTUATORS + tuple(f"glove_{cable}" for cable in EXTRA_CABLES)
 #: Per finger: metacarpal, phalanges, fingertip site, MCP flexion joint.
 _FINGERS = {
     "index": ("secondmc", "proxph2", "midph2", "distph2", "IFtip", "mcp2_flexion"),
@@ -42,6 +52,10 @@ _FINGERS = {
     "ring": ("fourthmc", "proxph4", "midph4", "distph4", "RFtip", "mcp4_flexion"),
     "little": ("fifthmc", "proxph5", "midph5", "distph5", "LFtip", "mcp5_flexion"),
 }
+#: The thumb's route for the extra cables: metacarpal, phalanges, tip site, MP flexion joint.
+_THUMB = ("firstmc", "proximal_thumb", "distal_thumb", "THtip", "mp_flexion")
+#: The side of the thumb each extra cable runs on.
+_EXTRA_CABLE_SIDES: dict[str, str] = {"thumb_flexion": "palmar", "thumb_extension": "dorsal", "wrist_extension": "dorsal"}
 #: The fingers a glove's contraction and extension cables can run along.
 Finger = Literal["index", "middle", "ring", "little"]
 _GLOVE_RGBA = {"palmar": [0.1, 0.4, 0.9, 1.0], "dorsal": [0.95, 0.55, 0.1, 1.0], "thumb": [0.2, 0.8, 0.3, 1.0]}
@@ -68,18 +82,35 @@ class GloveConfig:
     fingers: tuple[Finger, ...] = ("index", "middle")
     """The fingers the contraction and extension cables run along (the paper's glove: index and middle);
     each cable branches over a whiffletree, every finger getting an equal share of its pull."""
+    extra_cables: tuple[ExtraCable, ...] = ()
+    """Cables added to the paper's three (``thumb_flexion``, ``thumb_extension``, ``wrist_extension``),
+    each with its own actuator; the paper's glove has none."""
+    extra_cable_force_limit_n: float = 20.0
+    """Largest pull of each extra cable's actuator (N)."""
+    wrist_anchor_m: float = 0.06
+    """How far up the forearm the ``wrist_extension`` cable's strap sits from the wrist (m)."""
 
     def __post_init__(self):
         if not self.fingers or len(set(self.fingers)) != len(self.fingers) or not set(self.fingers) <= set(_FINGERS):
             raise GloveError(f"glove fingers = {list(self.fingers)}: give each of {', '.join(_FINGERS)} at most once, at least one")
-        for field in ("contraction_force_limit_n", "extension_force_limit_n", "thumb_force_limit_n"):
+        if len(set(self.extra_cables)) != len(self.extra_cables) or not set(self.extra_cables) <= set(EXTRA_CABLES):
+            raise GloveError(f"glove extra_cables = {list(self.extra_cables)}: give each of {', '.join(EXTRA_CABLES)} at most once")
+        for field in ("contraction_force_limit_n", "extension_force_limit_n", "thumb_force_limit_n", "extra_cable_force_limit_n"):
             value = getattr(self, field)
             if not 0.0 < value <= 500.0:
                 raise GloveError(f"glove {field} = {value} N is outside (0, 500]")
         if not 0.002 <= self.sheath_offset_m <= 0.03:
             raise GloveError(f"glove sheath_offset_m = {self.sheath_offset_m} is outside [0.002, 0.03] m")
+        if not 0.02 <= self.wrist_anchor_m <= 0.15:
+            raise GloveError(f"glove wrist_anchor_m = {self.wrist_anchor_m} is outside [0.02, 0.15] m")
         if not 0.0 <= self.sheath_friction_n <= 20.0:
             raise GloveError(f"glove sheath_friction_n = {self.sheath_friction_n} is outside [0, 20] N")
+
+
+def glove_actuators(config: GloveConfig) -> tuple[str, ...]:
+    """The actuators of a glove design, in action order: the paper's three, then its extra cables'."""
+    return tuple(name for name in ALL_GLOVE_ACTUATORS
+                 if name in GLOVE_ACTUATORS or name.removeprefix("glove_") in config.extra_cables)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,12 +135,13 @@ class _Hand:
         return _Frame(self.data.xpos[i].copy(), self.data.xmat[i].reshape(3, 3).copy())
 
 
-def _palmar_direction(hand: _Hand, tip_site: str, joint: str) -> np.ndarray:
-    """World direction the fingertip moves when the finger flexes, across the finger's axis."""
+def _palmar_direction(hand: _Hand, tip_site: str, joint: str, flexion_rad: float = 0.3) -> np.ndarray:
+    """World direction the fingertip moves when the finger flexes (``joint`` turned by ``flexion_rad``),
+    across the finger's axis."""
     model, data = hand.model, hand.data
     probe = mujoco.MjData(model)
     probe.qpos[:] = data.qpos
-    probe.qpos[model.jnt_qposadr[model.joint(joint).id]] += 0.3
+    probe.qpos[model.jnt_qposadr[model.joint(joint).id]] += flexion_rad
     mujoco.mj_kinematics(model, probe)
     tip = model.site(tip_site).id
     motion = probe.site_xpos[tip] - data.site_xpos[tip]
@@ -126,10 +158,12 @@ def _add_site(spec: mujoco.MjSpec, hand: _Hand, body: str, name: str, world_poin
 
 
 def _finger_sites(spec: mujoco.MjSpec, hand: _Hand, finger: str, side: str, config: GloveConfig) -> list[str]:
+    """Sheath sites along a finger (or ``thumb``), over each knuckle and mid-segment, on one side."""
     model, data = hand.model, hand.data
-    *bodies, tip, joint = _FINGERS[finger]
+    *bodies, tip, joint = _THUMB if finger == "thumb" else _FINGERS[finger]
     sign = 1.0 if side == "palmar" else -1.0
-    offset = sign * config.sheath_offset_m * _palmar_direction(hand, tip, joint)
+    flexion_rad = -0.3 if finger == "thumb" else 0.3  # the MyoHand's thumb MP and IP flex toward negative angles
+    offset = sign * config.sheath_offset_m * _palmar_direction(hand, tip, joint, flexion_rad)
     ends = [hand.frame(b).pos for b in bodies[1:]] + [data.site_xpos[model.site(tip).id]]
     sites = []
     for body, end in zip(bodies, ends):
@@ -168,6 +202,7 @@ def add_glove(spec: mujoco.MjSpec, config: GloveConfig = GloveConfig()) -> None:
     hand = _Hand(spec)
     wrist, forearm = hand.frame("lunate").pos, hand.frame("radius").pos
     palmar = _palmar_direction(hand, "MFtip", "mcp3_flexion")
+    roots = {}
     for side, sign in (("palmar", 1.0), ("dorsal", -1.0)):
         offset = sign * (config.sheath_offset_m + 0.006) * palmar
         toward_forearm = (forearm - wrist) / np.linalg.norm(forearm - wrist)
@@ -176,7 +211,8 @@ def add_glove(spec: mujoco.MjSpec, config: GloveConfig = GloveConfig()) -> None:
         split_site = _add_site(spec, hand, "lunate", f"glove_{side}_split", wrist + offset, _GLOVE_RGBA[side])
         branches = [_finger_sites(spec, hand, finger, side, config) for finger in config.fingers]
         kind = "contraction" if side == "palmar" else "extension"
-        _add_cable(spec, f"glove_{kind}_cable", branches, [exit_site, split_site], config, _GLOVE_RGBA[side])
+        roots[side] = [exit_site, split_site]
+        _add_cable(spec, f"glove_{kind}_cable", branches, roots[side], config, _GLOVE_RGBA[side])
     thumb_offset = config.sheath_offset_m * palmar
     thumb_site = _add_site(spec, hand, "firstmc", "glove_thumb_metacarpal",
                            (hand.frame("firstmc").pos + hand.frame("proximal_thumb").pos) / 2 + thumb_offset,
@@ -187,3 +223,22 @@ def add_glove(spec: mujoco.MjSpec, config: GloveConfig = GloveConfig()) -> None:
     _add_pull_actuator(spec, "glove_contraction", "glove_contraction_cable", config.contraction_force_limit_n)
     _add_pull_actuator(spec, "glove_extension", "glove_extension_cable", config.extension_force_limit_n)
     _add_pull_actuator(spec, "glove_thumb", "glove_thumb_cable", config.thumb_force_limit_n)
+    for name in glove_actuators(config)[len(GLOVE_ACTUATORS):]:
+        side = _EXTRA_CABLE_SIDES[name.removeprefix("glove_")]
+        if name == "glove_wrist_extension":
+            route = _wrist_sites(spec, hand, palmar, config)
+        else:
+            route = roots[side] + _finger_sites(spec, hand, "thumb", side, config)
+        _add_cable(spec, f"{name}_cable", [route[1:]], route[:1], config, _GLOVE_RGBA[side])
+        _add_pull_actuator(spec, name, f"{name}_cable", config.extra_cable_force_limit_n)
+
+
+def _wrist_sites(spec: mujoco.MjSpec, hand: _Hand, palmar: np.ndarray, config: GloveConfig) -> list[str]:
+    """The wrist-extension cable's route: forearm strap, back of the wrist, third metacarpal (dorsal)."""
+    wrist, forearm = hand.frame("lunate").pos, hand.frame("radius").pos
+    dorsal = -(config.sheath_offset_m + 0.006) * palmar
+    toward_forearm = (forearm - wrist) / np.linalg.norm(forearm - wrist)
+    metacarpal = (hand.frame("thirdmc").pos + hand.frame("proxph3").pos) / 2
+    return [_add_site(spec, hand, "radius", "glove_wrist_strap", wrist + config.wrist_anchor_m * toward_forearm + dorsal,
+                      _GLOVE_RGBA["dorsal"]),
+            _add_site(spec, hand, "thirdmc", "glove_wrist_metacarpal", metacarpal + dorsal, _GLOVE_RGBA["dorsal"])]
