@@ -12,7 +12,7 @@ import pytest
 from exoglove.envs.glove import GloveEnv
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.synthetic import synthesize
-from exoglove.sim.glove import GLOVE_ACTUATORS, GloveConfig, GloveError
+from exoglove.sim.glove import EXTRA_CABLES, GLOVE_ACTUATORS, GloveConfig, GloveError, glove_actuators
 from exoglove.sim.glove_probe import probe_glove
 from exoglove.sim.impairment import MUSCLES, SARCOPENIA, Impairment, ImpairmentError
 from exoglove.sim.scene import build_scene, shared_scene
@@ -117,6 +117,62 @@ def test_a_four_finger_glove_flexes_the_ring_and_little_fingers_the_default_leav
         GloveConfig(fingers=("index", "index"))
     with pytest.raises(GloveError, match="fingers"):
         GloveConfig(fingers=())
+
+
+def _moment_arms(model: mujoco.MjModel, actuators: list[str], joints: list[str]) -> np.ndarray:
+    """dL/dq (m) of each actuator's transmission on each joint, at the rest pose."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    moment = np.zeros((model.nu, model.nv))
+    mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
+    return moment[[model.actuator(a).id for a in actuators]][:, [model.jnt_dofadr[model.joint(j).id] for j in joints]]
+
+
+def test_extra_cables_pull_like_the_muscles_they_stand_in_for():
+    """Each extra cable's moment arm has the sign of its muscle's on the joint it is for (the muscle's
+    pull and the cable's then turn the joint the same way), at least 5 mm, and it leaves the wrist
+    alone; the paper's glove (the default) has none of them."""
+    assert glove_actuators(GloveConfig()) == GLOVE_ACTUATORS
+    model = build_scene(None, None, GloveConfig(extra_cables=EXTRA_CABLES, extra_cable_force_limit_n=30))
+    cables = [f"glove_{c}" for c in EXTRA_CABLES]
+    assert [model.actuator(i).name for i in range(model.nu - 7, model.nu)] == list(GLOVE_ACTUATORS) + cables
+    np.testing.assert_allclose(model.actuator_forcerange[[model.actuator(c).id for c in cables]], [[-30, 0]] * 4)
+    muscle_for = {"glove_thumb_flexion": ("FPL", "ip_flexion"), "glove_thumb_extension": ("EPL", "ip_flexion"),
+                  "glove_thumb_cmc_extension": ("EPL", "cmc_flexion"), "glove_forearm_pronation": ("PT", "pro_sup")}
+    for cable, (muscle, joint) in muscle_for.items():
+        cable_arm, muscle_arm = _moment_arms(model, [cable, muscle], [joint])[:, 0]
+        assert np.sign(cable_arm) == np.sign(muscle_arm) and abs(cable_arm) > 0.005, cable
+    wrist = _moment_arms(model, cables[:3], ["flexion", "deviation", "pro_sup"])
+    np.testing.assert_allclose(wrist, 0.0, atol=1e-9)  # the thumb cables start at the wrist strap, distal to the wrist
+    with pytest.raises(GloveError, match="extra_cables"):
+        GloveConfig(extra_cables=("thumb_flexion", "thumb_flexion"))
+    with pytest.raises(GloveError, match="extra_cables"):
+        GloveConfig(extra_cables=("wrist",))
+
+
+def test_the_pronation_cable_pronates_the_relaxed_forearm():
+    """Physics, muscles relaxed: pulling the sleeve cable turns the forearm the way pronator teres does."""
+    model = build_scene(None, None, GloveConfig(extra_cables=("forearm_pronation",), extra_cable_force_limit_n=50))
+    angle = {}
+    for command in (0.0, 1.0):
+        data = mujoco.MjData(model)
+        data.ctrl[model.actuator("glove_forearm_pronation").id] = command
+        mujoco.mj_step(model, data, nstep=100)
+        angle[command] = data.qpos[model.jnt_qposadr[model.joint("pro_sup").id]]
+    pronator = _moment_arms(model, ["PT"], ["pro_sup"])[0, 0]
+    assert -np.sign(pronator) * (angle[1.0] - angle[0.0]) > 0.05  # a pull (dL < 0) turns the joint against dL/dq
+
+
+def test_a_glove_env_with_extra_cables_has_one_action_per_cable_and_reports_each_force():
+    reference = synthesize("005_tomato_soup_can")
+    glove = GloveConfig(extra_cables=("thumb_cmc_extension", "forearm_pronation"), extra_cable_force_limit_n=50)
+    env = GloveEnv(reference, TrackingConfig(), lambda observation: np.zeros(45, np.float32), SARCOPENIA, glove)
+    env.reset(seed=0)
+    assert env.action_space.shape == (5,)
+    *_, info = env.step(np.array([0, 0, 0, 1.0, 0.5], dtype=np.float32))
+    assert info["glove_thumb_cmc_extension_force_n"] == pytest.approx(50.0)
+    assert info["glove_forearm_pronation_force_n"] == pytest.approx(25.0)
+    assert info["glove_force_n"] == pytest.approx(75.0)
 
 
 def test_probe_command_prints_json():

@@ -15,9 +15,11 @@ A third actuator pulls a cable from the thumb metacarpal across the palm, so it 
 thumb inward (opposition at the CMC joint), never out. A design may add cables along the thumb to its
 tip (``GloveConfig.extra_cables``; not in the paper's glove), each with its own actuator after the
 three: ``thumb_flexion`` on the palmar side (the line of FPL) and ``thumb_extension`` on the dorsal
-side (the line of EPL), routed like the finger cables from the wrist strap; and ``wrist_extension``,
-anchored on a forearm strap instead (``wrist_anchor_m`` proximal of the wrist), over the back of the
-wrist to the third metacarpal (the line of ECRB): the one cable that puts a moment on the wrist.
+side (the line of EPL), routed like the finger cables from the wrist strap; ``thumb_cmc_extension``
+from the wrist strap to the head of the thumb metacarpal on the side that extends the CMC joint (EPL's
+moment there); and ``forearm_pronation``, a sleeve cable from a strap below the elbow (on the ulna) to
+one around the radius a few centimetres further down, a quarter turn round the forearm, so that its
+pull pronates the forearm as pronator teres does (the one extra cable with a moment on the forearm).
 
 Assumptions: the glove is massless and adds no contact geometry (fabric is thin next to the
 fingers' collision capsules); sheath friction is a constant tendon friction loss (default 0.5 N) and
@@ -41,8 +43,8 @@ GLOVE_ACTUATORS = ("glove_contraction", "glove_extension", "glove_thumb")
 #: The paper's glove's tendons.
 GLOVE_TENDONS = ("glove_contraction_cable", "glove_extension_cable", "glove_thumb_cable")
 #: Cables a design may add, each with its own actuator ``glove_<cable>`` after the paper's three.
-ExtraCable = Literal["thumb_flexion", "thumb_extension", "wrist_extension"]
-EXTRA_CABLES: tuple[ExtraCable, ...] = ("thumb_flexion", "thumb_extension", "wrist_extension")
+ExtraCable = Literal["thumb_flexion", "thumb_extension", "thumb_cmc_extension", "forearm_pronation"]
+EXTRA_CABLES: tuple[ExtraCable, ...] = ("thumb_flexion", "thumb_extension", "thumb_cmc_extension", "forearm_pronation")
 #: Every actuator a glove design can have, in action order.
 ALL_GLOVE_ACTUATORS = GLOVE_ACTUATORS + tuple(f"glove_{cable}" for cable in EXTRA_CABLES)
 #: Per finger: metacarpal, phalanges, fingertip site, MCP flexion joint.
@@ -55,7 +57,11 @@ _FINGERS = {
 #: The thumb's route for the extra cables: metacarpal, phalanges, tip site, MP flexion joint.
 _THUMB = ("firstmc", "proximal_thumb", "distal_thumb", "THtip", "mp_flexion")
 #: The side of the thumb each extra cable runs on.
-_EXTRA_CABLE_SIDES: dict[str, str] = {"thumb_flexion": "palmar", "thumb_extension": "dorsal", "wrist_extension": "dorsal"}
+_EXTRA_CABLE_SIDES: dict[str, str] = {"thumb_flexion": "palmar", "thumb_extension": "dorsal"}
+#: The forearm-pronation sleeve: its straps' distances down the forearm from the pronation axis's
+#: anchor at the elbow (m), and their distance from that axis (the forearm's radius, m).
+_SLEEVE_STRAPS_M = (0.04, 0.08)
+_SLEEVE_RADIUS_M = 0.03
 #: The fingers a glove's contraction and extension cables can run along.
 Finger = Literal["index", "middle", "ring", "little"]
 _GLOVE_RGBA = {"palmar": [0.1, 0.4, 0.9, 1.0], "dorsal": [0.95, 0.55, 0.1, 1.0], "thumb": [0.2, 0.8, 0.3, 1.0]}
@@ -83,12 +89,10 @@ class GloveConfig:
     """The fingers the contraction and extension cables run along (the paper's glove: index and middle);
     each cable branches over a whiffletree, every finger getting an equal share of its pull."""
     extra_cables: tuple[ExtraCable, ...] = ()
-    """Cables added to the paper's three (``thumb_flexion``, ``thumb_extension``, ``wrist_extension``),
-    each with its own actuator; the paper's glove has none."""
+    """Cables added to the paper's three (``thumb_flexion``, ``thumb_extension``, ``thumb_cmc_extension``,
+    ``forearm_pronation``), each with its own actuator; the paper's glove has none."""
     extra_cable_force_limit_n: float = 20.0
     """Largest pull of each extra cable's actuator (N)."""
-    wrist_anchor_m: float = 0.06
-    """How far up the forearm the ``wrist_extension`` cable's strap sits from the wrist (m)."""
 
     def __post_init__(self):
         if not self.fingers or len(set(self.fingers)) != len(self.fingers) or not set(self.fingers) <= set(_FINGERS):
@@ -101,8 +105,6 @@ class GloveConfig:
                 raise GloveError(f"glove {field} = {value} N is outside (0, 500]")
         if not 0.002 <= self.sheath_offset_m <= 0.03:
             raise GloveError(f"glove sheath_offset_m = {self.sheath_offset_m} is outside [0.002, 0.03] m")
-        if not 0.02 <= self.wrist_anchor_m <= 0.15:
-            raise GloveError(f"glove wrist_anchor_m = {self.wrist_anchor_m} is outside [0.02, 0.15] m")
         if not 0.0 <= self.sheath_friction_n <= 20.0:
             raise GloveError(f"glove sheath_friction_n = {self.sheath_friction_n} is outside [0, 20] N")
 
@@ -224,21 +226,64 @@ def add_glove(spec: mujoco.MjSpec, config: GloveConfig = GloveConfig()) -> None:
     _add_pull_actuator(spec, "glove_extension", "glove_extension_cable", config.extension_force_limit_n)
     _add_pull_actuator(spec, "glove_thumb", "glove_thumb_cable", config.thumb_force_limit_n)
     for name in glove_actuators(config)[len(GLOVE_ACTUATORS):]:
-        side = _EXTRA_CABLE_SIDES[name.removeprefix("glove_")]
-        if name == "glove_wrist_extension":
-            route = _wrist_sites(spec, hand, palmar, config)
+        cable = name.removeprefix("glove_")
+        if cable == "forearm_pronation":
+            route, rgba = _pronation_sites(spec, hand), _GLOVE_RGBA["thumb"]
+        elif cable == "thumb_cmc_extension":
+            route, rgba = roots["dorsal"][:1] + _thumb_cmc_sites(spec, hand, config), _GLOVE_RGBA["dorsal"]
         else:
-            route = roots[side] + _finger_sites(spec, hand, "thumb", side, config)
-        _add_cable(spec, f"{name}_cable", [route[1:]], route[:1], config, _GLOVE_RGBA[side])
+            side = _EXTRA_CABLE_SIDES[cable]
+            route, rgba = roots[side] + _finger_sites(spec, hand, "thumb", side, config), _GLOVE_RGBA[side]
+        _add_cable(spec, f"{name}_cable", [route[1:]], route[:1], config, rgba)
         _add_pull_actuator(spec, name, f"{name}_cable", config.extra_cable_force_limit_n)
 
 
-def _wrist_sites(spec: mujoco.MjSpec, hand: _Hand, palmar: np.ndarray, config: GloveConfig) -> list[str]:
-    """The wrist-extension cable's route: forearm strap, back of the wrist, third metacarpal (dorsal)."""
-    wrist, forearm = hand.frame("lunate").pos, hand.frame("radius").pos
-    dorsal = -(config.sheath_offset_m + 0.006) * palmar
-    toward_forearm = (forearm - wrist) / np.linalg.norm(forearm - wrist)
-    metacarpal = (hand.frame("thirdmc").pos + hand.frame("proxph3").pos) / 2
-    return [_add_site(spec, hand, "radius", "glove_wrist_strap", wrist + config.wrist_anchor_m * toward_forearm + dorsal,
-                      _GLOVE_RGBA["dorsal"]),
-            _add_site(spec, hand, "thirdmc", "glove_wrist_metacarpal", metacarpal + dorsal, _GLOVE_RGBA["dorsal"])]
+def _thumb_cmc_sites(spec: mujoco.MjSpec, hand: _Hand, config: GloveConfig) -> list[str]:
+    """The thumb-CMC-extension cable's end: over the CMC joint and on the metacarpal's head, on the side
+    the metacarpal head moves to when the CMC joint extends (toward negative ``cmc_flexion``)."""
+    model, data = hand.model, hand.data
+    base, head = hand.frame("firstmc").pos, hand.frame("proximal_thumb").pos
+    probe = mujoco.MjData(model)
+    probe.qpos[:] = data.qpos
+    probe.qpos[model.jnt_qposadr[model.joint("cmc_flexion").id]] -= 0.3
+    mujoco.mj_kinematics(model, probe)
+    motion = probe.xpos[model.body("proximal_thumb").id] - head
+    axis = (head - base) / np.linalg.norm(head - base)
+    side = motion - (motion @ axis) * axis
+    offset = config.sheath_offset_m * side / np.linalg.norm(side)
+    return [_add_site(spec, hand, "firstmc", "glove_thumb_cmc_joint", base + offset, _GLOVE_RGBA["dorsal"]),
+            _add_site(spec, hand, "firstmc", "glove_thumb_cmc_head", head + offset, _GLOVE_RGBA["dorsal"])]
+
+
+def _pronation_sites(spec: mujoco.MjSpec, hand: _Hand) -> list[str]:
+    """The pronation sleeve's two straps: on the ulna below the elbow, and a quarter turn round the
+    forearm on the radius further down, turned the way whose pull pronates (pronator teres' sign)."""
+    model, data = hand.model, hand.data
+    joint = model.joint("pro_sup").id
+    anchor, axis = data.xanchor[joint].copy(), data.xaxis[joint].copy()
+    down = hand.frame("lunate").pos - anchor
+    down = (down @ axis) * axis / abs(down @ axis)
+    across = np.cross(axis, [0.0, 0.0, 1.0])
+    across /= np.linalg.norm(across)
+    upper = anchor + _SLEEVE_STRAPS_M[0] * down + _SLEEVE_RADIUS_M * across
+    lower_centre = anchor + _SLEEVE_STRAPS_M[1] * down
+    pronator_sign = np.sign(_pronator_moment(model, data, joint))
+    for turn in (1.0, -1.0):
+        lower = lower_centre + _SLEEVE_RADIUS_M * turn * np.cross(axis, across)
+        # torque of a pull on the radius strap toward the ulna strap, about the joint axis; a muscle's
+        # moment arm is dL/dq, the opposite sign of the torque its pull gives
+        torque = np.cross(lower - anchor, upper - lower) @ axis
+        if np.sign(torque) == -pronator_sign:
+            break
+    return [_add_site(spec, hand, "ulna", "glove_sleeve_ulna", upper, _GLOVE_RGBA["thumb"]),
+            _add_site(spec, hand, "radius", "glove_sleeve_radius", lower, _GLOVE_RGBA["thumb"])]
+
+
+def _pronator_moment(model: mujoco.MjModel, data: mujoco.MjData, joint: int) -> float:
+    """Pronator teres' moment arm (dL/dq, m) on the forearm's pronation joint at the rest pose."""
+    probe = mujoco.MjData(model)
+    probe.qpos[:] = data.qpos
+    mujoco.mj_forward(model, probe)
+    moment = np.zeros((model.nu, model.nv))
+    mujoco.mju_sparse2dense(moment, probe.actuator_moment, probe.moment_rownnz, probe.moment_rowadr, probe.moment_colind)
+    return float(moment[model.actuator("PT").id, model.jnt_dofadr[joint]])

@@ -1,0 +1,157 @@
+"""What would give a weakened hand its lift back? Oracles for the glove stage, before any glove learning.
+
+The sarcopenic hand runs its frozen (healthy-trained) hand policy; sarcopenia halves each muscle's
+active force, so at any state the torque it took away equals the weakened muscles' active torque
+(their force minus their passive force, through their moment arms). Two oracles, per control step:
+
+- ``restore`` — no oracle but the question before it: the impairment with some muscles (or muscle
+  groups, ``exoglove.sim.impairment.MUSCLE_GROUPS``) given back their full strength, or (``--weaken``)
+  only those weakened: whose weakness takes the lift;
+- ``ideal`` — that deficit applied as joint torque (``qfrc_applied``) on the chosen joints (group names
+  of ``exoglove.sim.scene.HAND_JOINT_GROUPS`` or joint names; a trailing ``+``/``-`` keeps only that
+  sign of the torque, what one cable could give): which joints' lost torque has to come back;
+- ``cables`` — the glove's cable commands in [0, 1] that best reproduce the deficit on the hand's
+  joints (bounded least squares, ``scipy.optimize.lsq_linear``, over the cables' moment arms): what
+  the glove design could give back if it were commanded perfectly.
+
+    .venv/bin/python benchmarks/glove_oracle.py GLOVE_RUN [--restore wrist thumb] [--weaken OP]
+        [--ideal pro_sup wrist thumb ...] [--ideal pro_sup+ cmc_flexion-]
+        [--extra-cables thumb_flexion thumb_extension wrist_extension] [--extra-cable-force-limit-n 20]
+        [--match pro_sup wrist thumb] [--trials 3]
+
+Prints Markdown rows: oracle, joints or glove design, success and lift-phase success (%), mean cable
+force (N).
+"""
+
+import argparse
+import dataclasses
+
+import mujoco
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from exoglove.envs.glove import GloveEnv
+from exoglove.envs.oracles import hand_joint_dofs
+from exoglove.envs.trials import evaluation_config, run_trials, summarize
+from exoglove.evaluation.conditions import load_glove_run
+from exoglove.sim.impairment import MUSCLE_GROUPS, Impairment
+from exoglove.sim.scene import HAND_JOINT_GROUPS
+from exoglove.training.policies import load_run_policy
+
+
+def removed_torque(env: GloveEnv, factors: np.ndarray) -> np.ndarray:
+    """Joint torque the impairment removed at the current state: each muscle's active force × (1/factor − 1)
+    through its moment arms (the healthy muscle's active force is the weakened one's / factor)."""
+    model, data = env.model, env.data
+    mujoco.mj_forward(model, data)
+    muscles = env._index.muscles
+    force = data.actuator_force.copy()
+    act = data.act.copy()
+    data.act[:] = 0.0
+    mujoco.mj_fwdActuation(model, data)
+    active = force[muscles] - data.actuator_force[muscles]
+    data.act[:] = act
+    mujoco.mj_forward(model, data)
+    moment = np.zeros((model.nu, model.nv))
+    mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
+    return moment[muscles].T @ (active * (1.0 / factors - 1.0))
+
+
+def muscle_factors(env: GloveEnv, impairment) -> np.ndarray:
+    """The impairment's factor of each muscle, in the model's actuator order."""
+    names = [env.model.actuator(i).name for i in np.arange(env.model.nu)[env._index.muscles]]
+    return np.array([impairment.factors()[name] for name in names])
+
+
+def ideal_joints(model: mujoco.MjModel, tokens: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Degrees of freedom and sign filters (+1, −1, 0: both) of ``--ideal`` tokens (groups or joints,
+    optionally suffixed ``+``/``-``)."""
+    dofs, signs = [], []
+    for token in tokens:
+        name, sign = (token[:-1], 1 if token[-1] == "+" else -1) if token[-1] in "+-" else (token, 0)
+        joints = HAND_JOINT_GROUPS.get(name, (name,))
+        dofs += [model.jnt_dofadr[model.joint(joint).id] for joint in joints]
+        signs += [sign] * len(joints)
+    return np.array(dofs, dtype=int), np.array(signs)
+
+
+def ideal_policy(env: GloveEnv, factors: np.ndarray, tokens: list[str]):
+    idle = np.zeros(env.action_space.shape, np.float32)
+    dofs, signs = ideal_joints(env.model, tokens)
+
+    def policy(observation):
+        torque = removed_torque(env, factors)[dofs]
+        env.data.qfrc_applied[:] = 0.0
+        env.data.qfrc_applied[dofs] = np.where(signs == 0, torque, np.where(signs * torque > 0, torque, 0.0))
+        return idle
+    return policy
+
+
+def muscles_of(tokens: list[str]) -> tuple[str, ...]:
+    """Muscle names of ``--restore``/``--weaken`` tokens (groups or muscles)."""
+    return tuple(m for token in tokens for m in MUSCLE_GROUPS.get(token, (token,)))
+
+
+def cable_policy(env: GloveEnv, factors: np.ndarray, dofs: np.ndarray):
+    glove = env._index.glove
+    limits = -env.model.actuator_gainprm[glove, 0]  # N per unit command
+
+    def policy(observation):
+        deficit = removed_torque(env, factors)[dofs]
+        moment = np.zeros((env.model.nu, env.model.nv))
+        data = env.data
+        mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
+        torque_per_command = moment[glove][:, dofs].T * -limits  # a pull u gives moment · (−limit · u)
+        return lsq_linear(torque_per_command, deficit, bounds=(0.0, 1.0)).x.astype(np.float32)
+    return policy
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("glove_run")
+    parser.add_argument("--restore", nargs="*", action="append", default=None,
+                        help="muscles or muscle groups at full strength, the rest impaired (repeat for rows)")
+    parser.add_argument("--weaken", nargs="*", action="append", default=None,
+                        help="muscles or muscle groups weakened by the impairment's factor, the rest healthy (repeat)")
+    parser.add_argument("--ideal", nargs="*", action="append", default=None,
+                        help="joints given their lost torque (repeat for several rows; empty: none)")
+    parser.add_argument("--extra-cables", nargs="*", action="append", default=None,
+                        help="the cables oracle's designs: extra cables on top of the paper's three (repeat; empty: none)")
+    parser.add_argument("--extra-cable-force-limit-n", type=float)
+    parser.add_argument("--match", nargs="+", default=list(HAND_JOINT_GROUPS),
+                        help="joint groups whose lost torque the cables oracle reproduces (default: all)")
+    parser.add_argument("--trials", type=int, default=3)
+    args = parser.parse_args()
+    run = load_glove_run(args.glove_run)
+    config, hand = run.config, load_run_policy(run.config.hand_run)[0]
+    task = evaluation_config(config.tracking)
+    print("| oracle | muscles / joints / design | success | lift-phase | cable force (N) |\n| --- | --- | --- | --- | --- |")
+    idle = lambda observation: np.zeros(3, np.float32)  # noqa: E731
+    factor = config.impairment.everything
+    for label, rows, impairment in (("restore", args.restore, lambda ms: Impairment("restore", factor, muscles=tuple((m, 1.0) for m in ms))),
+                                    ("weaken", args.weaken, lambda ms: Impairment("weaken", muscles=tuple((m, factor) for m in ms)))):
+        for tokens in rows or []:
+            env = GloveEnv(run.reference, task, hand, impairment(muscles_of(tokens)), config.glove)
+            s = summarize(run_trials(env, idle, args.trials), env.dt)
+            print(f"| {label} | {' + '.join(tokens) or 'none'} | {100 * s['success_rate']['mean']:.1f} | "
+                  f"{100 * s['lift_success_rate']['mean']:.1f} | – |", flush=True)
+    for groups in args.ideal or []:
+        env = GloveEnv(run.reference, task, hand, config.impairment, config.glove)
+        factors = muscle_factors(env, config.impairment)
+        s = summarize(run_trials(env, ideal_policy(env, factors, groups), args.trials), env.dt)
+        print(f"| ideal torque | {' + '.join(groups) or 'none'} | {100 * s['success_rate']['mean']:.1f} | "
+              f"{100 * s['lift_success_rate']['mean']:.1f} | – |", flush=True)
+    for extra in args.extra_cables or []:
+        changes = {"extra_cables": tuple(extra)}
+        if args.extra_cable_force_limit_n is not None:
+            changes["extra_cable_force_limit_n"] = args.extra_cable_force_limit_n
+        glove = dataclasses.replace(config.glove, **changes)
+        env = GloveEnv(run.reference, task, hand, config.impairment, glove)
+        factors = muscle_factors(env, config.impairment)
+        s = summarize(run_trials(env, cable_policy(env, factors, hand_joint_dofs(env.model, args.match)), args.trials), env.dt)
+        print(f"| cables | paper's three{''.join(' + ' + c for c in extra)} | {100 * s['success_rate']['mean']:.1f} | "
+              f"{100 * s['lift_success_rate']['mean']:.1f} | {s['glove_force_n']:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
