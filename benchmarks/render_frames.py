@@ -1,7 +1,10 @@
 """Frames of a trained policy's episode from several angles, in one PNG (look before believing a number).
 
     MUJOCO_GL=osmesa .venv/bin/python benchmarks/render_frames.py RUN_DIR --steps 30 45 60 90 \
-        [--azimuths 135 45 250] [--seed 0] --out docs/figures/NAME.png
+        [--azimuths 135 45 250] [--seed 0] [--condition assisted] --out docs/figures/NAME.png
+
+A glove run is shown in one of its conditions (``--condition``: healthy, impaired or assisted; the
+glove's cables are drawn).
 
 Rows: camera azimuths (elevation −20°, 0.45 m from the midpoint of wrist and object); columns: control
 steps of the deterministic episode from ``--seed`` (the evaluation's trial seed), the reference object
@@ -16,6 +19,7 @@ import numpy as np
 
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import evaluation_config
+from exoglove.evaluation.conditions import load_glove_run
 from exoglove.evaluation.videos import EpisodeRenderer
 from exoglove.files import atomic_path
 from exoglove.references.motion import ReferenceMotion
@@ -29,11 +33,15 @@ def main() -> None:
     parser.add_argument("--steps", type=int, nargs="+", required=True)
     parser.add_argument("--azimuths", type=float, nargs="+", default=[135.0, 45.0, 250.0])
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--condition", default="assisted", choices=["healthy", "impaired", "assisted"])
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
     config = RunFolder(args.run_dir).load_config()
-    policy, _, _ = load_run_policy(args.run_dir)
-    env = TrackingEnv(ReferenceMotion.load(config.references[0]), evaluation_config(config.tracking))
+    if config.stage == "glove":
+        env, policy = load_glove_run(args.run_dir).setups[args.condition]()
+    else:
+        policy, _, _ = load_run_policy(args.run_dir)
+        env = TrackingEnv(ReferenceMotion.load(config.references[0]), evaluation_config(config.tracking))
     observation, _ = env.reset(seed=args.seed)
     renderer = EpisodeRenderer(env, 400, 300)
     columns, step = [], 0
