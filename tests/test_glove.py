@@ -12,7 +12,7 @@ import pytest
 from exoglove.envs.glove import GloveEnv
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.synthetic import synthesize
-from exoglove.sim.glove import EXTRA_CABLES, GLOVE_ACTUATORS, GloveConfig, GloveError, glove_actuators
+from exoglove.sim.glove import EXTRA_CABLES, GLOVE_ACTUATORS, GloveConfig, GloveError, glove_actuators, glove_design
 from exoglove.sim.glove_probe import probe_glove
 from exoglove.sim.impairment import MUSCLES, SARCOPENIA, Impairment, ImpairmentError
 from exoglove.sim.scene import build_scene, shared_scene
@@ -144,6 +144,8 @@ def test_extra_cables_pull_like_the_muscles_they_stand_in_for():
         assert np.sign(cable_arm) == np.sign(muscle_arm) and abs(cable_arm) > 0.005, cable
     wrist = _moment_arms(model, cables[:3], ["flexion", "deviation", "pro_sup"])
     np.testing.assert_allclose(wrist, 0.0, atol=1e-9)  # the thumb cables start at the wrist strap, distal to the wrist
+    assert glove_design(GloveConfig(extra_cables=("thumb_cmc_extension",), extra_cable_force_limit_n=50)).endswith(
+        "thumb opposition (10 N) + thumb cmc extension (50 N)")
     with pytest.raises(GloveError, match="extra_cables"):
         GloveConfig(extra_cables=("thumb_flexion", "thumb_flexion"))
     with pytest.raises(GloveError, match="extra_cables"):

@@ -60,6 +60,7 @@ def test_every_artifact_is_written(tiny_run):
     report = (tiny_run / "report.html").read_text()
     assert "Small budget" in report and "90.5%" in report and "93.8%" in report
     assert "not valid yet" in report and "zero-action floor" in report and "lift-phase success" in report
+    assert "glove: contraction and extension on index + middle (40 / 40 N), thumb opposition (10 N) (the paper&#x27;s design)" in report
 
 
 def test_unchanged_stages_are_skipped(tiny_run):

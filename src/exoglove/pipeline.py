@@ -21,7 +21,7 @@ from exoglove.config import from_dict
 from exoglove.errors import UserError
 from exoglove.files import DamagedFileError, check_writable_folder, digest, file_digest, read_json, read_yaml, write_json, write_text
 from exoglove.envs.tracking import TrackingConfig
-from exoglove.sim.glove import GloveConfig
+from exoglove.sim.glove import GloveConfig, glove_design
 from exoglove.sim.impairment import Impairment, load_impairment
 from exoglove.sim.objects import PAPER_OBJECTS, check_object_name
 from exoglove.training.ppo import PPOConfig
@@ -316,7 +316,7 @@ def run_pipeline(config: PipelineConfig, out: str | Path, plan: bool = False, ca
             stages.run("report", digest(evaluations, dataclasses.asdict(config)), None,
                        fields={"config": dataclasses.asdict(config)})
         return {"stages": stages.plan}
-    return _finish(stages, config, out, _results(config, stages.record, evaluations, impairment))
+    return _finish(stages, config, out, _results(config, stages.record, evaluations, impairment, out))
 
 
 def _finish(stages: _Stages, config: PipelineConfig, out: Path, results: dict) -> dict:
@@ -363,7 +363,7 @@ def run_from_models(config: PipelineConfig, out: str | Path, models: str | Path 
     keys = {stage: stages.run(stage, _folder_key(folder), lambda s=stage, f=folder: _copy_model(f, out / s),
                               fields={"model": str(folder)})["key"] for stage, folder in folders.items()}
     evaluations = {name: _evaluation_stage(stages, config, out, name, keys[f"glove/{name}"]) for name in available}
-    results = _results(config, stages.record, evaluations, impairment)
+    results = _results(config, stages.record, evaluations, impairment, out)
     return _finish(stages, config, out, {**results, "objects_without_models": missing, "from_models": str(models)})
 
 
@@ -501,11 +501,13 @@ def _evaluation_stage(stages: _Stages, config: PipelineConfig, out: Path, name: 
     return read_json(conditions) if conditions.is_file() else {}
 
 
-def _results(config: PipelineConfig, record: dict, evaluations: dict, impairment: Impairment) -> dict:
+def _results(config: PipelineConfig, record: dict, evaluations: dict, impairment: Impairment, out: Path) -> dict:
     from exoglove.evaluation.recovery import mean_recovery
 
+    designs = {name: glove_design(RunFolder(out / "glove" / name).load_config().glove) for name in evaluations}
     return {"name": config.name, "impairment": impairment.name, "trials": config.trials,
-            "objects": evaluations, "recovery": mean_recovery([e["recovery"] for e in evaluations.values()]),
+            "objects": {name: {**result, "glove_design": designs[name]} for name, result in evaluations.items()},
+            "recovery": mean_recovery([e["recovery"] for e in evaluations.values()]),
             "stages": record, "config": dataclasses.asdict(config)}
 
 

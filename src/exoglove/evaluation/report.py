@@ -58,6 +58,8 @@ def _success_table(objects: dict[str, dict]) -> str:
         if result.get("recovery"):
             rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='7'>{html.escape(describe_recovery(result['recovery']))}"
                         "</td></tr>")
+        if result.get("glove_design"):
+            rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='7'>glove: {html.escape(result['glove_design'])}</td></tr>")
     return ("<table><tr><th>object</th><th>condition</th><th>success (paper)</th><th>zero-action floor</th>"
             "<th>static floor</th><th>lift-phase success</th><th>zero-action floor (lift)</th><th>paper (healthy)</th></tr>"
             + "".join(rows) + "</table>")

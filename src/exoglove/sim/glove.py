@@ -115,6 +115,15 @@ def glove_actuators(config: GloveConfig) -> tuple[str, ...]:
                  if name in GLOVE_ACTUATORS or name.removeprefix("glove_") in config.extra_cables)
 
 
+def glove_design(config: GloveConfig) -> str:
+    """One line for a report: which cables the design has, and whether it is the paper's."""
+    fingers = " + ".join(config.fingers)
+    extra = "".join(f" + {cable.replace('_', ' ')} ({config.extra_cable_force_limit_n:g} N)" for cable in config.extra_cables)
+    paper = " (the paper's design)" if config.fingers == GloveConfig().fingers and not extra else ""
+    return (f"contraction and extension on {fingers} ({config.contraction_force_limit_n:g} / "
+            f"{config.extension_force_limit_n:g} N), thumb opposition ({config.thumb_force_limit_n:g} N){extra}{paper}")
+
+
 @dataclasses.dataclass(frozen=True)
 class _Frame:
     pos: np.ndarray
