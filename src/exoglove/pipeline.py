@@ -504,9 +504,8 @@ def _evaluation_stage(stages: _Stages, config: PipelineConfig, out: Path, name: 
 def _results(config: PipelineConfig, record: dict, evaluations: dict, impairment: Impairment, out: Path) -> dict:
     from exoglove.evaluation.recovery import mean_recovery
 
-    designs = {name: glove_design(RunFolder(out / "glove" / name).load_config().glove) for name in evaluations}
-    return {"name": config.name, "impairment": impairment.name, "trials": config.trials,
-            "objects": {name: {**result, "glove_design": designs[name]} for name, result in evaluations.items()},
+    return {"name": config.name, "impairment": impairment.name, "trials": config.trials, "objects": evaluations,
+            "glove_designs": {name: glove_design(RunFolder(out / "glove" / name).load_config().glove) for name in evaluations},
             "recovery": mean_recovery([e["recovery"] for e in evaluations.values()]),
             "stages": record, "config": dataclasses.asdict(config)}
 

@@ -46,7 +46,7 @@ def _rate(rate: dict) -> str:
     return percent(rate["mean"]) if rate["std"] is None else f"{percent(rate['mean'])} ± {percent(rate['std'])}"
 
 
-def _success_table(objects: dict[str, dict]) -> str:
+def _success_table(objects: dict[str, dict], designs: dict[str, str]) -> str:
     rows = []
     for name, result in objects.items():
         for condition, summary in result["conditions"].items():
@@ -58,8 +58,8 @@ def _success_table(objects: dict[str, dict]) -> str:
         if result.get("recovery"):
             rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='7'>{html.escape(describe_recovery(result['recovery']))}"
                         "</td></tr>")
-        if result.get("glove_design"):
-            rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='7'>glove: {html.escape(result['glove_design'])}</td></tr>")
+        if name in designs:
+            rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='7'>glove: {html.escape(designs[name])}</td></tr>")
     return ("<table><tr><th>object</th><th>condition</th><th>success (paper)</th><th>zero-action floor</th>"
             "<th>static floor</th><th>lift-phase success</th><th>zero-action floor (lift)</th><th>paper (healthy)</th></tr>"
             + "".join(rows) + "</table>")
@@ -110,7 +110,7 @@ td,th{{border:1px solid #999;padding:4px 8px}} figure{{display:inline-block;marg
 success: the same test over only the steps where the reference object has left its 2.5 cm start ball (an object
 left on the table scores the static floor on the paper's metric and 0 here). Zero-action floor: the same trials
 with action 0 (for <i>assisted</i>: the glove idle, no pull). Static floor: an object that never moves.</p>
-{_success_table(results['objects'])}{_recovery_paragraph(results['recovery'])}
+{_success_table(results['objects'], results['glove_designs'])}{_recovery_paragraph(results['recovery'])}
 <p>Impairment: {html.escape(str(results['impairment']))}.</p>
 <h2>Figures</h2>{figure_html}<h2>Videos</h2>{video_html}
 <h2>Compute</h2><table><tr><th>stage</th><th>env steps</th><th>wall-clock (s)</th><th></th></tr>{stages}</table>
