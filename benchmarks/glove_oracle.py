@@ -102,7 +102,10 @@ def cable_policy(env: GloveEnv, factors: np.ndarray, dofs: np.ndarray):
         data = env.data
         mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
         torque_per_command = moment[glove][:, dofs].T * -limits  # a pull u gives moment · (−limit · u)
-        return lsq_linear(torque_per_command, deficit, bounds=(0.0, 1.0)).x.astype(np.float32)
+        # joints no cable reaches only add a constant to the cost, which lsq_linear's relative tolerance
+        # then mistakes for convergence: leave them out of the fit
+        reached = np.abs(torque_per_command).max(axis=1) > 1e-9
+        return lsq_linear(torque_per_command[reached], deficit[reached], bounds=(0.0, 1.0)).x.astype(np.float32)
     return policy
 
 
