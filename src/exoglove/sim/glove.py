@@ -12,10 +12,10 @@ actuator pulls the contraction cables of both fingers and one the extension cabl
 branching at the wrist over a pulley (divisor 2, a whiffletree: each finger gets half the tension; with
 more fingers, an equal share each).
 A third actuator pulls a cable from the thumb metacarpal across the palm, so it can only rotate the
-thumb inward (opposition at the CMC joint), never out. A design may add cables along the thumb to its
-tip (``GloveConfig.extra_cables``; not in the paper's glove), each with its own actuator after the
-three: ``thumb_flexion`` on the palmar side (the line of FPL) and ``thumb_extension`` on the dorsal
-side (the line of EPL), routed like the finger cables from the wrist strap; ``thumb_cmc_extension``
+thumb inward (opposition at the CMC joint), never out. A design may add cables
+(``GloveConfig.extra_cables``; not in the paper's glove), each with its own actuator after the three:
+``thumb_flexion`` on the palmar side of the thumb to its tip (the line of FPL) and ``thumb_extension``
+on the dorsal side (the line of EPL), routed like the finger cables from the wrist strap; ``thumb_cmc_extension``
 from the wrist strap to the head of the thumb metacarpal on the side that extends the CMC joint (EPL's
 moment there); and ``forearm_pronation``, a sleeve cable from a strap below the elbow (on the ulna) to
 one around the radius a few centimetres further down, a quarter turn round the forearm, so that its
