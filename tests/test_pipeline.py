@@ -220,3 +220,29 @@ def test_from_models_names_a_missing_reference_in_one_line(tiny_run, tmp_path):
     assert result.returncode == 2 and not (tmp_path / "out").exists()
     assert re.fullmatch(r"exoglove: .*manipulation/005_tomato_soup_can/config.json names .*gone.npz, which does not "
                         r"exist; import the references as models/README.md says \(from the repository root\)\n", result.stderr)
+
+
+def test_the_paper_preset_still_builds_the_papers_setup():
+    """``--config paper`` is the paper's set-up, whatever the fast path adds: its three objects at 26M env
+    steps per stage, TCDM's learner, plain muscle excitations with the human's keypoints, the paper's
+    reward, no curriculum, MyoSuite's arm mount and contacts, sarcopenia, and the three-cable glove."""
+    from exoglove.pipeline import load_config
+    from exoglove.sim.glove import GLOVE_ACTUATORS, glove_actuators
+    from exoglove.sim.scene import build_scene
+    from exoglove.training.ppo import PPOConfig
+
+    config = load_config("paper")
+    assert config.objects == ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
+    assert config.manipulation_steps == config.glove_steps == config.prior_steps == 26_000_000 and config.trials == 30
+    assert config.ppo == PPOConfig() and config.ppo.learning_rate == 1e-5
+    task = config.tracking
+    assert (task.feedforward, task.muscle_action, task.demo_targets, task.start) == ("none", "raw", "human", "first_frame")
+    assert (task.mount, task.mount_reach, task.contact, task.collision) == ("actuated", "model", "myodm", "mujoco")
+    assert task.curriculum.object_assist == 0.0 and task.curriculum.final_terminate_object_error_m is None
+    rewards = task.rewards
+    assert not rewards.object_reward_needs_contact and not rewards.lift_bonus_needs_lift_off
+    assert rewards.contact_bonus_weight == 0.0 and rewards.lift_bonus_weight == 1.0 and rewards.glove_effort_weight == 0.0
+    assert config.impairment == "sarcopenia"
+    assert glove_actuators(config.glove) == GLOVE_ACTUATORS and config.glove.fingers == ("index", "middle")
+    model = build_scene(None, None, config.glove)
+    assert sum(model.actuator(i).name.startswith("glove_") for i in range(model.nu)) == 3
