@@ -6,7 +6,8 @@ active force, so at any state the torque it took away equals the weakened muscle
 
 - ``restore`` — no oracle but the question before it: the impairment with some muscles (or muscle
   groups, ``exoglove.sim.impairment.MUSCLE_GROUPS``) given back their full strength, or (``--weaken``)
-  only those weakened: whose weakness takes the lift;
+  only those weakened by the impairment's uniform factor (``everything``, as sarcopenia's): whose
+  weakness takes the lift;
 - ``ideal`` — that deficit applied as joint torque (``qfrc_applied``) on the chosen joints (group names
   of ``exoglove.sim.scene.HAND_JOINT_GROUPS`` or joint names; a trailing ``+``/``-`` keeps only that
   sign of the torque, what one cable could give): which joints' lost torque has to come back;
@@ -16,7 +17,7 @@ active force, so at any state the torque it took away equals the weakened muscle
 
     .venv/bin/python benchmarks/glove_oracle.py GLOVE_RUN [--restore wrist thumb] [--weaken OP]
         [--ideal pro_sup wrist thumb ...] [--ideal pro_sup+ cmc_flexion-]
-        [--extra-cables thumb_flexion thumb_extension wrist_extension] [--extra-cable-force-limit-n 20]
+        [--extra-cables thumb_cmc_extension forearm_pronation] [--extra-cable-force-limit-n 20]
         [--match pro_sup wrist thumb] [--trials 3]
 
 Prints Markdown rows: oracle, joints or glove design, success and lift-phase success (%), mean cable
@@ -35,13 +36,15 @@ from exoglove.envs.oracles import hand_joint_dofs
 from exoglove.envs.trials import evaluation_config, run_trials, summarize
 from exoglove.evaluation.conditions import load_glove_run
 from exoglove.sim.impairment import MUSCLE_GROUPS, Impairment
+from exoglove.sim.moments import actuator_moments
 from exoglove.sim.scene import HAND_JOINT_GROUPS
 from exoglove.training.policies import load_run_policy
 
 
-def removed_torque(env: GloveEnv, factors: np.ndarray) -> np.ndarray:
+def removed_torque(env: GloveEnv, factors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Joint torque the impairment removed at the current state: each muscle's active force × (1/factor − 1)
-    through its moment arms (the healthy muscle's active force is the weakened one's / factor)."""
+    through its moment arms (the healthy muscle's active force is the weakened one's / factor); and the
+    (nu, nv) moment arms of every actuator there."""
     model, data = env.model, env.data
     mujoco.mj_forward(model, data)
     muscles = env._index.muscles
@@ -52,9 +55,8 @@ def removed_torque(env: GloveEnv, factors: np.ndarray) -> np.ndarray:
     active = force[muscles] - data.actuator_force[muscles]
     data.act[:] = act
     mujoco.mj_forward(model, data)
-    moment = np.zeros((model.nu, model.nv))
-    mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
-    return moment[muscles].T @ (active * (1.0 / factors - 1.0))
+    moment = actuator_moments(model, data)
+    return moment[muscles].T @ (active * (1.0 / factors - 1.0)), moment
 
 
 def muscle_factors(env: GloveEnv, impairment) -> np.ndarray:
@@ -80,7 +82,7 @@ def ideal_policy(env: GloveEnv, factors: np.ndarray, tokens: list[str]):
     dofs, signs = ideal_joints(env.model, tokens)
 
     def policy(observation):
-        torque = removed_torque(env, factors)[dofs]
+        torque = removed_torque(env, factors)[0][dofs]
         env.data.qfrc_applied[:] = 0.0
         env.data.qfrc_applied[dofs] = np.where(signs == 0, torque, np.where(signs * torque > 0, torque, 0.0))
         return idle
@@ -97,10 +99,8 @@ def cable_policy(env: GloveEnv, factors: np.ndarray, dofs: np.ndarray):
     limits = -env.model.actuator_gainprm[glove, 0]  # N per unit command
 
     def policy(observation):
-        deficit = removed_torque(env, factors)[dofs]
-        moment = np.zeros((env.model.nu, env.model.nv))
-        data = env.data
-        mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
+        deficit, moment = removed_torque(env, factors)
+        deficit = deficit[dofs]
         torque_per_command = moment[glove][:, dofs].T * -limits  # a pull u gives moment · (−limit · u)
         # joints no cable reaches only add a constant to the cost, which lsq_linear's relative tolerance
         # then mistakes for convergence: leave them out of the fit
@@ -129,13 +129,13 @@ def main() -> None:
     config, hand = run.config, load_run_policy(run.config.hand_run)[0]
     task = evaluation_config(config.tracking)
     print("| oracle | muscles / joints / design | success | lift-phase | cable force (N) |\n| --- | --- | --- | --- | --- |")
-    idle = lambda observation: np.zeros(3, np.float32)  # noqa: E731
     factor = config.impairment.everything
     for label, rows, impairment in (("restore", args.restore, lambda ms: Impairment("restore", factor, muscles=tuple((m, 1.0) for m in ms))),
                                     ("weaken", args.weaken, lambda ms: Impairment("weaken", muscles=tuple((m, factor) for m in ms)))):
         for tokens in rows or []:
             env = GloveEnv(run.reference, task, hand, impairment(muscles_of(tokens)), config.glove)
-            s = summarize(run_trials(env, idle, args.trials), env.dt)
+            idle = np.zeros(env.action_space.shape, np.float32)
+            s = summarize(run_trials(env, lambda observation: idle, args.trials), env.dt)
             print(f"| {label} | {' + '.join(tokens) or 'none'} | {100 * s['success_rate']['mean']:.1f} | "
                   f"{100 * s['lift_success_rate']['mean']:.1f} | – |", flush=True)
     for groups in args.ideal or []:

@@ -15,6 +15,7 @@ from exoglove.references.synthetic import synthesize
 from exoglove.sim.glove import EXTRA_CABLES, GLOVE_ACTUATORS, GloveConfig, GloveError, glove_actuators, glove_design
 from exoglove.sim.glove_probe import probe_glove
 from exoglove.sim.impairment import MUSCLES, SARCOPENIA, Impairment, ImpairmentError
+from exoglove.sim.moments import actuator_moments
 from exoglove.sim.scene import build_scene, shared_scene
 
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
@@ -123,9 +124,7 @@ def _moment_arms(model: mujoco.MjModel, actuators: list[str], joints: list[str])
     """dL/dq (m) of each actuator's transmission on each joint, at the rest pose."""
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    moment = np.zeros((model.nu, model.nv))
-    mujoco.mju_sparse2dense(moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr, data.moment_colind)
-    return moment[[model.actuator(a).id for a in actuators]][:, [model.jnt_dofadr[model.joint(j).id] for j in joints]]
+    return actuator_moments(model, data)[[model.actuator(a).id for a in actuators]][:, [model.jnt_dofadr[model.joint(j).id] for j in joints]]
 
 
 def test_extra_cables_pull_like_the_muscles_they_stand_in_for():

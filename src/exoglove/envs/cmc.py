@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 import daqp
 
+from exoglove.sim.moments import actuator_moments
 from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM
 
 #: The hand's degrees of freedom (after the arm mount), which the muscles move.
@@ -107,9 +108,7 @@ class ComputedMuscleControl:
         """The 39 muscle excitations (controls in [0, 1]) for the next control step (needs ``mj_forward``)."""
         tau = self.desired_torque(data, q_ref, qvel_ref)
         gain, bias = self._linear_forces(data)
-        mujoco.mju_sparse2dense(self._moment, data.actuator_moment, data.moment_rownnz, data.moment_rowadr,
-                                data.moment_colind)
-        moment = self._moment[self.muscles][:, HAND_DOFS].T  # (23, 39): joint torque per unit muscle force
+        moment = actuator_moments(self.model, data, self._moment)[self.muscles][:, HAND_DOFS].T  # (23, 39): joint torque per unit muscle force
         weight = 1.0 / self.kp
         rows = weight[:, None] * moment * gain[None, :]
         target = weight * (tau - moment @ bias)

@@ -37,6 +37,7 @@ import mujoco
 import numpy as np
 
 from exoglove.errors import UserError
+from exoglove.sim.moments import actuator_moments
 
 #: The paper's glove's actuators in action order.
 GLOVE_ACTUATORS = ("glove_contraction", "glove_extension", "glove_thumb")
@@ -293,6 +294,4 @@ def _pronator_moment(model: mujoco.MjModel, data: mujoco.MjData, joint: int) -> 
     probe = mujoco.MjData(model)
     probe.qpos[:] = data.qpos
     mujoco.mj_forward(model, probe)
-    moment = np.zeros((model.nu, model.nv))
-    mujoco.mju_sparse2dense(moment, probe.actuator_moment, probe.moment_rownnz, probe.moment_rowadr, probe.moment_colind)
-    return float(moment[model.actuator("PT").id, model.jnt_dofadr[joint]])
+    return float(actuator_moments(model, probe)[model.actuator("PT").id, model.jnt_dofadr[joint]])
