@@ -3,6 +3,8 @@ each combination of a few ``GraspConfig`` settings and score it with the CMC ora
 policies' scene (positioner mount, grip contacts) — the muscle-level oracle as the grasp's selector.
 
     .venv/bin/python benchmarks/grasp_search.py PLAIN_REFERENCE.npz [--lift 0.02] [--out DIR]
+        [--mount-reach actuators] [--pregrasp-frames 8] [--human-contact-m 0.02 0.03]
+        [--search '{"enclosure": ["centroid"], "enclosure_weight": [1, 3]}']
 
 PLAIN_REFERENCE is a keypoint-IK reference (``exoglove reference import`` without ``--executable``).
 Prints one Markdown row per setting: the settings, keypoint error (median / p95), then success /
@@ -12,6 +14,7 @@ lift-phase success (%) of each oracle asked for (``--oracles``, default the CMC 
 
 import argparse
 import itertools
+import json
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +23,7 @@ from exoglove.envs.oracles import cmc, replay, torque_pd
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.grasp import GraspConfig, make_executable
 from exoglove.references.motion import ReferenceMotion
+from exoglove.references.penetration import measure_penetration
 
 #: The oracles a grasp can be scored by (reference, task) -> result.
 ORACLES = {"replay": lambda reference, task: replay(reference, task),
@@ -36,14 +40,23 @@ def main() -> None:
     parser.add_argument("--lift", type=float, default=0.02, help="approach_lift_clearance_m (m); 0: none")
     parser.add_argument("--out", type=Path)
     parser.add_argument("--oracles", nargs="+", choices=list(ORACLES), default=["cmc"])
+    parser.add_argument("--mount-reach", choices=["model", "actuators"], default="model")
+    parser.add_argument("--pregrasp-frames", type=int, default=0, help="GraspConfig.pregrasp_frames")
+    parser.add_argument("--human-contact-m", type=float, nargs="+", help="also search GraspConfig.human_contact_m")
+    parser.add_argument("--search", type=json.loads, default={},
+                        help="JSON object of GraspConfig fields and their values, laid over the default search")
     args = parser.parse_args()
+    if args.human_contact_m:
+        SEARCH["human_contact_m"] = args.human_contact_m
+    SEARCH.update({field: [tuple(v) if isinstance(v, list) else v for v in values] for field, values in args.search.items()})
     plain = ReferenceMotion.load(args.reference)
-    task = TrackingConfig(mount="positioner", contact="grip")
-    print("| # | " + " | ".join(SEARCH) + " | keypoint error median / p95 (cm) | "
+    task = TrackingConfig(mount="positioner", contact="grip", mount_reach=args.mount_reach)
+    print("| # | " + " | ".join(SEARCH) + " | keypoint error median / p95 (cm) | penetration max (mm) | "
           + " | ".join(f"{name} success / lift-phase" for name in args.oracles) + " |")
-    print("| --- " * (len(SEARCH) + 2 + len(args.oracles)) + "|")
+    print("| --- " * (len(SEARCH) + 3 + len(args.oracles)) + "|")
     for row, values in enumerate(itertools.product(*SEARCH.values())):
-        config = GraspConfig(approach_lift_clearance_m=args.lift or None, **dict(zip(SEARCH, values)))
+        config = GraspConfig(approach_lift_clearance_m=args.lift or None, mount_reach=args.mount_reach,
+                             pregrasp_frames=args.pregrasp_frames, **dict(zip(SEARCH, values)))
         reference = make_executable(plain, config)
         if args.out:
             args.out.mkdir(parents=True, exist_ok=True)
@@ -51,7 +64,8 @@ def main() -> None:
         error = reference.retarget_error_m
         scores = [_score(ORACLES[name](reference, task)) for name in args.oracles]
         print(f"| {row} | " + " | ".join(map(str, values)) + f" | {100 * np.median(error):.2f} / "
-              f"{100 * np.percentile(error, 95):.2f} | " + " | ".join(scores) + " |", flush=True)
+              f"{100 * np.percentile(error, 95):.2f} | {1000 * measure_penetration(reference).max_m:.2f} | "
+              + " | ".join(scores) + " |", flush=True)
 
 
 def _score(result: dict) -> str:

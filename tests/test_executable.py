@@ -1,6 +1,7 @@
 """Executable references: penetration, the replay and torque-PD oracles, and the executable-grasp stage
 on the subject-01 tomato-can sequence whose grasp it makes executable."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -293,3 +294,31 @@ def test_an_approach_lifted_clear_of_the_table_keeps_the_forearm_on_its_referenc
     lifted = cmc(make_executable(plain.reference, config), task=task, ideal_joint_groups=fingers)
     assert brushing["hand_joint_error_rad"]["p95"] > 0.5
     assert lifted["hand_joint_error_rad"]["p95"] < 0.15
+
+
+def test_a_closing_from_the_pregrasp_posture_does_not_knock_the_can_away(paper_sequences, tmp_path):
+    """Chef can 141841: the closing postures, solved each toward the human's keypoints, jump the arm
+    mount ~10 cm between two frames (33 ms) and the replayed hand knocks the lying can off its place
+    before the grasp. Blended onto the pre-grasp posture (the clear posture nearest the touch) and
+    anchored to the interpolation, the hand moves at most ~4 cm a frame near the grasp and the can stays
+    on its reference until the lift."""
+    from exoglove.envs.tracking import TrackingConfig
+
+    [source] = [p for p in paper_sequences if "141841" in p.name]
+    [plain], _ = import_references([source], tmp_path, progress=False)
+    task = TrackingConfig(mount="positioner", contact="grip", mount_reach="actuators")
+    base = GraspConfig(approach_lift_clearance_m=0.02, mount_reach="actuators")
+
+    def closing_steps_m(reference):
+        g = reference.provenance["executable_grasp"]["grasp_frame"]
+        mount = reference.hand_qpos[g - 12:g + 1, :3]
+        return np.linalg.norm(np.diff(mount, axis=0), axis=1)
+
+    jumping = make_executable(plain.reference, base)
+    blended = make_executable(plain.reference, dataclasses.replace(base, pregrasp_frames=12))
+    assert closing_steps_m(jumping).max() > 0.08
+    assert closing_steps_m(blended).max() < 0.045
+    assert measure_penetration(blended).max_m <= MAX_PENETRATION_M
+    # before the lift the can stays within 2.5 cm of its reference (about half of the episode)
+    assert replay(jumping, task)["success_rate"] < 0.3
+    assert replay(blended, task)["success_rate"] >= 0.5

@@ -157,15 +157,23 @@ class ExecutableGrasp:
         weight = self.config.clearance_weight
         return [weight * max(0.0, clearance - self.scene.distance(g, others)) for g in geoms]
 
-    def posture(self, frame: int, start: np.ndarray, contact_m: float | None):
+    def posture(self, frame: int, start: np.ndarray, contact_m: float | None, anchored: bool = False):
         """Hand qpos at ``frame``: with ``contact_m``, the phalanges at that signed distance from the
-        object (a grasp); without, every part at the approach clearance (an approach). Returns scipy's
-        least-squares result (``x``: the posture, ``cost``: its residual)."""
-        scene, config, anchor = self.scene, self.config, self.reference.hand_qpos[frame]
+        object (a grasp); without, every part at the approach clearance (an approach). The posture is
+        pulled toward the human keypoints and the IK posture, or, ``anchored``, toward ``start`` alone
+        (:attr:`GraspConfig.continuity_weight`: a local correction of an interpolated posture). Returns
+        scipy's least-squares result (``x``: the posture, ``cost``: its residual)."""
+        scene, config, ik = self.scene, self.config, self.reference.hand_qpos[frame]
+        anchor = np.clip(start, scene.low, scene.high)
+
+        def pull(x):
+            if anchored:
+                return [config.continuity_weight * (x - anchor)]
+            return [self._keypoint_residuals(frame), config.posture_weight * (x - ik)[len(ARM_JOINTS):]]
 
         def residuals(x):
             scene.place(x, self.poses[frame])
-            parts = [self._keypoint_residuals(frame), config.posture_weight * (x - anchor)[len(ARM_JOINTS):]]
+            parts = pull(x)
             if contact_m is None:
                 parts.append(self._clearance(scene.hand, scene.object_geoms, config.approach_clearance_m))
             else:
@@ -185,9 +193,17 @@ class ExecutableGrasp:
         return out
 
     def grasp(self, frame: int, start: np.ndarray, contact_m: float) -> np.ndarray:
-        """The best grasp posture from :attr:`GraspConfig.grasp_starts`."""
-        fits = [self.posture(frame, self.flexed(start, share), contact_m) for share in self.config.grasp_starts]
+        """The best grasp posture from :attr:`GraspConfig.grasp_starts` × :attr:`GraspConfig.grasp_start_lifts_m`."""
+        fits = [self.posture(frame, self.raised(self.flexed(start, share), lift), contact_m)
+                for share in self.config.grasp_starts for lift in self.config.grasp_start_lifts_m]
         return min(fits, key=lambda fit: fit.cost).x
+
+    @staticmethod
+    def raised(hand_qpos: np.ndarray, lift_m: float) -> np.ndarray:
+        """``hand_qpos`` with the arm mount ``lift_m`` higher."""
+        out = hand_qpos.copy()
+        out[MOUNT_HEIGHT] += lift_m
+        return out
 
     def _approach_is_clear(self, frame: int, hand_qpos: np.ndarray) -> bool:
         scene = self.scene
@@ -208,6 +224,24 @@ class ExecutableGrasp:
             start = self.first_clear_frame(out)
             if start is not None:
                 out[:start] = out[start]
+        return out
+
+    def pregrasp(self, frame: int, touch: np.ndarray) -> np.ndarray:
+        """The posture nearest ``touch`` (the touch posture) that keeps the approach clearance from the object."""
+        return self.posture(frame, touch, contact_m=None, anchored=True).x
+
+    def onto_pregrasp(self, approach: np.ndarray, touch: np.ndarray) -> np.ndarray:
+        """``approach`` with its last :attr:`GraspConfig.pregrasp_frames` frames blended (cosine ramp) onto
+        the pre-grasp posture of ``touch``; a blended frame that comes too close to the object or the table
+        is corrected locally (anchored to the blend)."""
+        last = len(approach) - 1
+        frames = min(self.config.pregrasp_frames, last)
+        offset = self.pregrasp(last, touch) - approach[-1]
+        out = approach.copy()
+        for i, frame in enumerate(range(last - frames + 1, last + 1)):
+            out[frame] += (0.5 - 0.5 * np.cos(np.pi * (i + 1) / frames)) * offset
+            if frame < last and not self._approach_is_clear(frame, out[frame]):
+                out[frame] = self.posture(frame, out[frame], contact_m=None, anchored=True).x
         return out
 
     def first_clear_frame(self, approach: np.ndarray) -> int | None:
@@ -297,13 +331,16 @@ class ExecutableGrasp:
         self.choose_contacts(g)
         grasp = self.grasp(g, approach[-1], contact_m=-config.squeeze_m)
         touch = self.posture(touch_at, grasp, contact_m=config.touch_m).x
+        anchored = config.pregrasp_frames > 0
+        if anchored:
+            approach = self.onto_pregrasp(approach, touch)
         ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(1, config.closing_frames) / config.closing_frames)
         closing = [self.posture(approach_end + 1 + i, approach[-1] + s * (touch - approach[-1]),
-                                config.approach_clearance_m + s * (config.touch_m - config.approach_clearance_m)).x
+                                config.approach_clearance_m + s * (config.touch_m - config.approach_clearance_m), anchored).x
                    for i, s in enumerate(ramp)] + [touch]
         shares = np.arange(1, config.touch_frames) / config.touch_frames
         squeeze = [self.posture(touch_at + 1 + i, touch + s * (grasp - touch),
-                                config.touch_m + s * (-config.squeeze_m - config.touch_m)).x
+                                config.touch_m + s * (-config.squeeze_m - config.touch_m), anchored).x
                    for i, s in enumerate(shares)] + [grasp]
         hand_qpos = np.concatenate([approach, closing, squeeze, self.carry(grasp, g)])
         error = np.linalg.norm(forward_keypoints_m(hand_qpos) - self.targets, axis=2)

@@ -42,6 +42,17 @@ class GraspConfig:
     runs from 0.3 to 2.3 rad). ``None``: no lift (the references the committed models trained on)."""
     approach_lift_smoothing_frames: float = 2.0
     """Standard deviation (frames) of the Gaussian that smooths the approach lift profile."""
+    pregrasp_frames: int = 0
+    """If > 0, the last this many approach frames are blended (a cosine ramp) from the recorded approach
+    onto a pre-grasp posture, the clear posture nearest the touch posture, and the closing and squeeze
+    postures are pulled toward the interpolation between their neighbours (:attr:`continuity_weight`)
+    instead of toward the human keypoints: the closing then starts where the MyoHand's grasp is, not where
+    the human's hand was. Without it the closing of chef can 141841 jumps the mount 9.7 cm between two
+    frames (33 ms) and knocks the can away; sugar box 142553's, 37.5 cm. 0: the recorded approach and
+    independently solved closing postures (the references the committed models trained on)."""
+    continuity_weight: float = 1.0
+    """With :attr:`pregrasp_frames`: weight (per metre or radian) pulling each joint of a pre-grasp,
+    closing or squeeze posture toward its interpolated start."""
 
     human_contact_m: float = 0.02
     """A phalanx gets a contact target when, in the keypoint-IK posture at the grasp frame, it is this
@@ -82,6 +93,11 @@ class GraspConfig:
     grasp_starts: tuple[float, ...] = (0.0, 0.35, 0.7)
     """The grasp posture is solved from the approach posture with the finger flexion joints this share
     of the way to their closing limit (a power-grasp prior against straight fingers); the best fit wins."""
+    grasp_start_lifts_m: tuple[float, ...] = (0.0,)
+    """Each grasp start is also tried with the arm mount raised by these heights (metres): a hand whose
+    keypoint-IK posture has the fingers inside a lying object is pushed out where it went in (the fingertips
+    end on the near face); started above it, the solve can find the straddle the human used (chef can
+    141841: thumb and fingers on either side of the lying can, the wrist beyond its end)."""
     mount_reach: MountReach = "model"
     """The arm mount's reach the grasp is solved for: ``model`` (myodm's joint ranges: ARTz ±0.1 m, where
     a reference lifting the object 18–27 cm binds and its carry presses the object into the hand) or
@@ -96,5 +112,9 @@ class GraspConfig:
         if clearance is not None and not APPROACH_LIFT_STEP_M < clearance < TABLE_DISTANCE_RANGE_M:
             raise UserError(f"--approach-lift-clearance-m (GraspConfig.approach_lift_clearance_m) must be in ({APPROACH_LIFT_STEP_M}, {TABLE_DISTANCE_RANGE_M}) m, "
                             f"got {clearance}")
+        if self.pregrasp_frames < 0:
+            raise UserError(f"--pregrasp-frames (GraspConfig.pregrasp_frames) must be >= 0, got {self.pregrasp_frames}")
+        if not self.continuity_weight > 0:
+            raise UserError(f"--continuity-weight (GraspConfig.continuity_weight) must be > 0, got {self.continuity_weight}")
         if not self.approach_lift_smoothing_frames > 0:
             raise UserError(f"--approach-lift-smoothing-frames (GraspConfig.approach_lift_smoothing_frames) must be > 0, got {self.approach_lift_smoothing_frames}")
