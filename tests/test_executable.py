@@ -322,3 +322,34 @@ def test_a_closing_from_the_pregrasp_posture_does_not_knock_the_can_away(paper_s
     # before the lift the can stays within 2.5 cm of its reference (about half of the episode)
     assert replay(jumping, task)["success_rate"] < 0.3
     assert replay(blended, task)["success_rate"] >= 0.5
+
+
+def test_the_packaged_checked_grasp_table_names_the_six_paper_sequences_with_valid_settings():
+    from exoglove.references.fetch import manifest
+    from exoglove.references.grasp_config import CHECKED, load_grasp_settings
+
+    settings = load_grasp_settings(CHECKED)
+    recorded = {name.removeprefix("ycb-").replace("-20200709-subject-01-", "-").removesuffix(".npz")
+                for name in manifest("dexycb-subject01")["sha256"]}
+    paper = {name for name in recorded if name.split("-")[0] in ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")}
+    assert set(settings.sequences) == paper and len(paper) == 6
+    chef = settings.config("002_master_chef_can-20200709_141841", GraspConfig(touch_m=0.0004))
+    assert (chef.mount_reach, chef.pregrasp_frames, chef.squeeze_m, chef.grasp_start_lifts_m) == ("actuators", 12, 0.0015, (0.025,))
+    assert chef.touch_m == 0.0004  # the base's own settings stay where the table says nothing
+    assert settings.config("006_mustard_bottle-20200709_143211") == GraspConfig(
+        mount_reach="actuators", approach_lift_clearance_m=0.02, pregrasp_frames=12)
+
+
+def test_the_checked_settings_make_the_lying_chef_can_executable(paper_sequences, tmp_path):
+    """Chef can 141841 (the can lies on its side; its default grasp slips out of the kinematic hand:
+    replay 24% / 0% lift-phase): with its entry in the checked table both kinematic oracles carry it."""
+    from exoglove.envs.tracking import TrackingConfig
+    from exoglove.references.grasp_config import CHECKED, load_grasp_settings
+
+    [source] = [p for p in paper_sequences if "141841" in p.name]
+    [result], _ = import_references([source], tmp_path, progress=False, grasp=GraspConfig(),
+                                    grasp_settings=load_grasp_settings(CHECKED))
+    assert result.penetration.max_m <= MAX_PENETRATION_M
+    task = TrackingConfig(mount="positioner", contact="grip", mount_reach="actuators")
+    assert replay(result.reference, task)["lift_success_rate"] >= 0.9
+    assert torque_pd(result.reference, config=task)["lift_success_rate"] >= 0.8

@@ -15,7 +15,7 @@ from exoglove.errors import UserError
 from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.files import check_writable_folder
-from exoglove.references.grasp_config import GraspConfig
+from exoglove.references.grasp_config import GraspConfig, load_grasp_settings
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import load_impairment
 from exoglove.sim.scene import MountReach, PhysicsConfig
@@ -43,25 +43,32 @@ class ReferenceImport:
     ``exoglove.references.grasp``)."""
     grasp: GraspConfig = GraspConfig()
     """Settings of the executable-grasp stage (used with ``--executable``)."""
+    grasp_settings: str | None = None
+    """Per-sequence executable-grasp settings laid over the ones above (implies ``--executable``):
+    ``checked`` (the packaged table whose six paper-object references pass ``reference check`` with
+    ``--mount positioner --contact grip --mount-reach actuators``) or a JSON file of the same form
+    (``{"common": {...}, "sequences": {"<object>-<sequence>": {...}}}``)."""
 
     def run(self) -> None:
         from exoglove.references.importing import import_references
 
         if not self.src:
             raise UserError("reference import needs at least one SRC file or folder")
-        if self.grasp != GraspConfig() and not self.executable:
+        executable = self.executable or self.grasp_settings is not None
+        if self.grasp != GraspConfig() and not executable:
             raise UserError("the executable-grasp settings (e.g. --approach-lift-clearance-m) need --executable")
         self.grasp.check()
+        settings = load_grasp_settings(self.grasp_settings) if self.grasp_settings is not None else None
         check_writable_folder(self.out)
         from exoglove.references.penetration import MAX_PENETRATION_M
 
         results, skipped = import_references(list(self.src), self.out, progress=not self.json, strict=self.strict,
-                                             grasp=self.grasp if self.executable else None)
+                                             grasp=self.grasp if executable else None, grasp_settings=settings)
         for skip in skipped:
             print(skip.message, file=sys.stderr)
         for result in results:
             if result.penetrates:
-                hint = "" if self.executable else ", or import with --executable"
+                hint = "" if executable else ", or import with --executable"
                 print(f"{result.path}: warning: the hand sits {result.penetration.max_m * 1000:.1f} mm inside the object "
                       f"(a checked reference: <= {MAX_PENETRATION_M * 1000:.0f} mm); see `exoglove reference check`{hint}",
                       file=sys.stderr)

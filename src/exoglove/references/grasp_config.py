@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
+from exoglove.config import ConfigError, from_dict
 from exoglove.errors import UserError
 from exoglove.sim.scene import MountReach
 
@@ -118,3 +119,63 @@ class GraspConfig:
             raise UserError(f"--continuity-weight (GraspConfig.continuity_weight) must be > 0, got {self.continuity_weight}")
         if not self.approach_lift_smoothing_frames > 0:
             raise UserError(f"--approach-lift-smoothing-frames (GraspConfig.approach_lift_smoothing_frames) must be > 0, got {self.approach_lift_smoothing_frames}")
+
+
+#: ``--grasp-settings`` value naming the packaged table :data:`CHECKED_GRASPS_FILE`.
+CHECKED = "checked"
+#: The packaged per-sequence settings whose references pass ``exoglove reference check`` (in ``exoglove.data``).
+CHECKED_GRASPS_FILE = "checked-grasps.json"
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspSettings:
+    """Executable-grasp settings per reference: :attr:`common` :class:`GraspConfig` fields laid over a
+    base configuration for every reference, then the reference's own entry in :attr:`sequences`."""
+
+    common: dict
+    """Fields for every reference."""
+    sequences: dict[str, dict]
+    """Fields per reference name (``<object>-<sequence>``, e.g. ``004_sugar_box-20200709_142553``)."""
+    source: str = ""
+    """Where the settings were read from (for messages)."""
+
+    def config(self, name: str, base: GraspConfig = GraspConfig()) -> GraspConfig:
+        """The settings of reference ``name``: ``base``, then :attr:`common`, then its own entry."""
+        where = f"sequences.{name}"
+        common = from_dict(GraspConfig, self.common, "common", base=base, source=self.source)
+        return from_dict(GraspConfig, self.sequences.get(name, {}), where, base=common, source=self.source)
+
+
+def load_grasp_settings(source: str) -> GraspSettings:
+    """Read ``source`` (a JSON file of ``{"common": {...}, "sequences": {name: {...}}}``, or
+    :data:`CHECKED` for the packaged table); every entry is checked here, before anything is imported."""
+    import json
+    from importlib import resources
+    from pathlib import Path
+
+    if source == CHECKED:
+        text, label = resources.files("exoglove.data").joinpath(CHECKED_GRASPS_FILE).read_text(), CHECKED_GRASPS_FILE
+    elif Path(source).is_file():
+        text, label = Path(source).read_text(), source
+    else:
+        raise UserError(f"--grasp-settings: {source!r} is neither {CHECKED!r} nor a JSON file")
+    try:
+        values = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise UserError(f"{label}: not JSON ({error})") from None
+    if not isinstance(values, dict) or not isinstance(values.get("common", {}), dict) \
+            or not isinstance(values.get("sequences", {}), dict):
+        raise UserError(f"{label}: expected an object with 'common' (an object of GraspConfig fields) and "
+                        f"'sequences' (reference name -> object of GraspConfig fields)")
+    unknown = sorted(set(values) - {"description", "common", "sequences"})
+    if unknown:
+        raise UserError(f"{label}: {unknown[0]}: unknown key; valid keys: description, common, sequences")
+    settings = GraspSettings(values.get("common", {}), values.get("sequences", {}), label)
+    for name in ["", *settings.sequences]:  # "": a reference without an entry (common alone)
+        try:
+            settings.config(name).check()
+        except ConfigError:
+            raise
+        except UserError as error:
+            raise UserError(f"{label}: {'common' if not name else f'sequences.{name}'}: {error}") from None
+    return settings

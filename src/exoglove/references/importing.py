@@ -14,6 +14,7 @@ from exoglove.references.importers.vividex import is_vividex_file, load_vividex
 from exoglove.references.keypoints import TRACKED_KEYPOINTS
 from exoglove.references.motion import Demonstration, ReferenceFormatError, ReferenceMotion, is_reference_file
 from exoglove.references.grasp import GraspConfig, make_executable
+from exoglove.references.grasp_config import GraspSettings
 from exoglove.references.penetration import MAX_PENETRATION_M, Penetration, measure_penetration
 from exoglove.references.retarget import RetargetConfig, Retargeter
 from exoglove.errors import UserError
@@ -115,11 +116,13 @@ def read_recordings(sources: list[str | Path]) -> tuple[list[tuple[Path, Demonst
 
 def import_references(sources: list[str | Path], out_dir: str | Path, progress: bool = True,
                       config: RetargetConfig = RetargetConfig(), strict: bool = False,
-                      grasp: GraspConfig | None = None) -> tuple[list[ImportResult], list[Skipped]]:
+                      grasp: GraspConfig | None = None,
+                      grasp_settings: GraspSettings | None = None) -> tuple[list[ImportResult], list[Skipped]]:
     """Import every recording in ``sources`` into ``out_dir/<name>.npz``; recordings of objects
     without a simulation model are skipped (returned), or with ``strict`` refused before anything is
     written. With ``grasp``, each retargeted reference is made executable
-    (:mod:`exoglove.references.grasp`); every result carries its hand–object penetration."""
+    (:mod:`exoglove.references.grasp`), with ``grasp_settings`` by its own settings laid over ``grasp``
+    (:meth:`GraspSettings.config`); every result carries its hand–object penetration."""
     recordings, skipped = read_recordings(sources)
     if strict and skipped:
         raise UserError(f"{skipped[0].message} (--strict: a skipped recording is an error; nothing was written)")
@@ -128,7 +131,7 @@ def import_references(sources: list[str | Path], out_dir: str | Path, progress: 
     for source, recording, source_format in tqdm(recordings, desc="import", unit="motion", disable=not progress):
         reference = recording if isinstance(recording, ReferenceMotion) else retargeter.retarget(recording)
         if grasp is not None:
-            reference = make_executable(reference, grasp)
+            reference = make_executable(reference, grasp_settings.config(reference.name, grasp) if grasp_settings else grasp)
         path = reference.save(Path(out_dir) / f"{reference.name}.npz")
         results.append(ImportResult(reference, source_format, path, measure_penetration(reference)))
     return results, skipped
