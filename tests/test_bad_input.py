@@ -115,6 +115,20 @@ def test_bad_pipeline_config_fields_are_named_before_anything_is_written(tmp_pat
     assert not out.exists()
 
 
+@pytest.mark.parametrize("values, fragment", [
+    ({"grasp_settings": "checked"}, "grasp_settings checked: common solves grasps for mount_reach 'actuators' but "
+                                    "tracking.mount_reach is 'model'"),
+    ({"grasp_settings": "no-such-table"}, "--grasp-settings: 'no-such-table' is neither 'checked' nor a JSON file"),
+    ({"grasp_settings": "checked", "executable_grasps": False}, "grasp_settings needs executable_grasps: true"),
+])
+def test_grasp_settings_that_do_not_fit_the_task_are_refused_before_anything_is_written(tmp_path, values, fragment):
+    config = tmp_path / "c.yaml"
+    config.write_text(yaml.safe_dump(values))
+    out = tmp_path / "run"
+    assert_user_error(exoglove("run", "--config", config, "--out", out), fragment)
+    assert not out.exists()
+
+
 def test_unwritable_output_folders_are_refused_for_every_command(tomato):
     target = Path("/proc/exoglove-test")
     for args in (("run", "--out", target), ("reference", "import", tomato, "--out", target),

@@ -21,6 +21,7 @@ from exoglove.config import from_dict
 from exoglove.errors import UserError
 from exoglove.files import DamagedFileError, check_writable_folder, digest, file_digest, read_json, read_yaml, write_json, write_text
 from exoglove.envs.tracking import TrackingConfig
+from exoglove.references.grasp_config import CHECKED, load_grasp_settings
 from exoglove.sim.glove import GloveConfig, glove_design
 from exoglove.sim.impairment import Impairment, load_impairment
 from exoglove.sim.objects import PAPER_OBJECTS, check_object_name
@@ -45,6 +46,11 @@ class PipelineConfig:
     """Make every reference's grasp executable after the IK (``exoglove.references.grasp``): the
     fingers on the object, not through it (the synthetic tomato-can grasp then passes the replay and
     torque-PD oracles; see BENCHMARKS.md for the DexYCB sequences)."""
+    grasp_settings: str | None = None
+    """Per-sequence settings of the executable grasps (``checked``: the packaged table under which the
+    paper objects' six subject-01 sequences pass ``reference check``, or a JSON file; see
+    ``exoglove reference import --grasp-settings``); ``None``: the default settings for every reference.
+    Its mount reach must be the task's (``tracking.mount_reach``)."""
     prior_objects: tuple[str, ...] = ()
     """Objects whose references train the prior (default: ``objects``)."""
     prior_steps: int = 16_384
@@ -104,7 +110,8 @@ PRESETS = {
     "demo": PipelineConfig(),
     "paper": PipelineConfig(
         name="paper", objects=("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can"),
-        references="../shared/data/dexycb-subject01", prior_objects=PAPER_OBJECTS, prior_steps=26_000_000,
+        references="../shared/data/dexycb-subject01", grasp_settings=CHECKED, tracking=TrackingConfig(mount_reach="actuators"),
+        prior_objects=PAPER_OBJECTS, prior_steps=26_000_000,
         manipulation_steps=26_000_000, glove_steps=26_000_000, transfer_steps=5_000_000, trials=30, ppo=PPOConfig(), n_envs=16,
         checkpoint_every=500_000, eval_every=1_000_000, small_budget=False),
 }
@@ -141,9 +148,23 @@ def validate(config: PipelineConfig, out: Path) -> Impairment:
         missing = [o for o in config.objects if not any(o in p.name for p in files)]
         if missing:
             raise UserError(f"{folder} has no reference files for {', '.join(missing)}")
+    if config.grasp_settings is not None:
+        _check_grasp_settings(config)
     impairment = load_impairment(config.impairment)
     check_writable_folder(out)
     return impairment
+
+
+def _check_grasp_settings(config: PipelineConfig) -> None:
+    """The grasp settings load, and every reference they build is solved for the task's mount reach."""
+    if not config.executable_grasps:
+        raise UserError("grasp_settings needs executable_grasps: true")
+    settings = load_grasp_settings(config.grasp_settings)
+    for name in ["", *settings.sequences]:
+        reach = settings.config(name).mount_reach
+        if reach != config.tracking.mount_reach:
+            raise UserError(f"grasp_settings {config.grasp_settings}: {'common' if not name else name} solves grasps for "
+                            f"mount_reach {reach!r} but tracking.mount_reach is {config.tracking.mount_reach!r}; set them alike")
 
 
 def _flatten(values, prefix: str = "") -> dict:
@@ -406,8 +427,10 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
     folder = out / "references"
     objects = tuple(dict.fromkeys(config.objects + config.prior_objects))
     inputs = "synthetic, unseen precision grasp" if config.references == "synthetic" else file_digest(_reference_files(config))
-    fields = {"inputs": inputs, "objects": objects, "executable_grasps": config.executable_grasps}
-    key = digest(inputs, objects, config.executable_grasps)
+    fields = {"inputs": inputs, "objects": objects, "executable_grasps": config.executable_grasps,
+              "grasp_settings": config.grasp_settings}
+    settings = load_grasp_settings(config.grasp_settings) if config.grasp_settings is not None else None
+    key = digest(inputs, objects, config.executable_grasps, *([dataclasses.asdict(settings)] if settings else []))
 
     def work():
         from exoglove.references.grasp import GraspConfig, make_executable
@@ -422,7 +445,7 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
                 target = folder / ("unseen/" if kind == "precision" else "") / f"{name}-synthetic-{kind}.npz"
                 (make_executable(reference, grasp) if grasp else reference).save(target)
         else:
-            import_references(_reference_files(config), folder, progress=False, grasp=grasp)
+            import_references(_reference_files(config), folder, progress=False, grasp=grasp, grasp_settings=settings)
         return {"files": len(list(folder.glob("*.npz")))}
 
     stages.run("references", key, work, fields=fields)
