@@ -3,7 +3,7 @@ each combination of a few ``GraspConfig`` settings and score it with the CMC ora
 policies' scene (positioner mount, grip contacts) — the muscle-level oracle as the grasp's selector.
 
     .venv/bin/python benchmarks/grasp_search.py PLAIN_REFERENCE.npz [--lift 0.02] [--out DIR]
-        [--mount-reach actuators] [--pregrasp-frames 8] [--human-contact-m 0.02 0.03]
+        [--mount-reach actuators] [--pregrasp-blend-frames 8] [--human-contact-m 0.02 0.03]
         [--search '{"enclosure": ["centroid"], "enclosure_weight": [1, 3]}']
 
 PLAIN_REFERENCE is a keypoint-IK reference (``exoglove reference import`` without ``--executable``).
@@ -41,7 +41,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path)
     parser.add_argument("--oracles", nargs="+", choices=list(ORACLES), default=["cmc"])
     parser.add_argument("--mount-reach", choices=["model", "actuators"], default="model")
-    parser.add_argument("--pregrasp-frames", type=int, default=0, help="GraspConfig.pregrasp_frames")
+    parser.add_argument("--pregrasp-blend-frames", type=int, default=0, help="GraspConfig.pregrasp_blend_frames")
     parser.add_argument("--human-contact-m", type=float, nargs="+", help="also search GraspConfig.human_contact_m")
     parser.add_argument("--search", type=json.loads, default={},
                         help="JSON object of GraspConfig fields and their values, laid over the default search")
@@ -56,7 +56,7 @@ def main() -> None:
     print("| --- " * (len(SEARCH) + 3 + len(args.oracles)) + "|")
     for row, values in enumerate(itertools.product(*SEARCH.values())):
         config = GraspConfig(approach_lift_clearance_m=args.lift or None, mount_reach=args.mount_reach,
-                             pregrasp_frames=args.pregrasp_frames, **dict(zip(SEARCH, values)))
+                             pregrasp_blend_frames=args.pregrasp_blend_frames, **dict(zip(SEARCH, values)))
         reference = make_executable(plain, config)
         if args.out:
             args.out.mkdir(parents=True, exist_ok=True)

@@ -230,7 +230,7 @@ def test_training_accepts_a_recording_wherever_a_reference_is_taken(tmp_path, pa
     (["--approach-lift-clearance-m", "0.02"], ["need --executable"]),
     (["--executable", "--approach-lift-clearance-m", "0.5"], ["--approach-lift-clearance-m", "(0.001, 0.1)", "0.5"]),
     (["--executable", "--approach-lift-smoothing-frames", "0"], ["--approach-lift-smoothing-frames", "> 0"]),
-    (["--executable", "--pregrasp-frames", "-1"], ["--pregrasp-frames", ">= 0", "-1"]),
+    (["--executable", "--pregrasp-blend-frames", "-1"], ["--pregrasp-blend-frames", ">= 0", "-1"]),
     (["--grasp-settings", "no-such-table"], ["--grasp-settings", "'no-such-table'", "'checked'"]),
 ])
 def test_bad_executable_grasp_settings_are_refused_before_anything_is_written(tmp_path, paper_sequences, flags, fragments):
@@ -246,14 +246,16 @@ def test_a_solver_tolerance_outside_its_range_is_refused_in_one_line(tomato):
 @pytest.mark.parametrize("table, fragments", [
     ({"sequences": {"005_tomato_soup_can-20200709_142853": {"squeze_m": 0.001}}},
      ["settings.json", "sequences.005_tomato_soup_can-20200709_142853.squeze_m", "unknown key", "squeeze_m"]),
-    ({"common": {"pregrasp_frames": "many"}}, ["settings.json", "common.pregrasp_frames", "'many'"]),
+    ({"common": {"pregrasp_blend_frames": "many"}}, ["settings.json", "common.pregrasp_blend_frames", "'many'"]),
     ({"common": {"approach_lift_clearance_m": 0.5}}, ["settings.json", "--approach-lift-clearance-m", "0.5"]),
     ({"sequence": {}}, ["settings.json", "sequence: unknown key", "common, sequences"]),
     ([1, 2], ["settings.json", "expected an object"]),
+    ({"sequences": {"tomato-20200709_142853": {}}}, ["settings.json", "sequences.tomato-20200709_142853", "not a reference name"]),
+    ({"common": {"grasp_start_lifts_m": []}}, ["settings.json", "common", "--grasp-start-lifts-m", "at least one"]),
 ])
 def test_a_bad_grasp_settings_file_is_named_before_anything_is_written(tmp_path, paper_sequences, table, fragments):
     settings, out = tmp_path / "settings.json", tmp_path / "refs"
     settings.write_text(json.dumps(table))
     result = exoglove("reference", "import", paper_sequences[0], "--out", out, "--grasp-settings", settings)
     assert_user_error(result, *fragments)
-    assert not out.exists() or not any(out.iterdir())
+    assert not out.exists()  # the settings are read before the output folder is made

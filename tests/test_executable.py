@@ -315,7 +315,7 @@ def test_a_closing_from_the_pregrasp_posture_does_not_knock_the_can_away(paper_s
         return np.linalg.norm(np.diff(mount, axis=0), axis=1)
 
     jumping = make_executable(plain.reference, base)
-    blended = make_executable(plain.reference, dataclasses.replace(base, pregrasp_frames=12))
+    blended = make_executable(plain.reference, dataclasses.replace(base, pregrasp_blend_frames=12))
     assert closing_steps_m(jumping).max() > 0.08
     assert closing_steps_m(blended).max() < 0.045
     assert measure_penetration(blended).max_m <= MAX_PENETRATION_M
@@ -334,10 +334,11 @@ def test_the_packaged_checked_grasp_table_names_the_six_paper_sequences_with_val
     paper = {name for name in recorded if name.split("-")[0] in ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")}
     assert set(settings.sequences) == paper and len(paper) == 6
     chef = settings.config("002_master_chef_can-20200709_141841", GraspConfig(touch_m=0.0004))
-    assert (chef.mount_reach, chef.pregrasp_frames, chef.squeeze_m, chef.grasp_start_lifts_m) == ("actuators", 12, 0.0015, (0.025,))
+    assert (chef.mount_reach, chef.pregrasp_blend_frames, chef.squeeze_m, chef.grasp_start_lifts_m) == ("actuators", 12, 0.0015, (0.025,))
     assert chef.touch_m == 0.0004  # the base's own settings stay where the table says nothing
-    assert settings.config("006_mustard_bottle-20200709_143211") == GraspConfig(
-        mount_reach="actuators", approach_lift_clearance_m=0.02, pregrasp_frames=12)
+    # a reference without an entry gets the common settings alone
+    assert settings.config("006_mustard_bottle-20200709_143211") == settings.config("") != GraspConfig()
+    assert settings.config("").mount_reach == "actuators"
 
 
 def test_the_checked_settings_make_the_lying_chef_can_executable(paper_sequences, tmp_path):

@@ -427,10 +427,10 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
     folder = out / "references"
     objects = tuple(dict.fromkeys(config.objects + config.prior_objects))
     inputs = "synthetic, unseen precision grasp" if config.references == "synthetic" else file_digest(_reference_files(config))
-    fields = {"inputs": inputs, "objects": objects, "executable_grasps": config.executable_grasps,
-              "grasp_settings": config.grasp_settings}
     settings = load_grasp_settings(config.grasp_settings) if config.grasp_settings is not None else None
-    key = digest(inputs, objects, config.executable_grasps, *([dataclasses.asdict(settings)] if settings else []))
+    table = {"common": settings.common, "sequences": settings.sequences} if settings else None
+    fields = {"inputs": inputs, "objects": objects, "executable_grasps": config.executable_grasps, "grasp_settings": table}
+    key = digest(inputs, objects, config.executable_grasps, *([table] if table else []))
 
     def work():
         from exoglove.references.grasp import GraspConfig, make_executable
@@ -443,7 +443,9 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
             for name, kind in [(name, "power") for name in objects] + [(config.objects[0], "precision")]:
                 reference = synthesize(name, kind)
                 target = folder / ("unseen/" if kind == "precision" else "") / f"{name}-synthetic-{kind}.npz"
-                (make_executable(reference, grasp) if grasp else reference).save(target)
+                if grasp:
+                    reference = make_executable(reference, settings.config(reference.name, grasp) if settings else grasp)
+                reference.save(target)
         else:
             import_references(_reference_files(config), folder, progress=False, grasp=grasp, grasp_settings=settings)
         return {"files": len(list(folder.glob("*.npz")))}

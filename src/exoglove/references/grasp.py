@@ -22,7 +22,11 @@ longer than the subject's and six points leave the finger posture open). This st
 4. **Closing**: postures solved like the grasp with the contact target moving on a cosine ramp from
    the approach clearance to the touch posture's, then linearly to the squeeze of the grasp at ``g``
    (each solve starts from the blend of its neighbours, so the fingers close without passing through
-   the object).
+   the object). With :attr:`GraspConfig.pregrasp_blend_frames`, the approach's last frames are first
+   blended onto the pre-grasp posture (the clear posture nearest the touch posture) and each closing
+   posture is pulled toward its start instead of the human keypoints, so the hand does not jump where
+   the MyoHand's grasp sits away from the recorded hand. :attr:`GraspConfig.grasp_start_lifts_m`
+   also starts the grasp solve with the arm mount raised (clipped to its range).
 5. **Carry** (after ``g``): the hand moves rigidly with the object, i.e. the wrist (``lunate``) pose
    is ``T_obj(t) · T_obj(g)⁻¹ · T_wrist(g)``, solved for the 6 arm-mount joints with the hand joints
    frozen in the grasp posture.
@@ -227,15 +231,16 @@ class ExecutableGrasp:
         return out
 
     def pregrasp(self, frame: int, touch: np.ndarray) -> np.ndarray:
-        """The posture nearest ``touch`` (the touch posture) that keeps the approach clearance from the object."""
+        """The posture nearest ``touch`` (the touch posture) that keeps the approach clearance from the
+        object and the table clearance."""
         return self.posture(frame, touch, contact_m=None, anchored=True).x
 
     def onto_pregrasp(self, approach: np.ndarray, touch: np.ndarray) -> np.ndarray:
-        """``approach`` with its last :attr:`GraspConfig.pregrasp_frames` frames blended (cosine ramp) onto
+        """``approach`` with its last :attr:`GraspConfig.pregrasp_blend_frames` frames blended (cosine ramp) onto
         the pre-grasp posture of ``touch``; a blended frame that comes too close to the object or the table
         is corrected locally (anchored to the blend)."""
         last = len(approach) - 1
-        frames = min(self.config.pregrasp_frames, last)
+        frames = min(self.config.pregrasp_blend_frames, last)
         offset = self.pregrasp(last, touch) - approach[-1]
         out = approach.copy()
         for i, frame in enumerate(range(last - frames + 1, last + 1)):
@@ -331,7 +336,7 @@ class ExecutableGrasp:
         self.choose_contacts(g)
         grasp = self.grasp(g, approach[-1], contact_m=-config.squeeze_m)
         touch = self.posture(touch_at, grasp, contact_m=config.touch_m).x
-        anchored = config.pregrasp_frames > 0
+        anchored = config.pregrasp_blend_frames > 0
         if anchored:
             approach = self.onto_pregrasp(approach, touch)
         ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(1, config.closing_frames) / config.closing_frames)

@@ -5,10 +5,12 @@ mink and JAX: over a second at every start)."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Literal
 
 from exoglove.config import ConfigError, from_dict
 from exoglove.errors import UserError
+from exoglove.sim.objects import catalogue
 from exoglove.sim.scene import MountReach
 
 #: The shortfall (metres) the approach lift accepts: a frame within a millimetre of the clearance counts
@@ -43,16 +45,16 @@ class GraspConfig:
     runs from 0.3 to 2.3 rad). ``None``: no lift (the references the committed models trained on)."""
     approach_lift_smoothing_frames: float = 2.0
     """Standard deviation (frames) of the Gaussian that smooths the approach lift profile."""
-    pregrasp_frames: int = 0
+    pregrasp_blend_frames: int = 0
     """If > 0, the last this many approach frames are blended (a cosine ramp) from the recorded approach
-    onto a pre-grasp posture, the clear posture nearest the touch posture, and the closing and squeeze
-    postures are pulled toward the interpolation between their neighbours (:attr:`continuity_weight`)
-    instead of toward the human keypoints: the closing then starts where the MyoHand's grasp is, not where
+    onto a pre-grasp posture, the clear posture nearest the touch posture, and each closing and squeeze
+    posture is pulled toward its start, the blend of pre-grasp → touch or touch → grasp
+    (:attr:`continuity_weight`), instead of toward the human keypoints: the closing then starts where the MyoHand's grasp is, not where
     the human's hand was. Without it the closing of chef can 141841 jumps the mount 9.7 cm between two
     frames (33 ms) and knocks the can away; sugar box 142553's, 37.5 cm. 0: the recorded approach and
     independently solved closing postures (the references the committed models trained on)."""
     continuity_weight: float = 1.0
-    """With :attr:`pregrasp_frames`: weight (per metre or radian) pulling each joint of a pre-grasp,
+    """With :attr:`pregrasp_blend_frames`: weight (per metre or radian) pulling each joint of a pre-grasp,
     closing or squeeze posture toward its interpolated start."""
 
     human_contact_m: float = 0.02
@@ -113,8 +115,11 @@ class GraspConfig:
         if clearance is not None and not APPROACH_LIFT_STEP_M < clearance < TABLE_DISTANCE_RANGE_M:
             raise UserError(f"--approach-lift-clearance-m (GraspConfig.approach_lift_clearance_m) must be in ({APPROACH_LIFT_STEP_M}, {TABLE_DISTANCE_RANGE_M}) m, "
                             f"got {clearance}")
-        if self.pregrasp_frames < 0:
-            raise UserError(f"--pregrasp-frames (GraspConfig.pregrasp_frames) must be >= 0, got {self.pregrasp_frames}")
+        if self.pregrasp_blend_frames < 0:
+            raise UserError(f"--pregrasp-blend-frames (GraspConfig.pregrasp_blend_frames) must be >= 0, got {self.pregrasp_blend_frames}")
+        for name, values in (("grasp-starts", self.grasp_starts), ("grasp-start-lifts-m", self.grasp_start_lifts_m)):
+            if not values or not all(math.isfinite(v) for v in values):
+                raise UserError(f"--{name} (GraspConfig.{name.replace('-', '_')}) needs at least one finite value, got {list(values)}")
         if not self.continuity_weight > 0:
             raise UserError(f"--continuity-weight (GraspConfig.continuity_weight) must be > 0, got {self.continuity_weight}")
         if not self.approach_lift_smoothing_frames > 0:
@@ -156,7 +161,11 @@ def load_grasp_settings(source: str) -> GraspSettings:
     if source == CHECKED:
         text, label = resources.files("exoglove.data").joinpath(CHECKED_GRASPS_FILE).read_text(), CHECKED_GRASPS_FILE
     elif Path(source).is_file():
-        text, label = Path(source).read_text(), source
+        label = source
+        try:
+            text = Path(source).read_text()
+        except (OSError, UnicodeDecodeError) as error:
+            raise UserError(f"{label}: cannot be read ({error})") from None
     else:
         raise UserError(f"--grasp-settings: {source!r} is neither {CHECKED!r} nor a JSON file")
     try:
@@ -171,6 +180,10 @@ def load_grasp_settings(source: str) -> GraspSettings:
     if unknown:
         raise UserError(f"{label}: {unknown[0]}: unknown key; valid keys: description, common, sequences")
     settings = GraspSettings(values.get("common", {}), values.get("sequences", {}), label)
+    for name in settings.sequences:
+        if name.split("-")[0] not in catalogue():
+            raise UserError(f"{label}: sequences.{name}: not a reference name (<object>-<sequence>, object one of "
+                            f"{', '.join(catalogue())})")
     for name in ["", *settings.sequences]:  # "": a reference without an entry (common alone)
         try:
             settings.config(name).check()
