@@ -232,6 +232,8 @@ def test_training_accepts_a_recording_wherever_a_reference_is_taken(tmp_path, pa
     (["--executable", "--approach-lift-smoothing-frames", "0"], ["--approach-lift-smoothing-frames", "> 0"]),
     (["--executable", "--pregrasp-blend-frames", "-1"], ["--pregrasp-blend-frames", ">= 0", "-1"]),
     (["--grasp-settings", "no-such-table"], ["--grasp-settings", "'no-such-table'", "'checked'"]),
+    (["--grasp-settings", "checked", "--mount-reach", "model", "--squeeze-m", "0.002"],
+     ["--squeeze-m is set by the grasp settings checked-grasps.json"]),
 ])
 def test_bad_executable_grasp_settings_are_refused_before_anything_is_written(tmp_path, paper_sequences, flags, fragments):
     out = tmp_path / "refs"

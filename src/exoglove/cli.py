@@ -24,6 +24,15 @@ from exoglove.training.runs import RunConfig, RunFolder, TrainingSettings
 from exoglove.training.stages import STAGES
 
 
+def _refuse_flags_the_table_sets(grasp: GraspConfig, settings) -> None:
+    """A grasp flag given beside ``--grasp-settings`` for a field the table sets would be silently overridden."""
+    table = set(settings.common).union(*map(set, settings.sequences.values()))
+    for field in dataclasses.fields(GraspConfig):
+        if field.name in table and getattr(grasp, field.name) != getattr(GraspConfig(), field.name):
+            raise UserError(f"--{field.name.replace('_', '-')} is set by the grasp settings {settings.source} "
+                            f"(which are laid over the flags); drop the flag or edit a copy of the table")
+
+
 @dataclasses.dataclass(frozen=True)
 class ReferenceImport:
     """Import recordings (DexYCB trajectory npz, raw DexYCB sequence folders, MyoDex npz), retarget
@@ -59,6 +68,8 @@ class ReferenceImport:
             raise UserError("the executable-grasp settings (e.g. --approach-lift-clearance-m) need --executable")
         self.grasp.check()
         settings = load_grasp_settings(self.grasp_settings) if self.grasp_settings is not None else None
+        if settings is not None:
+            _refuse_flags_the_table_sets(self.grasp, settings)
         check_writable_folder(self.out)
         from exoglove.references.penetration import MAX_PENETRATION_M
 
