@@ -53,7 +53,8 @@ class ReferenceImport:
     grasp: GraspConfig = GraspConfig()
     """Settings of the executable-grasp stage (used with ``--executable``)."""
     grasp_settings: str | None = None
-    """Per-sequence executable-grasp settings laid over the ones above (implies ``--executable``):
+    """Per-sequence executable-grasp settings laid over the ones above (implies ``--executable``; a flag
+    for a field the table sets is refused):
     ``checked`` (the packaged table whose six paper-object references pass ``reference check`` with
     ``--mount positioner --contact grip --mount-reach actuators``) or a JSON file of the same form
     (``{"common": {...}, "sequences": {"<object>-<sequence>": {...}}}``)."""
