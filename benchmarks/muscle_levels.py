@@ -4,6 +4,7 @@ given groups, on the positioner mount with grip contacts (the residual policies'
 
     .venv/bin/python benchmarks/muscle_levels.py REFERENCE.npz [--groups pro_sup wrist thumb index middle]
         [--finger-kp 10 --finger-kd 0.04 --squeeze-rad 0.05]   (defaults: the residual task's feed-forward)
+        [--mount-reach actuators]   (for references imported with it, e.g. the checked set)
 
 Prints one Markdown row per subset: the ideal groups, success and lift-phase success (%).
 """
@@ -25,10 +26,11 @@ def main() -> None:
     parser.add_argument("--finger-kp", type=float, default=base.feedforward_cmc.finger_kp)
     parser.add_argument("--finger-kd", type=float, default=base.feedforward_cmc.finger_kd)
     parser.add_argument("--squeeze-rad", type=float, default=base.feedforward_squeeze_rad)
+    parser.add_argument("--mount-reach", choices=["model", "actuators"], default=base.mount_reach)
     args = parser.parse_args()
     reference = ReferenceMotion.load(args.reference)
     gains = dataclasses.replace(base.feedforward_cmc, finger_kp=args.finger_kp, finger_kd=args.finger_kd)
-    task = dataclasses.replace(base, feedforward_cmc=gains, feedforward_squeeze_rad=args.squeeze_rad)
+    task = dataclasses.replace(base, feedforward_cmc=gains, feedforward_squeeze_rad=args.squeeze_rad, mount_reach=args.mount_reach)
     print("| ideal torque on | success | lift-phase |\n| --- | --- | --- |")
     for size in range(len(args.groups) + 1):
         for groups in itertools.combinations(args.groups, size):
