@@ -14,6 +14,7 @@ lift-phase success (%) of each oracle asked for (``--oracles``, default the CMC 
 
 import argparse
 import itertools
+import typing
 import json
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from exoglove.envs.oracles import cmc, replay, torque_pd
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.grasp import GraspConfig, make_executable
 from exoglove.references.motion import ReferenceMotion
+from exoglove.sim.scene import MountReach
 from exoglove.references.penetration import measure_penetration
 
 #: The oracles a grasp can be scored by (reference, task) -> result.
@@ -40,8 +42,8 @@ def main() -> None:
     parser.add_argument("--lift", type=float, default=0.02, help="approach_lift_clearance_m (m); 0: none")
     parser.add_argument("--out", type=Path)
     parser.add_argument("--oracles", nargs="+", choices=list(ORACLES), default=["cmc"])
-    parser.add_argument("--mount-reach", choices=["model", "actuators"], default="model")
-    parser.add_argument("--pregrasp-blend-frames", type=int, default=0, help="GraspConfig.pregrasp_blend_frames")
+    parser.add_argument("--mount-reach", choices=typing.get_args(MountReach), default=TrackingConfig().mount_reach)
+    parser.add_argument("--pregrasp-blend-frames", type=int, default=GraspConfig().pregrasp_blend_frames, help="GraspConfig.pregrasp_blend_frames")
     parser.add_argument("--human-contact-m", type=float, nargs="+", help="also search GraspConfig.human_contact_m")
     parser.add_argument("--search", type=json.loads, default={},
                         help="JSON object of GraspConfig fields and their values, laid over the default search")

@@ -12,10 +12,12 @@ Prints one Markdown row per subset: the ideal groups, success and lift-phase suc
 import argparse
 import dataclasses
 import itertools
+import typing
 
 from exoglove.envs.oracles import cmc
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.motion import ReferenceMotion
+from exoglove.sim.scene import MountReach
 
 
 def main() -> None:
@@ -26,7 +28,7 @@ def main() -> None:
     parser.add_argument("--finger-kp", type=float, default=base.feedforward_cmc.finger_kp)
     parser.add_argument("--finger-kd", type=float, default=base.feedforward_cmc.finger_kd)
     parser.add_argument("--squeeze-rad", type=float, default=base.feedforward_squeeze_rad)
-    parser.add_argument("--mount-reach", choices=["model", "actuators"], default=base.mount_reach)
+    parser.add_argument("--mount-reach", choices=typing.get_args(MountReach), default=base.mount_reach)
     args = parser.parse_args()
     reference = ReferenceMotion.load(args.reference)
     gains = dataclasses.replace(base.feedforward_cmc, finger_kp=args.finger_kp, finger_kd=args.finger_kd)

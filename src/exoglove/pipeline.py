@@ -159,12 +159,10 @@ def _check_grasp_settings(config: PipelineConfig) -> None:
     """The grasp settings load, and every reference they build is solved for the task's mount reach."""
     if not config.executable_grasps:
         raise UserError("grasp_settings needs executable_grasps: true")
-    settings = load_grasp_settings(config.grasp_settings)
-    for name in ["", *settings.sequences]:
-        reach = settings.config(name).mount_reach
-        if reach != config.tracking.mount_reach:
-            raise UserError(f"grasp_settings {config.grasp_settings}: {'common' if not name else name} solves grasps for "
-                            f"mount_reach {reach!r} but tracking.mount_reach is {config.tracking.mount_reach!r}; set them alike")
+    for where, grasp in load_grasp_settings(config.grasp_settings).configs():
+        if grasp.mount_reach != config.tracking.mount_reach:
+            raise UserError(f"grasp_settings {config.grasp_settings}: {where} solves grasps for mount_reach "
+                            f"{grasp.mount_reach!r} but tracking.mount_reach is {config.tracking.mount_reach!r}; set them alike")
 
 
 def _flatten(values, prefix: str = "") -> dict:

@@ -117,6 +117,11 @@ class _Scene:
         return best, point
 
 
+def _cosine_ramp(steps, total: int):
+    """0 → 1 as ``steps`` goes 0 → ``total``, with zero slope at both ends."""
+    return 0.5 - 0.5 * np.cos(np.pi * steps / total)
+
+
 def _solve(residuals, start: np.ndarray, low: np.ndarray, high: np.ndarray, evaluations: int):
     start = np.clip(start, low + 1e-9, high - 1e-9)
     from scipy.optimize import least_squares  # deferred: only the solve needs it
@@ -244,7 +249,7 @@ class ExecutableGrasp:
         offset = self.pregrasp(last, touch) - approach[-1]
         out = approach.copy()
         for i, frame in enumerate(range(last - frames + 1, last + 1)):
-            out[frame] += (0.5 - 0.5 * np.cos(np.pi * (i + 1) / frames)) * offset
+            out[frame] += _cosine_ramp(i + 1, frames) * offset
             if frame < last and not self._approach_is_clear(frame, out[frame]):
                 out[frame] = self.posture(frame, out[frame], contact_m=None, anchored=True).x
         return out
@@ -339,7 +344,7 @@ class ExecutableGrasp:
         anchored = config.pregrasp_blend_frames > 0
         if anchored:
             approach = self.onto_pregrasp(approach, touch)
-        ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(1, config.closing_frames) / config.closing_frames)
+        ramp = _cosine_ramp(np.arange(1, config.closing_frames), config.closing_frames)
         closing = [self.posture(approach_end + 1 + i, approach[-1] + s * (touch - approach[-1]),
                                 config.approach_clearance_m + s * (config.touch_m - config.approach_clearance_m), anchored).x
                    for i, s in enumerate(ramp)] + [touch]

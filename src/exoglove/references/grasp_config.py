@@ -5,7 +5,11 @@ mink and JAX: over a second at every start)."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+from collections.abc import Iterator
+from importlib import resources
+from pathlib import Path
 from typing import Literal
 
 from exoglove.config import ConfigError, from_dict
@@ -150,14 +154,16 @@ class GraspSettings:
         common = from_dict(GraspConfig, self.common, "common", base=base, source=self.source)
         return from_dict(GraspConfig, self.sequences.get(name, {}), where, base=common, source=self.source)
 
+    def configs(self) -> Iterator[tuple[str, GraspConfig]]:
+        """Every configuration the table can give, each with its key path in the file: ``common`` (a
+        reference without an entry), then ``sequences.<name>`` for each entry."""
+        for name in ["", *self.sequences]:
+            yield ("common" if not name else f"sequences.{name}"), self.config(name)
+
 
 def load_grasp_settings(source: str) -> GraspSettings:
     """Read ``source`` (a JSON file of ``{"common": {...}, "sequences": {name: {...}}}``, or
     :data:`CHECKED` for the packaged table); every entry is checked here, before anything is imported."""
-    import json
-    from importlib import resources
-    from pathlib import Path
-
     if source == CHECKED:
         text, label = resources.files("exoglove.data").joinpath(CHECKED_GRASPS_FILE).read_text(), CHECKED_GRASPS_FILE
     elif Path(source).is_file():
@@ -184,11 +190,12 @@ def load_grasp_settings(source: str) -> GraspSettings:
         if name.split("-")[0] not in catalogue():
             raise UserError(f"{label}: sequences.{name}: not a reference name (<object>-<sequence>, object one of "
                             f"{', '.join(catalogue())})")
-    for name in ["", *settings.sequences]:  # "": a reference without an entry (common alone)
-        try:
-            settings.config(name).check()
-        except ConfigError:
-            raise
-        except UserError as error:
-            raise UserError(f"{label}: {'common' if not name else f'sequences.{name}'}: {error}") from None
+    where = "common"
+    try:
+        for where, config in settings.configs():
+            config.check()
+    except ConfigError:
+        raise
+    except UserError as error:
+        raise UserError(f"{label}: {where}: {error}") from None
     return settings
