@@ -12,7 +12,7 @@ import pytest
 
 from exoglove.envs.oracles import oracle_task, replay, torque_pd
 from exoglove.references.grasp import GraspConfig, grasp_frame, make_executable
-from exoglove.references.importing import import_references
+from exoglove.references.importing import import_references, settings_stage
 from exoglove.references.penetration import MAX_PENETRATION_M, measure_penetration
 
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
@@ -25,7 +25,7 @@ def retargeted(paper_sequences, tmp_path_factory):
     [source] = [p for p in paper_sequences if TOMATO in p.name]
     folder = tmp_path_factory.mktemp("executable")
     [plain], _ = import_references([source], folder / "plain", progress=False)
-    [executable], _ = import_references([source], folder / "executable", progress=False, grasp=GraspConfig())
+    [executable], _ = import_references([source], folder / "executable", progress=False, grasp=settings_stage(GraspConfig()))
     return plain, executable
 
 
@@ -247,7 +247,7 @@ def test_with_grip_contacts_the_chef_can_grasp_no_longer_slips(paper_sequences, 
     from exoglove.envs.tracking import TrackingConfig
 
     [source] = [p for p in paper_sequences if "141754" in p.name]
-    [result], _ = import_references([source], tmp_path, progress=False, grasp=GraspConfig())
+    [result], _ = import_references([source], tmp_path, progress=False, grasp=settings_stage(GraspConfig()))
     slips = replay(result.reference)
     grips = replay(result.reference, TrackingConfig(contact="grip"))
     assert slips["lift_success_rate"] < 0.3
@@ -348,8 +348,7 @@ def test_the_checked_settings_make_the_lying_chef_can_executable(paper_sequences
     from exoglove.references.grasp_config import CHECKED, load_grasp_settings
 
     [source] = [p for p in paper_sequences if "141841" in p.name]
-    [result], _ = import_references([source], tmp_path, progress=False, grasp=GraspConfig(),
-                                    grasp_settings=load_grasp_settings(CHECKED))
+    [result], _ = import_references([source], tmp_path, progress=False, grasp=settings_stage(GraspConfig(), load_grasp_settings(CHECKED)))
     assert result.penetration.max_m <= MAX_PENETRATION_M
     task = TrackingConfig(mount="positioner", contact="grip", mount_reach="actuators")
     assert replay(result.reference, task)["lift_success_rate"] >= 0.9

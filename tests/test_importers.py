@@ -130,7 +130,12 @@ def test_vividex_file_errors_name_file_and_field(tmp_path, paper_sequences):
 def test_unrecognised_input_is_rejected(tmp_path):
     np.savez(tmp_path / "other.npz", something=np.zeros(3))
     with pytest.raises(ReferenceFormatError, match="format not recognised; supported: dexycb-trajectory"):
-        import_references([tmp_path / "other.npz"], tmp_path / "out", progress=False)
+        import_references([tmp_path / "other.npz"], tmp_path / "out", progress=False, strict=True)
+    # Without --strict a batch goes on past it: the file is refused with its reason, nothing written for it.
+    results, [refused] = import_references([tmp_path / "other.npz"], tmp_path / "out", progress=False)
+    assert results == [] and refused.object_name is None and refused.reason.startswith("format not recognised")
+    assert refused.message.startswith(f"{tmp_path / 'other.npz'}: refused: format not recognised")
+    assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
     with pytest.raises(ReferenceFormatError, match="no such file or folder"):
         expand_sources([tmp_path / "absent"])
     (tmp_path / "empty").mkdir()

@@ -13,9 +13,10 @@ import tyro
 
 from exoglove.errors import UserError
 from exoglove.envs.rewards import RewardConfig
-from exoglove.envs.tracking import TrackingConfig
+from exoglove.envs.tracking import RESIDUAL_SCENE, TrackingConfig
 from exoglove.files import check_writable_folder
-from exoglove.references.grasp_config import GraspConfig, load_grasp_settings
+from exoglove.references.grasp_config import METHOD_GRASP, GraspConfig, GraspSearchConfig, load_grasp_settings
+
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import load_impairment
 from exoglove.sim.scene import MountReach, PhysicsConfig
@@ -36,7 +37,9 @@ def _refuse_flags_the_table_sets(grasp: GraspConfig, settings) -> None:
 @dataclasses.dataclass(frozen=True)
 class ReferenceImport:
     """Import recordings (DexYCB trajectory npz, raw DexYCB sequence folders, MyoDex npz), retarget
-    them onto the MyoHand and write one reference npz each."""
+    them onto the MyoHand, make each grasp executable (its settings searched with the oracles in the loop,
+    ``exoglove.envs.grasp_search``) and write one reference npz each. A recording that cannot be used is
+    refused with its reason and the batch goes on; the last line sums up."""
 
     src: tyro.conf.Positional[tuple[Path, ...]]
     """Files or folders to import; the format of each is detected."""
@@ -45,47 +48,64 @@ class ReferenceImport:
     json: bool = False
     """Print one JSON object per reference instead of a table."""
     strict: bool = False
-    """Refuse (before writing anything) when a recording is of an object without a simulation model;
-    by default such recordings are skipped and named."""
-    executable: bool = False
+    """Refuse the batch at the first recording that cannot be imported (an object without a simulation
+    model: before anything is written); by default such recordings are named and the batch goes on."""
+    executable: bool = True
     """Make each grasp executable after the keypoint IK (fingers on the object, not through it; see
-    ``exoglove.references.grasp``)."""
-    grasp: GraspConfig = GraspConfig()
-    """Settings of the executable-grasp stage (used with ``--executable``)."""
+    ``exoglove.references.grasp``); ``--no-executable``: the keypoint-IK reference alone."""
+    search: bool = True
+    """Search the grasp settings per recording (candidates over the settings below, scored by penetration,
+    replay, torque PD and CMC, accepted only where they pass under perturbation); ``--no-search``: the
+    settings below as they are."""
+    grasp: GraspConfig = METHOD_GRASP
+    """Settings of the executable-grasp stage (the base every searched candidate is laid over)."""
+    grasp_search: GraspSearchConfig = GraspSearchConfig()
+    """Settings of the grasp search."""
     grasp_settings: str | None = None
-    """Per-sequence executable-grasp settings laid over the ones above (implies ``--executable``; a flag
-    for a field the table sets is refused):
-    ``checked`` (the packaged table whose six paper-object references pass ``reference check`` with
-    ``--mount positioner --contact grip --mount-reach actuators``) or a JSON file of the same form
+    """Per-sequence executable-grasp settings laid over the ones above instead of a search (implies
+    ``--no-search``; a flag for a field the table sets is refused): ``checked`` (the packaged table of
+    session 9, found by hand on the developers' machine) or a JSON file of the same form
     (``{"common": {...}, "sequences": {"<object>-<sequence>": {...}}}``)."""
 
     def run(self) -> None:
-        from exoglove.references.importing import import_references
+        from exoglove.references.importing import import_references, import_summary, settings_stage
 
         if not self.src:
             raise UserError("reference import needs at least one SRC file or folder")
-        executable = self.executable or self.grasp_settings is not None
-        if self.grasp != GraspConfig() and not executable:
+        if self.grasp != METHOD_GRASP and not self.executable:
             raise UserError("the executable-grasp settings (e.g. --approach-lift-clearance-m) need --executable")
+        if self.grasp_settings is not None and not self.executable:
+            raise UserError("--grasp-settings needs --executable")
         self.grasp.check()
+        self.grasp_search.check()
         settings = load_grasp_settings(self.grasp_settings) if self.grasp_settings is not None else None
         if settings is not None:
             _refuse_flags_the_table_sets(self.grasp, settings)
         check_writable_folder(self.out)
         from exoglove.references.penetration import MAX_PENETRATION_M
 
+        stage = None
+        if self.executable and (settings is not None or not self.search):
+            stage = settings_stage(self.grasp, settings)
+        elif self.executable:
+            from exoglove.envs.grasp_search import search_grasp
+
+            stage = lambda reference: search_grasp(reference, self.grasp, self.grasp_search).reference  # noqa: E731
         results, skipped = import_references(list(self.src), self.out, progress=not self.json, strict=self.strict,
-                                             grasp=self.grasp if executable else None, grasp_settings=settings)
+                                             grasp=stage)
         for skip in skipped:
             print(skip.message, file=sys.stderr)
         for result in results:
             if result.penetrates:
-                hint = "" if executable else ", or import with --executable"
+                hint = "" if self.executable else ", or import without --no-executable"
                 print(f"{result.path}: warning: the hand sits {result.penetration.max_m * 1000:.1f} mm inside the object "
                       f"(a checked reference: <= {MAX_PENETRATION_M * 1000:.0f} mm); see `exoglove reference check`{hint}",
                       file=sys.stderr)
+            if result.executable is False:
+                print(f"{result.path}: warning: no searched grasp passes every perturbed check (its candidates' scores: "
+                      f"`exoglove reference check {result.path}`)", file=sys.stderr)
         if not results:
-            raise UserError(f"nothing imported from {', '.join(map(str, self.src))}: no recording has a simulation model")
+            raise UserError(f"nothing imported from {', '.join(map(str, self.src))}: {import_summary(results, skipped)}")
         for result in results:
             summary = result.summary()
             if self.json:
@@ -94,6 +114,7 @@ class ReferenceImport:
                 error = summary["retarget_error_m"]
                 print(f"{summary['name']}: {summary['frames']} frames, retarget error median "
                       f"{error['median'] * 100:.2f} cm, p95 {error['p95'] * 100:.2f} cm -> {summary['path']}")
+        print(import_summary(results, skipped), file=sys.stderr)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,20 +133,20 @@ class ReferenceCheck:
     """Finger damping of the torque-PD oracle (N·m·s/rad)."""
     squeeze_rad: float = 0.1
     """Flexion offset of the torque-PD oracle's targets while the reference touches the object."""
-    mount: Literal["actuated", "positioner"] = "actuated"
-    """The arm mount CMC runs on (replay and torque PD make it kinematic)."""
-    mount_reach: MountReach = "model"
-    """The arm mount's joint ranges: myodm's, or widened to its actuators' control ranges (for
-    references imported with ``--mount-reach actuators``)."""
-    contact: Literal["myodm", "grip"] = "myodm"
-    """Contact friction: MyoSuite's, or ``grip`` (elliptic cone, impratio 10)."""
+    mount: Literal["actuated", "positioner"] = RESIDUAL_SCENE["mount"]
+    """The arm mount CMC runs on (replay and torque PD make it kinematic); default the residual task's."""
+    mount_reach: MountReach = RESIDUAL_SCENE["mount_reach"]
+    """The arm mount's joint ranges: myodm's (``model``), or widened to its actuators' control ranges (what
+    the searched grasps are solved for); default the residual task's."""
+    contact: Literal["myodm", "grip"] = RESIDUAL_SCENE["contact"]
+    """Contact friction: MyoSuite's, or ``grip`` (elliptic cone, impratio 10; the residual task's)."""
     collision: Literal["mujoco", "mjx"] = "mujoco"
     """Collision geometry: myodm's, or ``mjx`` (fingertip spheres, a table plane; what MJX can run)."""
     physics: PhysicsConfig = PhysicsConfig()
     """Solver options (default: myodm's physics as it is)."""
 
     def run(self) -> None:
-        from exoglove.envs.check import check_reference
+        from exoglove.envs.check import check_reference, search_table
         from exoglove.evaluation.recovery import percent
         from exoglove.references.motion import ReferenceMotion
 
@@ -141,6 +162,8 @@ class ReferenceCheck:
             print(f"{result['name']}: penetration max {result['penetration_m']['max'] * 1000:.1f} mm, p95 "
                   f"{result['penetration_m']['p95'] * 1000:.1f} mm, {result['contacts_per_step']:.1f} contacts; {oracles}",
                   flush=True)
+            if result["grasp_search"]:
+                print(search_table(result["grasp_search"]), flush=True)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from exoglove.envs.oracles import cmc, replay, torque_pd
@@ -22,5 +24,21 @@ def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.0
             "retarget_error_m": {"median": float(np.median(reference.retarget_error_m)),
                                  "p95": float(np.percentile(reference.retarget_error_m, 95))},
             "task": {"mount": task.mount, "mount_reach": task.mount_reach, "contact": task.contact, "collision": task.collision},
+            "grasp_search": reference.provenance.get("grasp_search"),
             "oracles": {"replay": replay(reference, task), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad, task),
                         "cmc": cmc(reference, task=task), "cmc_sarcopenia": cmc(reference, SARCOPENIA, task=task)}}
+
+
+def search_table(search: dict) -> str:
+    """The grasp search a reference records (``grasp_search`` provenance) as text: the chosen candidate,
+    then one row per candidate with its nominal scores and its worst perturbed run."""
+    verdict = "accepted" if search["executable"] else "none passes every perturbed check; kept the largest margin"
+    lines = [f"  grasp search ({search['seconds']:.0f} s): candidate {search['chosen']} {json.dumps(search['settings'])}: {verdict}",
+             "  # | settings | penetration mm | replay / torque-PD / CMC lift % | worst perturbed replay / torque-PD % | margin"]
+    for c in search["candidates"]:
+        n, runs = c["nominal"], list(c["perturbed"].values())
+        worst = (f"{100 * min(r['replay'] for r in runs):.0f} / {100 * min(r['torque_pd'] for r in runs):.0f}" if runs else "-")
+        lines.append(f"  {c['index']}{'*' if c['index'] == search['chosen'] else ' '} | {json.dumps(c['settings'])} | "
+                     f"{1000 * n['penetration_m']:.2f} | {100 * n['replay']:.0f} / {100 * n['torque_pd']:.0f} / {100 * n['cmc']:.0f} | "
+                     f"{worst} | {c['margin']:+.2f}")
+    return "\n".join(lines)

@@ -61,7 +61,8 @@ def schedule_reference(reference: ReferenceMotion, dt_s: float) -> ReferenceSche
     """Resample ``reference`` at every ``dt_s`` from its first to its last frame."""
     t0 = reference.time_s[0]
     steps = int(np.floor((reference.time_s[-1] - t0) / dt_s + 1e-9)) + 1
-    times = t0 + dt_s * np.arange(steps)
+    # The last step may land a rounding error past the last frame (e.g. 2.3000000000000003 s): slerp refuses that.
+    times = np.minimum(t0 + dt_s * np.arange(steps), reference.time_s[-1])
     slerp = Slerp(reference.time_s, Rotation.from_quat(reference.object_quat_wxyz[:, [1, 2, 3, 0]]))
     quat_wxyz = _same_hemisphere(slerp(times).as_quat()[:, [3, 0, 1, 2]], times, reference)
     pregrasp_time = reference.time_s[reference.pregrasp_frame] - t0

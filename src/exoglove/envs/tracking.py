@@ -148,6 +148,9 @@ class TrackingConfig:
 
 #: What makes a task the paper's behaviour-prior task: R_demo only, random phases, 3% observation noise.
 PRIOR_TASK = {"mode": "prior", "start": "random_phase", "obs_noise_std": 0.03}
+#: The scene the residual policies that lift train on: the positioner arm mount with its actuators' reach,
+#: grip contacts (what ``reference check`` and the grasp search score a reference on).
+RESIDUAL_SCENE = {"mount": "positioner", "contact": "grip", "mount_reach": "actuators"}
 
 
 def task_scene(object_name: str, config: TrackingConfig, impairment: Any = None, glove: Any = None) -> mujoco.MjModel:

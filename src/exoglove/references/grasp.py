@@ -43,6 +43,7 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from exoglove.errors import UserError
 from exoglove.references.align import motion_onset_frame
 from exoglove.references.grasp_config import APPROACH_LIFT_STEP_M, TABLE_DISTANCE_RANGE_M, GraspConfig
 from exoglove.references.motion import ReferenceMotion
@@ -60,15 +61,28 @@ MOUNT_HEIGHT = ARM_JOINTS.index(MOUNT_HEIGHT_JOINT)
 MOUNT_RANGE_MARGIN_M = 0.001
 #: Most lifts tried per approach frame by :meth:`ExecutableGrasp._clearing_lift_m`.
 APPROACH_LIFT_ITERATIONS = 20
+#: A finger farther than this (metres) from the object at the grasp frame: the recording has no contact to build on.
+NO_CONTACT_M = 0.1
 #: Bodies whose surfaces make a grasp's contacts (every digit's, :data:`exoglove.sim.scene.DIGIT_BODIES`).
 CONTACT_BODIES = tuple(body for bodies in DIGIT_BODIES.values() for body in bodies)
 
 
+class GraspRefused(UserError):
+    """A recording whose grasp cannot be built, with the reason (no contact, object never moved, too few frames)."""
+
+
 def grasp_frame(reference: ReferenceMotion, config: GraspConfig = GraspConfig()) -> int:
-    """The frame the hand holds the object in its grasp posture (see the module docstring)."""
+    """The frame the hand holds the object in its grasp posture (see the module docstring); a recording
+    whose object never moves, or moves before the approach and closing have frames, is refused."""
     onset = motion_onset_frame(reference.object_pos_m, config.motion_onset_m)
-    first = reference.frames - 1 if onset is None else onset
-    return max(first - config.lead_frames, config.closing_frames + config.touch_frames)
+    if onset is None:
+        raise GraspRefused(f"{reference.name}: object never lifted: it moves less than {config.motion_onset_m * 1000:.0f} mm "
+                           f"in {reference.frames} frames")
+    first_possible = config.closing_frames + config.touch_frames
+    if onset - config.lead_frames < first_possible:
+        raise GraspRefused(f"{reference.name}: frames out of range: the object moves at frame {onset}, before the "
+                           f"{first_possible + config.lead_frames} frames the closing and grasp need")
+    return onset - config.lead_frames
 
 
 class _Scene:
@@ -146,8 +160,16 @@ class ExecutableGrasp:
         every other hand part only keeps clear of the object."""
         scene = self.scene
         scene.place(self.reference.hand_qpos[frame], self.poses[frame])
-        used = [min(scene.distance(g, scene.object_geoms) for g in group) <= self.config.human_contact_m
-                for group in scene.contact_groups]
+        distances = [min(scene.distance(g, scene.object_geoms, distmax=NO_CONTACT_M) for g in group)
+                     for group in scene.contact_groups]
+        nearest = min(distances)
+        if nearest > NO_CONTACT_M - 1e-9:
+            raise GraspRefused(f"{self.reference.name}: no contact with the object: at the grasp frame {frame} no "
+                               f"finger of the retargeted hand is within {NO_CONTACT_M * 100:.0f} cm of it")
+        # The phalanges the human used; where the recorded hand stops short of the object (keypoints a few
+        # centimetres off), those as close as the nearest one plus the same margin.
+        reach = max(self.config.human_contact_m, nearest + self.config.human_contact_m)
+        used = [distance <= reach for distance in distances]
         self.contact_groups = [group for group, use in zip(scene.contact_groups, used) if use]
         self.other_geoms = scene.other + [g for group, use in zip(scene.contact_groups, used) if not use for g in group]
 

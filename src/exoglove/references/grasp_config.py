@@ -15,6 +15,7 @@ from typing import Literal
 from exoglove.config import ConfigError, from_dict
 from exoglove.errors import UserError
 from exoglove.sim.objects import catalogue
+from exoglove.references.penetration import MAX_PENETRATION_M
 from exoglove.sim.scene import MountReach
 
 #: The shortfall (metres) the approach lift accepts: a frame within a millimetre of the clearance counts
@@ -128,6 +129,44 @@ class GraspConfig:
             raise UserError(f"--continuity-weight (GraspConfig.continuity_weight) must be > 0, got {self.continuity_weight}")
         if not self.approach_lift_smoothing_frames > 0:
             raise UserError(f"--approach-lift-smoothing-frames (GraspConfig.approach_lift_smoothing_frames) must be > 0, got {self.approach_lift_smoothing_frames}")
+
+
+#: The settings every candidate starts from: the arm mount's actuator reach (the references lift the object
+#: 18–27 cm, beyond myodm's ±0.1 m), the approach lifted 2 cm clear of the table, the closing blended from a
+#: pre-grasp posture (what made all six subject-01 paper-object sequences executable on the developers' machine).
+METHOD_GRASP = GraspConfig(mount_reach="actuators", approach_lift_clearance_m=0.02, pregrasp_blend_frames=12)
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspSearchConfig:
+    """Settings of the automatic grasp search (:mod:`exoglove.envs.grasp_search`)."""
+
+    max_penetration_m: float = MAX_PENETRATION_M
+    """Deepest hand–object penetration an accepted grasp may have, in every build."""
+    min_replay_lift: float = 0.9
+    """Kinematic replay's lift-phase success an accepted grasp reaches under every perturbation."""
+    min_torque_pd_lift: float = 0.8
+    """Torque-PD oracle's lift-phase success an accepted grasp reaches under every perturbation."""
+    keypoint_jitter_m: float = 1e-5
+    """Standard deviation of the jitter on keypoints (m) and IK postures (rad, m) for the re-solves."""
+    jitter_replicas: int = 2
+    """Re-solves from jittered inputs per passing candidate."""
+    mass_change: float = 0.2
+    """Relative change of the object's mass (both signs) it is replayed with."""
+    friction_change: float = 0.2
+    """Relative change of every contact's friction (both signs) it is replayed with."""
+    workers: int = 2
+    """Processes building and scoring candidates at once (1: in this process)."""
+    cache: Path | None = None
+    """Folder for cached candidate results (None: ``$XDG_CACHE_HOME/exoglove/grasp-search``)."""
+
+    def check(self) -> None:
+        """Refuse settings the search cannot use, one line naming the flag."""
+        if self.workers < 1 or self.jitter_replicas < 0:
+            raise UserError(f"--workers must be >= 1 and --jitter-replicas >= 0, got {self.workers}, {self.jitter_replicas}")
+        for name in ("mass_change", "friction_change"):
+            if not 0 <= getattr(self, name) < 1:
+                raise UserError(f"--{name.replace('_', '-')} must be in [0, 1), got {getattr(self, name)}")
 
 
 #: ``--grasp-settings`` value naming the packaged table :data:`CHECKED_GRASPS_FILE`.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ from exoglove.references.importers.myodex import is_myodex_file, load_myodex
 from exoglove.references.importers.vividex import is_vividex_file, load_vividex
 from exoglove.references.keypoints import TRACKED_KEYPOINTS
 from exoglove.references.motion import Demonstration, ReferenceFormatError, ReferenceMotion, is_reference_file
-from exoglove.references.grasp import GraspConfig, make_executable
+from exoglove.references.grasp import GraspConfig, GraspRefused, make_executable
 from exoglove.references.grasp_config import GraspSettings
 from exoglove.references.penetration import MAX_PENETRATION_M, Penetration, measure_penetration
 from exoglove.references.retarget import RetargetConfig, Retargeter
@@ -32,6 +33,12 @@ class ImportResult:
     source_format: str
     path: Path
     penetration: Penetration
+
+    @property
+    def executable(self) -> bool | None:
+        """Whether the grasp search accepted the grasp (passes every perturbed check); ``None``: not searched."""
+        search = self.reference.provenance.get("grasp_search")
+        return None if search is None else bool(search["executable"])
 
     @property
     def penetrates(self) -> bool:
@@ -55,8 +62,19 @@ class ImportResult:
             },
             "penetration_m": self.penetration.summary(),
             "executable_grasp": "executable_grasp" in self.reference.provenance,
+            "executable": self.executable,
+            "grasp_search": _search_summary(self.reference.provenance.get("grasp_search")),
             "path": str(self.path),
         }
+
+
+def _search_summary(search: dict | None) -> dict | None:
+    """The chosen candidate of a grasp search, its settings, margin and time (the candidates' rows are in the file)."""
+    if search is None:
+        return None
+    chosen = search["candidates"][search["chosen"]]
+    return {"chosen": search["chosen"], "settings": search["settings"], "margin": chosen["margin"],
+            "cmc_lift": chosen["nominal"]["cmc"], "seconds": search["seconds"]}
 
 
 def expand_sources(sources: list[str | Path]) -> list[Path]:
@@ -90,40 +108,62 @@ def _read(source: Path) -> tuple[Demonstration | ReferenceMotion, str]:
 
 @dataclasses.dataclass(frozen=True)
 class Skipped:
-    """A recording of an object the simulation has no model for."""
+    """A recording that was not imported, and why: an object the simulation has no model for, or a
+    recording refused (unreadable, no contact with the object, object never lifted, ...)."""
 
     source: Path
-    object_name: str
+    reason: str
+    object_name: str | None = None
+    """The object without a simulation model (``None``: refused for another reason)."""
 
     @property
     def message(self) -> str:
         """The line a person reads."""
-        return (f"{self.source}: skipped: no simulation model for {self.object_name}; "
-                f"catalogued: {', '.join(catalogue())}")
+        if self.object_name is not None:
+            return f"{self.source}: skipped: no simulation model for {self.object_name}; catalogued: {', '.join(catalogue())}"
+        return f"{self.source}: refused: {self.reason}"
 
 
-def read_recordings(sources: list[str | Path]) -> tuple[list[tuple[Path, Demonstration | ReferenceMotion, str]], list[Skipped]]:
+def read_recordings(sources: list[str | Path], strict: bool = False) -> tuple[list[tuple[Path, Demonstration | ReferenceMotion, str]], list[Skipped]]:
     """Every recording in ``sources``, read and checked (nothing written); recordings of objects
-    without a simulation model are set aside, any other problem raises naming its file."""
+    without a simulation model and unreadable ones are set aside with their reason (``strict``: the first
+    raises, naming its file)."""
     recordings, skipped = [], []
     for source in expand_sources(sources):
         try:
             recordings.append((source, *_read(source)))
         except UnknownObjectError as error:
-            skipped.append(Skipped(source, error.name))
+            skipped.append(Skipped(source, "no simulation model", error.name))
+        except UserError as error:
+            if strict:
+                raise
+            skipped.append(Skipped(source, _reason(source, error)))
     return recordings, skipped
+
+
+def _reason(source: Path, error: UserError) -> str:
+    """The error's message without the file name it starts with (the refusal line names the file)."""
+    text = str(error)
+    for prefix in (f"{source}: ", f"{source.name}: "):
+        if text.startswith(prefix):
+            return text[len(prefix):]
+    return text
+
+
+GraspStage = Callable[[ReferenceMotion], ReferenceMotion]
+"""Makes a retargeted reference executable (the settings given, or searched: ``exoglove.envs.grasp_search``)."""
 
 
 def import_references(sources: list[str | Path], out_dir: str | Path, progress: bool = True,
                       config: RetargetConfig = RetargetConfig(), strict: bool = False,
-                      grasp: GraspConfig | None = None,
-                      grasp_settings: GraspSettings | None = None) -> tuple[list[ImportResult], list[Skipped]]:
+                      grasp: GraspStage | None = None) -> tuple[list[ImportResult], list[Skipped]]:
     """Import every recording in ``sources`` into ``out_dir/<name>.npz``; recordings of objects
-    without a simulation model are skipped (returned), or with ``strict`` refused before anything is
-    written. With ``grasp``, each retargeted reference is made executable
-    (:mod:`exoglove.references.grasp`), with ``grasp_settings`` by its own settings laid over ``grasp``
-    (:meth:`GraspSettings.config`); every result carries its hand–object penetration."""
-    recordings, skipped = read_recordings(sources)
+    without a simulation model are skipped, and a recording whose grasp cannot be built (no contact with
+    the object, the object never lifted, ...) is refused with its reason (both returned; with ``strict``
+    a skipped recording is refused before anything is written, and a refused grasp raises). With
+    ``grasp``, each retargeted reference is made executable by it; every result carries its hand–object
+    penetration."""
+    recordings, skipped = read_recordings(sources, strict)
     if strict and skipped:
         raise UserError(f"{skipped[0].message} (--strict: a skipped recording is an error; nothing was written)")
     retargeter = Retargeter(config)
@@ -131,7 +171,30 @@ def import_references(sources: list[str | Path], out_dir: str | Path, progress: 
     for source, recording, source_format in tqdm(recordings, desc="import", unit="motion", disable=not progress):
         reference = recording if isinstance(recording, ReferenceMotion) else retargeter.retarget(recording)
         if grasp is not None:
-            reference = make_executable(reference, grasp_settings.config(reference.name, grasp) if grasp_settings else grasp)
+            try:
+                reference = grasp(reference)
+            except GraspRefused as error:
+                if strict:
+                    raise UserError(f"{source}: refused: {_reason(source, error).removeprefix(reference.name + ': ')} "
+                                    f"(--strict; {len(results)} written before it)") from None
+                skipped.append(Skipped(source, _reason(source, error).removeprefix(reference.name + ": ")))
+                continue
         path = reference.save(Path(out_dir) / f"{reference.name}.npz")
         results.append(ImportResult(reference, source_format, path, measure_penetration(reference)))
     return results, skipped
+
+
+def settings_stage(base: GraspConfig, settings: GraspSettings | None = None) -> GraspStage:
+    """The grasp stage with fixed settings: ``base``, with each reference's own from ``settings`` laid over it."""
+    return lambda reference: make_executable(reference, settings.config(reference.name, base) if settings else base)
+
+
+def import_summary(results: list[ImportResult], skipped: list[Skipped]) -> str:
+    """``N imported, M executable, K refused: ...`` (executable: the grasp search accepted the grasp)."""
+    executable = sum(result.executable is True for result in results)
+    refused = [s for s in skipped if s.object_name is None]
+    line = f"{len(results)} imported, {executable} executable, {len(refused)} refused"
+    if refused:
+        line += ": " + "; ".join(f"{s.source.name} ({s.reason})" for s in refused)
+    others = len(skipped) - len(refused)
+    return line + (f"; {others} skipped (no simulation model)" if others else "")

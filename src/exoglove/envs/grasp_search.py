@@ -1,0 +1,306 @@
+"""Executable grasps found automatically: the grasp settings searched per recording, oracles in the loop,
+and a grasp accepted only where it survives what another machine does to it.
+
+The least-squares grasp solve (:mod:`exoglove.references.grasp`) stops after a fixed number of residual
+evaluations, so a floating-point difference in its inputs (another CPU's rounding) can give another grasp:
+jittering tomato 142853's keypoints by 1e-6 m flips its torque-PD oracle between 0% and 100%. A single
+setting that passes on one machine is no evidence it passes on the next. This stage therefore:
+
+1. builds the executable reference of every candidate in :data:`CANDIDATES` (settings laid over
+   the method's :data:`METHOD_GRASP`), in parallel processes, and scores each with the hand–object
+   penetration and the kinematic-replay and torque-PD oracles of the method's scene
+   (:func:`method_task`), and the muscle-level oracle (computed muscle control, the residual policy's
+   feed-forward);
+2. re-checks every candidate that passes under perturbations (:func:`perturbations`): re-solved from
+   keypoints and IK postures jittered by :attr:`GraspSearchConfig.keypoint_jitter_m` (as another CPU's
+   rounding does), replayed with the object's mass and every contact's friction changed by ±20%;
+3. keeps the candidate that passes every perturbation with the largest score: its *margin* (the
+   smallest lift-phase success above its bound over all perturbed runs, :meth:`CandidateScore.margin`)
+   plus the healthy hand's CMC lift-phase success (postures whose holding torques the muscles make).
+
+Each result is cached on disk by the digest of its inputs. The chosen settings and every candidate's
+scores go into the reference's provenance (``grasp_search``), which ``exoglove reference check`` prints.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import copy
+import dataclasses
+import hashlib
+import json
+import multiprocessing
+import os
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from exoglove.config import from_dict
+from exoglove.envs.oracles import cmc, replay, torque_pd
+from exoglove.envs.tracking import RESIDUAL_SCENE, TrackingConfig, task_scene
+from exoglove.files import atomic_path, digest
+from exoglove.references.grasp import GraspConfig, make_executable
+from exoglove.references.grasp_config import METHOD_GRASP, GraspSearchConfig
+from exoglove.references.motion import ReferenceMotion
+from exoglove.references.penetration import measure_penetration
+
+#: Bump when what a cached result means changes (the oracles, the grasp solve).
+CACHE_VERSION = 1
+#: The candidates (GraspConfig fields over the base), in the order they are listed: the default wrap; a power
+#: wrap (contacts' centroid on the centre of mass, fingers started straight: the sugar boxes); a deeper squeeze
+#: with heavier contacts (tomato 142926); the straddle of a lying can (started raised: chef 141841); and their
+#: neighbours (phalanges farther from the keypoint-IK hand counted as used, a pinch-like start).
+CANDIDATES: tuple[dict, ...] = (
+    {},
+    {"enclosure": "centroid", "grasp_starts": [0.0]},
+    {"squeeze_m": 0.002, "contact_weight": 40.0},
+    {"grasp_starts": [0.0], "grasp_start_lifts_m": [0.025], "squeeze_m": 0.0015, "contact_weight": 40.0},
+    {"enclosure": "centroid"},
+    {"enclosure": "centroid", "grasp_starts": [0.0], "squeeze_m": 0.002, "contact_weight": 40.0},
+    {"grasp_starts": [0.0, 0.35], "grasp_start_lifts_m": [0.0, 0.05], "contact_weight": 40.0},
+    {"human_contact_m": 0.03, "squeeze_m": 0.0015},
+)
+
+
+def method_task(mount_reach: str = METHOD_GRASP.mount_reach) -> TrackingConfig:
+    """The scene the residual policies train on (:data:`~exoglove.envs.tracking.RESIDUAL_SCENE`) with the
+    grasp's mount reach: what the search scores a grasp on."""
+    return TrackingConfig(**{**RESIDUAL_SCENE, "mount_reach": mount_reach})
+
+
+@dataclasses.dataclass(frozen=True)
+class Perturbation:
+    """One perturbed check of a candidate: a re-solve from jittered inputs, or a replay on changed physics."""
+
+    name: str
+    jitter_seed: int | None = None
+    mass_scale: float = 1.0
+    friction_scale: float = 1.0
+
+
+def perturbations(config: GraspSearchConfig) -> list[Perturbation]:
+    """The checks an accepted grasp passes: jittered re-solves, then the object's mass and the friction ±."""
+    out = [Perturbation(f"jitter-{i}", jitter_seed=i) for i in range(config.jitter_replicas)]
+    for sign in (-1, 1):
+        out.append(Perturbation(f"mass{sign * config.mass_change:+.0%}", mass_scale=1 + sign * config.mass_change))
+    for sign in (-1, 1):
+        out.append(Perturbation(f"friction{sign * config.friction_change:+.0%}", friction_scale=1 + sign * config.friction_change))
+    return out
+
+
+def jittered(reference: ReferenceMotion, seed: int, std: float) -> ReferenceMotion:
+    """``reference`` with its keypoints (m) and IK postures jittered by ``std`` (a CPU's rounding, magnified)."""
+    rng = np.random.default_rng(seed)
+    return dataclasses.replace(reference, keypoints_m=reference.keypoints_m + rng.normal(0, std, reference.keypoints_m.shape),
+                               hand_qpos=reference.hand_qpos + rng.normal(0, std, reference.hand_qpos.shape))
+
+
+def perturbed_model(reference: ReferenceMotion, task: TrackingConfig, mass_scale: float, friction_scale: float) -> mujoco.MjModel:
+    """A private copy of the task's scene with the object's mass (and inertia) and every geom's friction scaled
+    (a contact takes the larger friction of its two geoms: scaling them all scales every contact's)."""
+    model = copy.copy(task_scene(reference.object_name, task))
+    root = model.body(reference.object_name).id
+    for body in range(root, model.nbody):
+        if _descends(model, body, root):
+            model.body_mass[body] *= mass_scale
+            model.body_inertia[body] *= mass_scale
+    model.geom_friction[:, 0] *= friction_scale
+    return model
+
+
+def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:
+    """Whether ``body`` is ``root`` or below it."""
+    while body > root:
+        body = int(model.body_parentid[body])
+    return body == root
+
+
+def _lift(result: dict) -> float:
+    lift = result["lift_success_rate"]
+    return 0.0 if lift is None else float(lift)
+
+
+def _oracles(reference: ReferenceMotion, task: TrackingConfig, model: mujoco.MjModel | None = None) -> dict:
+    return {"replay": _lift(replay(reference, task, model=model)),
+            "torque_pd": _lift(torque_pd(reference, config=task, model=model))}
+
+
+def _evaluate(plain: ReferenceMotion, settings: dict, base: GraspConfig, search: GraspSearchConfig,
+              check: Perturbation | None, nominal: ReferenceMotion | None = None) -> dict:
+    """One candidate's nominal build (``check`` None), a re-solve from jittered inputs, or a replay of its
+    ``nominal`` build on perturbed physics (run in a worker process); a JSON-able result (the nominal build's
+    reference under ``reference``)."""
+    start = time.perf_counter()
+    grasp = from_dict(GraspConfig, settings, "candidate", base=base)
+    task = method_task(grasp.mount_reach)
+    if check is None or check.jitter_seed is not None:
+        source = plain if check is None else jittered(plain, check.jitter_seed, search.keypoint_jitter_m)
+        reference = make_executable(source, grasp)
+        result = {"penetration_m": measure_penetration(reference).max_m, **_oracles(reference, task),
+                  "keypoint_error_median_m": float(np.median(reference.retarget_error_m))}
+        if check is None:
+            result["cmc"] = _lift(cmc(reference, task=task))
+            result["reference"] = reference
+    else:
+        model = perturbed_model(nominal, task, check.mass_scale, check.friction_scale)
+        result = {"penetration_m": measure_penetration(nominal).max_m, **_oracles(nominal, task, model)}
+    return {**result, "seconds": round(time.perf_counter() - start, 2)}
+
+
+@dataclasses.dataclass
+class CandidateScore:
+    """A candidate's settings and its nominal and perturbed results."""
+
+    index: int
+    settings: dict
+    nominal: dict
+    perturbed: dict[str, dict] = dataclasses.field(default_factory=dict)
+
+    def passes(self, result: dict, search: GraspSearchConfig) -> bool:
+        return (result["penetration_m"] <= search.max_penetration_m and result["replay"] >= search.min_replay_lift
+                and result["torque_pd"] >= search.min_torque_pd_lift)
+
+    def margin(self, search: GraspSearchConfig) -> float:
+        """The smallest lift-phase success above its bound (replay, torque PD) over the nominal and every
+        perturbed run; negative where one fails, −1 where a build penetrates too deep."""
+        runs = [self.nominal, *self.perturbed.values()]
+        if any(run["penetration_m"] > search.max_penetration_m for run in runs):
+            return -1.0
+        return min(min(run["replay"] - search.min_replay_lift, run["torque_pd"] - search.min_torque_pd_lift) for run in runs)
+
+    def accepted(self, search: GraspSearchConfig) -> bool:
+        """Passes nominally and under every perturbation."""
+        return len(self.perturbed) == len(perturbations(search)) and self.margin(search) >= 0
+
+    def score(self, search: GraspSearchConfig) -> float:
+        """What the search maximises among accepted candidates: the margin plus the CMC oracle's lift phase."""
+        return self.margin(search) + self.nominal["cmc"]
+
+    def record(self, search: GraspSearchConfig) -> dict:
+        nominal = {k: v for k, v in self.nominal.items() if k != "reference"}
+        return {"index": self.index, "settings": self.settings, "nominal": nominal, "perturbed": self.perturbed,
+                "margin": self.margin(search), "accepted": self.accepted(search)}
+
+
+def _cache_folder(search: GraspSearchConfig) -> Path:
+    if search.cache is not None:
+        return Path(search.cache)
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "exoglove" / "grasp-search"
+
+
+def _plain_digest(plain: ReferenceMotion) -> str:
+    hashed = hashlib.sha256()
+    for array in (plain.keypoints_m, plain.hand_qpos, plain.object_pos_m, plain.object_quat_wxyz, plain.time_s):
+        hashed.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+    return hashed.hexdigest()[:16]
+
+
+class _Cache:
+    """Candidate results on disk, keyed by the plain reference, the settings, the search's bounds and the check."""
+
+    def __init__(self, search: GraspSearchConfig, plain: ReferenceMotion, base: GraspConfig):
+        self.folder, self.plain, self.search, self.base = _cache_folder(search), _plain_digest(plain), search, base
+
+    def key(self, settings: dict, check: Perturbation | None) -> str:
+        fields = dataclasses.asdict(self.search)
+        fields.pop("workers"), fields.pop("cache")
+        return digest(CACHE_VERSION, self.plain, dataclasses.asdict(self.base), settings, fields,
+                      dataclasses.asdict(check) if check else None)
+
+    def get(self, settings: dict, check: Perturbation | None) -> dict | None:
+        key = self.key(settings, check)
+        path = self.folder / f"{key}.json"
+        if not path.is_file():
+            return None
+        try:
+            result = json.loads(path.read_text())
+            if check is None:
+                result["reference"] = ReferenceMotion.load(self.folder / f"{key}.npz")
+        except (OSError, ValueError):
+            return None
+        return result
+
+    def put(self, settings: dict, check: Perturbation | None, result: dict) -> None:
+        key = self.key(settings, check)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            if check is None:
+                result["reference"].save(self.folder / f"{key}.npz")
+            with atomic_path(self.folder / f"{key}.json") as tmp:
+                Path(tmp).write_text(json.dumps({k: v for k, v in result.items() if k != "reference"}))
+        except OSError:
+            pass  # a cache that cannot be written only costs time
+
+
+def _run_all(jobs: list[tuple], cache: _Cache,
+             workers: int) -> list[dict]:
+    """Results of ``jobs`` (cached ones read, the rest computed in ``workers`` processes), in order."""
+    results: list[dict | None] = [cache.get(job[1], job[4]) for job in jobs]
+    todo = [i for i, result in enumerate(results) if result is None]
+    if workers <= 1 or len(todo) <= 1:
+        for i in todo:
+            results[i] = _evaluate(*jobs[i])
+    else:
+        with concurrent.futures.ProcessPoolExecutor(min(workers, len(todo)), mp_context=multiprocessing.get_context("fork"),
+                                                    initializer=_single_thread) as pool:
+            for i, result in zip(todo, pool.map(_evaluate_job, [jobs[i] for i in todo])):
+                results[i] = result
+    for i in todo:
+        cache.put(jobs[i][1], jobs[i][4], results[i])
+    return results
+
+
+def _single_thread() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def _evaluate_job(job: tuple) -> dict:
+    return _evaluate(*job)
+
+
+@dataclasses.dataclass(frozen=True)
+class SearchResult:
+    """The chosen executable reference (its provenance records the search) and the candidates' scores."""
+
+    reference: ReferenceMotion
+    candidates: list[CandidateScore]
+    chosen: CandidateScore
+    executable: bool
+    seconds: float
+
+
+def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, search: GraspSearchConfig = GraspSearchConfig(),
+                 candidates: tuple[dict, ...] = CANDIDATES) -> SearchResult:
+    """Search ``plain``'s (a keypoint-IK reference's) executable grasp over ``candidates`` laid over ``base``
+    (see the module docstring). Where no candidate passes every perturbation, the one with the largest margin is returned
+    with ``executable`` false (its provenance says so). A recording without a grasp to build raises
+    :class:`~exoglove.references.grasp.GraspRefused`."""
+    start = time.perf_counter()
+    cache = _Cache(search, plain, base)
+    settings = [dict(c) for c in candidates]
+    # A recording that cannot be grasped is refused by the first build, before the processes start.
+    from exoglove.references.grasp import grasp_frame
+    grasp_frame(plain, from_dict(GraspConfig, settings[0], "candidate", base=base))
+    nominal = _run_all([(plain, s, base, search, None) for s in settings], cache, search.workers)
+    scores = [CandidateScore(i, s, r) for i, (s, r) in enumerate(zip(settings, nominal))]
+    passing = [c for c in scores if c.passes(c.nominal, search)]
+    checks = perturbations(search)
+    pairs = [(c, check) for c in passing for check in checks]
+    jobs = [(plain, c.settings, base, search, check, c.nominal["reference"]) for c, check in pairs]
+    for (candidate, check), result in zip(pairs, _run_all(jobs, cache, search.workers)):
+        candidate.perturbed[check.name] = result
+    accepted = [c for c in scores if c.accepted(search)]
+    chosen = max(accepted, key=lambda c: (c.score(search), -c.index)) if accepted else \
+        max(scores, key=lambda c: (c.passes(c.nominal, search), c.margin(search), -c.nominal["penetration_m"], -c.index))
+    seconds = time.perf_counter() - start
+    reference = chosen.nominal["reference"]
+    record = {"chosen": chosen.index, "settings": chosen.settings, "executable": bool(accepted), "seconds": round(seconds, 1),
+              "bounds": {"max_penetration_m": search.max_penetration_m, "min_replay_lift": search.min_replay_lift,
+                         "min_torque_pd_lift": search.min_torque_pd_lift},
+              "perturbations": [dataclasses.asdict(p) | {"keypoint_jitter_m": search.keypoint_jitter_m}
+                                if p.jitter_seed is not None else dataclasses.asdict(p) for p in checks],
+              "candidates": [c.record(search) for c in scores]}
+    reference = dataclasses.replace(reference, provenance={**reference.provenance, "grasp_search": record})
+    return SearchResult(reference, scores, chosen, bool(accepted), seconds)
