@@ -27,7 +27,7 @@ from exoglove.training.stages import STAGES
 
 def _refuse_flags_the_table_sets(grasp: GraspConfig, settings) -> None:
     """A grasp flag given beside ``--grasp-settings`` for a field the table sets would be silently overridden."""
-    table, default = set(settings.common).union(*map(set, settings.sequences.values())), GraspConfig()
+    table, default = set(settings.common).union(*map(set, settings.sequences.values())), METHOD_GRASP
     for field in dataclasses.fields(GraspConfig):
         if field.name in table and getattr(grasp, field.name) != getattr(default, field.name):
             raise UserError(f"--{field.name.replace('_', '-')} is set by the grasp settings {settings.source} "

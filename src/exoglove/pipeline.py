@@ -21,7 +21,7 @@ from exoglove.config import from_dict
 from exoglove.errors import UserError
 from exoglove.files import DamagedFileError, check_writable_folder, digest, file_digest, read_json, read_yaml, write_json, write_text
 from exoglove.envs.tracking import TrackingConfig
-from exoglove.references.grasp_config import CHECKED, load_grasp_settings
+from exoglove.references.grasp_config import GRASP_SEARCH_VERSION, METHOD_GRASP, GraspSearchConfig, load_grasp_settings
 from exoglove.sim.glove import GloveConfig, glove_design
 from exoglove.sim.impairment import Impairment, load_impairment
 from exoglove.sim.objects import PAPER_OBJECTS, check_object_name
@@ -51,6 +51,11 @@ class PipelineConfig:
     paper objects' six subject-01 sequences pass ``reference check``, or a JSON file; see
     ``exoglove reference import --grasp-settings``); ``None``: the default settings for every reference.
     Its mount reach must be the task's (``tracking.mount_reach``)."""
+    grasp_search: bool = False
+    """Search every recording's executable-grasp settings, oracles in the loop, and keep the grasp that
+    passes under perturbation (``exoglove.envs.grasp_search``, what ``reference import`` does by default);
+    its grasps are solved for the arm mount's actuator reach, so ``tracking.mount_reach`` must be
+    ``actuators``. ``False``: the default settings (or ``grasp_settings``) for every reference."""
     prior_objects: tuple[str, ...] = ()
     """Objects whose references train the prior (default: ``objects``)."""
     prior_steps: int = 16_384
@@ -110,7 +115,7 @@ PRESETS = {
     "demo": PipelineConfig(),
     "paper": PipelineConfig(
         name="paper", objects=("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can"),
-        references="../shared/data/dexycb-subject01", grasp_settings=CHECKED, tracking=TrackingConfig(mount_reach="actuators"),
+        references="../shared/data/dexycb-subject01", grasp_search=True, tracking=TrackingConfig(mount_reach=METHOD_GRASP.mount_reach),
         prior_objects=PAPER_OBJECTS, prior_steps=26_000_000,
         manipulation_steps=26_000_000, glove_steps=26_000_000, transfer_steps=5_000_000, trials=30, ppo=PPOConfig(), n_envs=16,
         checkpoint_every=500_000, eval_every=1_000_000, small_budget=False),
@@ -150,6 +155,8 @@ def validate(config: PipelineConfig, out: Path) -> Impairment:
             raise UserError(f"{folder} has no reference files for {', '.join(missing)}")
     if config.grasp_settings is not None:
         _check_grasp_settings(config)
+    if config.grasp_search:
+        _check_grasp_search(config)
     impairment = load_impairment(config.impairment)
     check_writable_folder(out)
     return impairment
@@ -163,6 +170,15 @@ def _check_grasp_settings(config: PipelineConfig) -> None:
         if grasp.mount_reach != config.tracking.mount_reach:
             raise UserError(f"grasp_settings {config.grasp_settings}: {where} solves grasps for mount_reach "
                             f"{grasp.mount_reach!r} but tracking.mount_reach is {config.tracking.mount_reach!r}; set them alike")
+
+
+def _check_grasp_search(config: PipelineConfig) -> None:
+    """Searched grasps need executable grasps, no fixed table, and the task's mount reach to be theirs."""
+    if not config.executable_grasps or config.grasp_settings is not None:
+        raise UserError("grasp_search needs executable_grasps: true and no grasp_settings (a fixed table is not searched)")
+    if config.tracking.mount_reach != METHOD_GRASP.mount_reach:
+        raise UserError(f"grasp_search solves grasps for mount_reach {METHOD_GRASP.mount_reach!r} but tracking.mount_reach "
+                        f"is {config.tracking.mount_reach!r}; set tracking.mount_reach: {METHOD_GRASP.mount_reach}")
 
 
 def _flatten(values, prefix: str = "") -> dict:
@@ -427,26 +443,33 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
     inputs = "synthetic, unseen precision grasp" if config.references == "synthetic" else file_digest(_reference_files(config))
     settings = load_grasp_settings(config.grasp_settings) if config.grasp_settings is not None else None
     table = {"common": settings.common, "sequences": settings.sequences} if settings else None
-    fields = {"inputs": inputs, "objects": objects, "executable_grasps": config.executable_grasps, "grasp_settings": table}
-    key = digest(inputs, objects, config.executable_grasps, *([table] if table else []))
+    fields = {"inputs": inputs, "objects": objects, "executable_grasps": config.executable_grasps, "grasp_settings": table,
+              "grasp_search": config.grasp_search}
+    search = ["grasp_search", GRASP_SEARCH_VERSION] if config.grasp_search else []
+    key = digest(inputs, objects, config.executable_grasps, *([table] if table else []), *search)
 
     def work():
-        from exoglove.references.grasp import GraspConfig, make_executable
-        from exoglove.references.importing import import_references
+        from exoglove.references.grasp import GraspConfig
+        from exoglove.references.importing import import_summary, import_references, settings_stage
         from exoglove.references.synthetic import synthesize
 
-        grasp = GraspConfig() if config.executable_grasps else None
+        if not config.executable_grasps:
+            grasp = None
+        elif config.grasp_search:
+            from exoglove.envs.grasp_search import search_grasp
+
+            grasp = lambda reference: search_grasp(reference, METHOD_GRASP, GraspSearchConfig(cache=out / "grasp-search-cache")).reference  # noqa: E731
+        else:
+            grasp = settings_stage(GraspConfig(), settings)
         shutil.rmtree(folder, ignore_errors=True)
         if config.references == "synthetic":
             for name, kind in [(name, "power") for name in objects] + [(config.objects[0], "precision")]:
                 reference = synthesize(name, kind)
                 target = folder / ("unseen/" if kind == "precision" else "") / f"{name}-synthetic-{kind}.npz"
-                if grasp:
-                    reference = make_executable(reference, settings.config(reference.name, grasp) if settings else grasp)
-                reference.save(target)
-        else:
-            import_references(_reference_files(config), folder, progress=False, grasp=grasp, grasp_settings=settings)
-        return {"files": len(list(folder.glob("*.npz")))}
+                (grasp(reference) if grasp else reference).save(target)
+            return {"files": len(list(folder.glob("*.npz")))}
+        results, skipped = import_references(_reference_files(config), folder, progress=False, grasp=grasp)
+        return {"files": len(results), "summary": import_summary(results, skipped)}
 
     stages.run("references", key, work, fields=fields)
     return {name: sorted(folder.glob(f"{name}*.npz")) for name in objects}

@@ -15,7 +15,8 @@ setting that passes on one machine is no evidence it passes on the next. This st
    keypoints and IK postures jittered by :attr:`GraspSearchConfig.keypoint_jitter_m` (as another CPU's
    rounding does), replayed with the object's mass and every contact's friction changed by ±20%;
 3. keeps the candidate that passes every perturbation with the largest score: its *margin* (the
-   smallest lift-phase success above its bound over all perturbed runs, :meth:`CandidateScore.margin`)
+   smallest slack over all its runs — lift-phase success above its bound, penetration below its bound as
+   a share of it: :meth:`CandidateScore.margin`)
    plus the healthy hand's CMC lift-phase success (postures whose holding torques the muscles make).
 
 Each result is cached on disk by the digest of its inputs. The chosen settings and every candidate's
@@ -42,12 +43,10 @@ from exoglove.envs.oracles import cmc, replay, torque_pd
 from exoglove.envs.tracking import RESIDUAL_SCENE, TrackingConfig, task_scene
 from exoglove.files import atomic_path, digest
 from exoglove.references.grasp import GraspConfig, make_executable
-from exoglove.references.grasp_config import METHOD_GRASP, GraspSearchConfig
+from exoglove.references.grasp_config import GRASP_SEARCH_VERSION, METHOD_GRASP, GraspSearchConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import measure_penetration
 
-#: Bump when what a cached result means changes (the oracles, the grasp solve).
-CACHE_VERSION = 1
 #: The candidates (GraspConfig fields over the base), in the order they are listed: the default wrap; a power
 #: wrap (contacts' centroid on the centre of mass, fingers started straight: the sugar boxes); a deeper squeeze
 #: with heavier contacts (tomato 142926); the straddle of a lying can (started raised: chef 141841); and their
@@ -163,12 +162,12 @@ class CandidateScore:
                 and result["torque_pd"] >= search.min_torque_pd_lift)
 
     def margin(self, search: GraspSearchConfig) -> float:
-        """The smallest lift-phase success above its bound (replay, torque PD) over the nominal and every
-        perturbed run; negative where one fails, −1 where a build penetrates too deep."""
-        runs = [self.nominal, *self.perturbed.values()]
-        if any(run["penetration_m"] > search.max_penetration_m for run in runs):
-            return -1.0
-        return min(min(run["replay"] - search.min_replay_lift, run["torque_pd"] - search.min_torque_pd_lift) for run in runs)
+        """The smallest slack over the nominal and every perturbed run: each oracle's lift-phase success above
+        its bound (replay, torque PD), and the penetration below its bound as a share of it; negative where
+        a run fails."""
+        return min(min(run["replay"] - search.min_replay_lift, run["torque_pd"] - search.min_torque_pd_lift,
+                       (search.max_penetration_m - run["penetration_m"]) / search.max_penetration_m)
+                   for run in [self.nominal, *self.perturbed.values()])
 
     def accepted(self, search: GraspSearchConfig) -> bool:
         """Passes nominally and under every perturbation."""
@@ -206,7 +205,7 @@ class _Cache:
     def key(self, settings: dict, check: Perturbation | None) -> str:
         fields = dataclasses.asdict(self.search)
         fields.pop("workers"), fields.pop("cache")
-        return digest(CACHE_VERSION, self.plain, dataclasses.asdict(self.base), settings, fields,
+        return digest(GRASP_SEARCH_VERSION, self.plain, dataclasses.asdict(self.base), settings, fields,
                       dataclasses.asdict(check) if check else None)
 
     def get(self, settings: dict, check: Perturbation | None) -> dict | None:

@@ -137,6 +137,10 @@ class GraspConfig:
 METHOD_GRASP = GraspConfig(mount_reach="actuators", approach_lift_clearance_m=0.02, pregrasp_blend_frames=12)
 
 
+#: Bump when what a searched grasp is changes (candidates, oracles, the solve): cached results and stage keys hold it.
+GRASP_SEARCH_VERSION = 1
+
+
 @dataclasses.dataclass(frozen=True)
 class GraspSearchConfig:
     """Settings of the automatic grasp search (:mod:`exoglove.envs.grasp_search`)."""

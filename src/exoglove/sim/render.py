@@ -1,7 +1,8 @@
 """Offscreen rendering of the scene.
 
 Set ``MUJOCO_GL`` before Python starts: ``egl`` with a GPU, ``osmesa`` (with
-``PYOPENGL_PLATFORM=osmesa`` and Debian's ``libosmesa6``) on machines without one.
+``PYOPENGL_PLATFORM=osmesa`` and Debian's ``libosmesa6``) on machines without one; on a machine without a
+display and without ``MUJOCO_GL``, ``import exoglove`` sets ``osmesa``.
 
 Renders show every geom group (the MyoHand's skin and bones are in groups the default option hides),
 and never change the model they are given: a render that needs a larger offscreen buffer renders a

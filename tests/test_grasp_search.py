@@ -1,0 +1,159 @@
+"""The automatic grasp search (``exoglove.envs.grasp_search``) and recordings that cannot be used: refused
+with their reason, never an internal error, a batch going on past them."""
+
+import dataclasses
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from exoglove.envs.grasp_search import (CANDIDATES, CandidateScore, GraspSearchConfig, Perturbation, jittered,
+                                        method_task, perturbations, perturbed_model, search_grasp)
+from exoglove.envs.schedule import schedule_reference
+from exoglove.references.grasp import GraspRefused, grasp_frame
+from exoglove.references.grasp_config import METHOD_GRASP
+from exoglove.references.importing import import_references, import_summary, settings_stage
+from exoglove.references.motion import ReferenceMotion
+from exoglove.references.penetration import MAX_PENETRATION_M
+
+EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
+TOMATO = "20200709_142853"
+
+
+@pytest.fixture(scope="module")
+def plain_tomato(paper_sequences, tmp_path_factory):
+    [source] = [p for p in paper_sequences if TOMATO in p.name]
+    [result], _ = import_references([source], tmp_path_factory.mktemp("plain"), progress=False)
+    return result.reference
+
+
+def test_perturbed_model_scales_the_objects_mass_and_every_friction(plain_tomato):
+    from exoglove.envs.tracking import task_scene
+
+    task = method_task()
+    shared = task_scene(plain_tomato.object_name, task)
+    body = shared.body(plain_tomato.object_name).id
+    mass, friction = float(shared.body_mass[body]), shared.geom_friction[:, 0].copy()
+    heavy = perturbed_model(plain_tomato, task, 1.2, 0.8)
+    assert heavy.body_mass[body] == pytest.approx(1.2 * mass) and mass > 0.3  # the YCB can, 0.349 kg
+    np.testing.assert_allclose(heavy.geom_friction[:, 0], 0.8 * friction)
+    hand = shared.body("lunate").id
+    assert heavy.body_mass[hand] == shared.body_mass[hand]  # only the object is heavier
+    assert shared.body_mass[body] == mass  # the shared scene is untouched
+
+
+def test_jitter_is_seeded_and_of_the_size_asked(plain_tomato):
+    a, b = jittered(plain_tomato, 0, 1e-5), jittered(plain_tomato, 0, 1e-5)
+    np.testing.assert_array_equal(a.keypoints_m, b.keypoints_m)
+    change = a.keypoints_m - plain_tomato.keypoints_m
+    assert 0.5e-5 < change.std() < 2e-5 and np.abs(a.hand_qpos - plain_tomato.hand_qpos).max() < 1e-4
+    assert not np.array_equal(jittered(plain_tomato, 1, 1e-5).keypoints_m, a.keypoints_m)
+
+
+def _run(penetration_m=0.002, replay=1.0, torque_pd=1.0, cmc=0.0):
+    return {"penetration_m": penetration_m, "replay": replay, "torque_pd": torque_pd, "cmc": cmc}
+
+
+def test_a_candidate_is_accepted_only_when_every_perturbed_run_passes_and_the_margin_is_the_worst_run():
+    search = GraspSearchConfig(jitter_replicas=1)
+    checks = [p.name for p in perturbations(search)]
+    assert checks == ["jitter-0", "mass-20%", "mass+20%", "friction-20%", "friction+20%"]
+    good = CandidateScore(0, {}, _run(cmc=0.3), {name: _run() for name in checks})
+    assert good.accepted(search) and good.margin(search) == pytest.approx(0.1) and good.score(search) == pytest.approx(0.4)
+    edge = CandidateScore(1, {}, _run(), {**{name: _run() for name in checks}, "mass+20%": _run(torque_pd=0.82)})
+    assert edge.accepted(search) and edge.margin(search) == pytest.approx(0.02)
+    slips = CandidateScore(2, {}, _run(), {**{name: _run() for name in checks}, "friction-20%": _run(replay=0.5)})
+    assert not slips.accepted(search) and slips.margin(search) == pytest.approx(-0.4)
+    deep = CandidateScore(3, {}, _run(), {**{name: _run() for name in checks}, "jitter-0": _run(penetration_m=0.004)})
+    assert not deep.accepted(search) and deep.margin(search) == pytest.approx(-1 / 3)
+    shallow = CandidateScore(5, {}, _run(penetration_m=0.0029), {name: _run() for name in checks})
+    assert shallow.accepted(search) and shallow.margin(search) == pytest.approx(0.1 / 3)  # 0.1 mm under the bound
+    unchecked = CandidateScore(4, {}, _run())  # passed nominally, never perturbed: not accepted
+    assert unchecked.passes(unchecked.nominal, search) and not unchecked.accepted(search)
+
+
+def test_a_last_control_step_a_rounding_error_past_the_last_frame_is_scheduled(plain_tomato):
+    """Sugar 20200813_145951 (70 frames at 30 fps): 115 steps of 20 ms end at 2.3000000000000003 s > 2.3 s,
+    which scipy's slerp refused (`reference check` raised an internal error)."""
+    frames = 70
+    reference = dataclasses.replace(plain_tomato, time_s=np.arange(frames) / 30.0,
+                                    **{f: getattr(plain_tomato, f)[:frames] for f in
+                                       ("keypoints_m", "object_pos_m", "object_quat_wxyz", "hand_qpos", "retarget_error_m")})
+    assert reference.time_s[0] + 0.02 * 115 > reference.time_s[-1]
+    schedule = schedule_reference(reference, 0.02)
+    assert schedule.steps == 116 and np.all(np.isfinite(schedule.object_quat_wxyz))
+    np.testing.assert_allclose(schedule.object_quat_wxyz[-1], reference.object_quat_wxyz[-1], atol=1e-9)
+
+
+def _moved(reference: ReferenceMotion, shift_m: np.ndarray | None = None, still: bool = False) -> ReferenceMotion:
+    """``reference`` with its keypoints shifted (the hand away from the object) or its object never moving."""
+    changes = {}
+    if shift_m is not None:
+        changes["keypoints_m"] = reference.keypoints_m + shift_m
+    if still:
+        changes.update(object_pos_m=np.repeat(reference.object_pos_m[:1], reference.frames, axis=0),
+                       object_quat_wxyz=np.repeat(reference.object_quat_wxyz[:1], reference.frames, axis=0))
+    return dataclasses.replace(reference, **changes)
+
+
+def test_recordings_without_a_grasp_are_refused_with_their_reason_and_the_batch_goes_on(plain_tomato, paper_sequences, tmp_path):
+    """Chef 20200820_135323 and tomato 20200903_104428 crashed the import (`least_squares`: residuals not
+    finite, from the mean of an empty contact set); a hand that never reaches the object, or an object that
+    never moves, is now refused in one line naming the file and the reason."""
+    with pytest.raises(GraspRefused, match="object never lifted"):
+        grasp_frame(_moved(plain_tomato, still=True))
+    far = tmp_path / "far" / f"{plain_tomato.name}.npz"
+    _moved(plain_tomato, np.array([0.0, 0.4, 0.0])).save(far)
+    still = tmp_path / "still" / f"{plain_tomato.name}.npz"
+    _moved(plain_tomato, still=True).save(still)
+    [source] = [p for p in paper_sequences if TOMATO in p.name]
+    results, refused = import_references([far, still, source], tmp_path / "out", progress=False,
+                                         grasp=settings_stage(METHOD_GRASP))
+    assert [r.path.name for r in results] == [f"{plain_tomato.name}.npz"]
+    assert [r.source for r in refused] == [far, still]
+    assert "no contact with the object" in refused[0].reason and "object never lifted" in refused[1].reason
+    assert import_summary(results, refused).startswith("1 imported, 0 executable, 2 refused: ")
+    # the command line: the batch ends with the summary; --strict stops at the first refusal, exit 2, one line
+    batch = subprocess.run([EXOGLOVE, "reference", "import", str(still), str(far), "--out", str(tmp_path / "cli"), "--no-search", "--json"],
+                           capture_output=True, text=True)
+    assert batch.returncode == 2 and "0 imported, 0 executable, 2 refused" in batch.stderr and "Traceback" not in batch.stderr
+    strict = subprocess.run([EXOGLOVE, "reference", "import", str(still), "--out", str(tmp_path / "strict"), "--no-search", "--strict", "--json"],
+                            capture_output=True, text=True)
+    assert strict.returncode == 2 and "object never lifted" in strict.stderr and len(strict.stderr.strip().splitlines()) == 1
+
+
+def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_every_candidate(plain_tomato, tmp_path):
+    """Tomato 142853 with two candidates: the chosen grasp passes penetration, replay and torque PD in its
+    nominal build, re-solved from keypoints jittered by 10 µm, and with the can's mass and the friction ±20%
+    (on the developers' machine the default grasp's torque PD flipped 100% -> 0% under a 1e-6 m jitter). A
+    second search is read from the cache and gives the same reference."""
+    search = GraspSearchConfig(jitter_replicas=1, cache=tmp_path / "cache")
+    result = search_grasp(plain_tomato, METHOD_GRASP, search, CANDIDATES[:2])
+    assert result.executable and result.chosen.accepted(search) and result.chosen.margin(search) >= 0
+    record = result.reference.provenance["grasp_search"]
+    assert [c["index"] for c in record["candidates"]] == [0, 1] and record["chosen"] == result.chosen.index
+    assert set(result.chosen.perturbed) == {p.name for p in perturbations(search)}
+    assert all(run["replay"] >= 0.9 and run["torque_pd"] >= 0.8 and run["penetration_m"] <= MAX_PENETRATION_M
+               for run in [result.chosen.nominal, *result.chosen.perturbed.values()])
+    assert result.reference.provenance["executable_grasp"]["mount_reach"] == "actuators"
+    start = time.perf_counter()
+    again = search_grasp(plain_tomato, METHOD_GRASP, search, CANDIDATES[:2])
+    assert time.perf_counter() - start < 10
+    np.testing.assert_array_equal(again.reference.hand_qpos, result.reference.hand_qpos)
+    # `reference check` prints the search (and checks on the residual task's scene by default)
+    path = result.reference.save(tmp_path / "searched.npz")
+    out = subprocess.run([EXOGLOVE, "reference", "check", str(path)], capture_output=True, text=True, check=True).stdout
+    assert "grasp search" in out and "accepted" in out and len(out.strip().splitlines()) == 4
+    checked = json.loads(subprocess.run([EXOGLOVE, "reference", "check", str(path), "--json"], capture_output=True,
+                                        text=True, check=True).stdout)
+    assert checked["task"] == {"mount": "positioner", "mount_reach": "actuators", "contact": "grip", "collision": "mujoco"}
+    assert checked["oracles"]["replay"]["lift_success_rate"] >= 0.9
+
+
+def test_a_perturbation_is_named_by_what_it_changes():
+    assert Perturbation("mass+20%", mass_scale=1.2).jitter_seed is None
+    assert [p.jitter_seed for p in perturbations(GraspSearchConfig())][:2] == [0, 1]
