@@ -69,6 +69,21 @@ def test_lift_success_counts_only_lift_phase_steps(evaluated):
     assert result.success_rate == pytest.approx(success.mean())
 
 
+def test_success_at_1cm_is_the_same_count_at_tcdms_threshold_and_never_above_the_papers(evaluated):
+    """TCDM's and ViViDex's 1 cm threshold beside the paper's 2.5 cm, for the whole episode and the lift phase;
+    the summaries and floors carry both (Table I at both thresholds)."""
+    [result] = run_trials(evaluated, zero_action(evaluated), 1)
+    error, lift = result.series["object_error_m"], result.series["lift_phase"].astype(bool)
+    tight = result.series["success"].astype(bool) & (error <= 0.01)
+    assert result.success_rate_1cm == pytest.approx(tight.mean()) and result.success_rate_1cm <= result.success_rate
+    assert result.lift_success_rate_1cm == pytest.approx(tight[lift].mean())
+    assert 0 < result.success_rate_1cm < result.success_rate  # the object leaves 1 cm before it leaves 2.5 cm
+    summary = summarize([result])
+    assert summary["success_rate_1cm"]["per_trial"] == [result.success_rate_1cm]
+    assert set(floors(evaluated, trials=1)["zero_action"]) == {"success_rate", "lift_success_rate", "success_rate_1cm",
+                                                               "lift_success_rate_1cm"}
+
+
 def test_series_cover_the_whole_reference_after_an_early_termination(reference):
     # a 1 mm object-error limit terminates every trial as soon as the reference object starts to move
     env = TrackingEnv(reference, evaluation_config(TrackingConfig(terminate_object_error_m=0.001)))

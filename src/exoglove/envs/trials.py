@@ -1,7 +1,7 @@
 """Trials: episodes of a policy, one seed per trial, per-step metrics kept for figures.
 
 Success rate of a trial = successful steps / steps (object centre of mass within 2.5 cm of the
-reference), as in the paper's Table I; the lift-phase success rate counts only the steps where the
+reference), as in the paper's Table I, and at TCDM's and ViViDex's 1 cm (``success_rate_1cm``); the lift-phase success rate counts only the steps where the
 reference object has left its 2.5 cm start ball (the part a policy must earn: an object left on the
 table scores the static floor on the paper's metric and 0 on this one). Trials differ by their seed,
 which draws a small perturbation of the initial finger joints (``reset_noise_std``).
@@ -29,6 +29,9 @@ SERIES = ("object_error_m", "accumulated_error_m", "pip_wrist_m", "mean_activati
 #: Recorded too when the environment reports them (the glove environment does).
 OPTIONAL_SERIES = ("glove_force_n", "glove_power_w") + tuple(f"{name}_force_n" for name in ALL_GLOVE_ACTUATORS)
 
+#: The success threshold of TCDM and ViViDex (metres), reported beside the paper's 2.5 cm (``*_1cm`` rates).
+TIGHT_SUCCESS_THRESHOLD_M = 0.01
+
 Policy = Callable[[np.ndarray], np.ndarray]
 """observation -> action."""
 
@@ -46,6 +49,22 @@ class TrialResult:
     episode_return: float
     physics_diverged: bool
     series: dict[str, np.ndarray]
+
+    def success_steps_1cm(self) -> np.ndarray:
+        """Per reference step, whether the object is within 1 cm of its reference (TCDM's and ViViDex's
+        threshold; a step lost after an early end fails, as at 2.5 cm)."""
+        return self.series["success"].astype(bool) & (self.series["object_error_m"] <= TIGHT_SUCCESS_THRESHOLD_M)
+
+    @property
+    def success_rate_1cm(self) -> float:
+        """The paper's success rate at TCDM's and ViViDex's 1 cm threshold."""
+        return float(self.success_steps_1cm().mean())
+
+    @property
+    def lift_success_rate_1cm(self) -> float:
+        """The lift-phase success rate at 1 cm (NaN when the reference has no lift phase)."""
+        lifting = self.series["lift_phase"].astype(bool)
+        return float(self.success_steps_1cm()[lifting].mean()) if lifting.any() else float("nan")
 
     @property
     def demo_error(self) -> float:
@@ -129,11 +148,17 @@ def summarize(results: list[TrialResult], dt_s: float | None = None) -> dict:
         **extra,
         "success_rate": rate_summary([r.success_rate for r in results]),
         "lift_success_rate": rate_summary([r.lift_success_rate for r in results]),
+        "success_rate_1cm": rate_summary([r.success_rate_1cm for r in results]),
+        "lift_success_rate_1cm": rate_summary([r.lift_success_rate_1cm for r in results]),
         "physics_diverged": sum(r.physics_diverged for r in results),
         "demo_error": float(np.mean([r.demo_error for r in results])),
         "episode_return": float(np.mean([r.episode_return for r in results])),
         "trials": len(results),
     }
+
+
+#: The rates every evaluation and condition reports: at the paper's 2.5 cm and at 1 cm, whole episode and lift phase.
+RATES = ("success_rate", "lift_success_rate", "success_rate_1cm", "lift_success_rate_1cm")
 
 
 def floors(env: gym.Env, trials: int, first_seed: int = 0) -> dict:
@@ -144,7 +169,7 @@ def floors(env: gym.Env, trials: int, first_seed: int = 0) -> dict:
     at rest (muscles at MyoSuite's sigmoid of 0, arm on the reference path), as the plain task's zero action."""
     def rates(on: gym.Env) -> dict:
         summary = summarize(run_trials(on, zero_action(on), trials, first_seed))
-        return {key: summary[key] for key in ("success_rate", "lift_success_rate")}
+        return {key: summary[key] for key in RATES}
     task = env.unwrapped
     result = {"zero_action": rates(env), "static": task.static_floor()}
     at_rest = task.at_rest()

@@ -65,6 +65,8 @@ def _describe_summary(label: str, summary: dict) -> str:
     return (f"{label}: success {percent(success['mean'])} ± {percent(success['std'])} (zero action "
             f"{zero_action_floor(floors, 'success_rate')}, static {percent(floors['static'])}); lift-phase "
             f"{percent(lift['mean'])} ± {percent(lift['std'])} (zero action {zero_action_floor(floors, 'lift_success_rate')}); "
+            f"at 1 cm {percent(summary['success_rate_1cm']['mean'])} / lift-phase {percent(summary['lift_success_rate_1cm']['mean'])} "
+            f"(zero action {zero_action_floor(floors, 'success_rate_1cm')} / {zero_action_floor(floors, 'lift_success_rate_1cm')}); "
             f"{summary['trials']} trials, {summary['physics_diverged']} diverged")
 
 

@@ -54,14 +54,17 @@ def _success_table(objects: dict[str, dict], designs: dict[str, str]) -> str:
             rows.append(f"<tr><td>{html.escape(name)}</td><td>{condition}</td><td>{_rate(summary['success_rate'])}</td>"
                         f"<td>{zero_action_floor(summary['floors'], 'success_rate')}</td><td>{percent(summary['floors']['static'])}</td>"
                         f"<td>{_rate(summary['lift_success_rate'])}</td><td>{zero_action_floor(summary['floors'], 'lift_success_rate')}</td>"
-                        f"<td>{paper}</td></tr>")
+                        + "".join(f"<td>{_rate(summary[m])} (zero action {zero_action_floor(summary['floors'], m)})</td>"
+                                  for m in ("success_rate_1cm", "lift_success_rate_1cm"))
+                        + f"<td>{paper}</td></tr>")
         if result.get("recovery"):
-            rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='7'>{html.escape(describe_recovery(result['recovery']))}"
+            rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='9'>{html.escape(describe_recovery(result['recovery']))}"
                         "</td></tr>")
         if name in designs:
-            rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='7'>glove: {html.escape(designs[name])}</td></tr>")
+            rows.append(f"<tr><td>{html.escape(name)}</td><td colspan='9'>glove: {html.escape(designs[name])}</td></tr>")
     return ("<table><tr><th>object</th><th>condition</th><th>success (paper)</th><th>zero-action floor</th>"
-            "<th>static floor</th><th>lift-phase success</th><th>zero-action floor (lift)</th><th>paper (healthy)</th></tr>"
+            "<th>static floor</th><th>lift-phase success</th><th>zero-action floor (lift)</th><th>success at 1 cm</th>"
+            "<th>lift-phase success at 1 cm</th><th>paper (healthy)</th></tr>"
             + "".join(rows) + "</table>")
 
 
@@ -109,7 +112,8 @@ td,th{{border:1px solid #999;padding:4px 8px}} figure{{display:inline-block;marg
 <p>Success (paper): share of steps with the object's centre of mass within 2.5 cm of the reference. Lift-phase
 success: the same test over only the steps where the reference object has left its 2.5 cm start ball (an object
 left on the table scores the static floor on the paper's metric and 0 here). Zero-action floor: the same trials
-with action 0 (for <i>assisted</i>: the glove idle, no pull). Static floor: an object that never moves.</p>
+with action 0 (for <i>assisted</i>: the glove idle, no pull). Static floor: an object that never moves. At 1 cm:
+the same rates at the threshold of TCDM and ViViDex.</p>
 {_success_table(results['objects'], results['glove_designs'])}{_recovery_paragraph(results['recovery'])}
 <p>Impairment: {html.escape(str(results['impairment']))}.</p>
 <h2>Figures</h2>{figure_html}<h2>Videos</h2>{video_html}

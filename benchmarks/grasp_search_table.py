@@ -1,0 +1,76 @@
+"""Tables of searched grasps, one per subject: what `exoglove reference import` chose for each recording and how
+it scored (the search's own record in each reference's provenance), beside `reference check`'s oracles.
+
+    .venv/bin/python benchmarks/grasp_search_table.py REFERENCES_DIR [--check CHECK.jsonl] [--refused IMPORT.err]
+
+REFERENCES_DIR holds references written by `exoglove reference import` (searched); CHECK.jsonl is the output
+of `exoglove reference check REFERENCES_DIR/*.npz --json` (adds the sarcopenic CMC column); IMPORT.err the
+import's stderr (its refusal lines are listed under the tables). Prints Markdown.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import tyro
+
+from exoglove.references.motion import ReferenceMotion
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    references: tyro.conf.Positional[Path]
+    """Folder of searched references."""
+    check: Path | None = None
+    """`reference check --json` output for the same references."""
+    refused: Path | None = None
+    """The import's stderr (refusal lines)."""
+
+
+def _pct(value: float | None) -> str:
+    return "n/a" if value is None else f"{100 * value:.0f}"
+
+
+def main(args: Args) -> None:
+    checks = {}
+    if args.check and args.check.is_file():
+        for line in args.check.read_text().splitlines():
+            if line.startswith("{"):
+                row = json.loads(line)
+                checks[row["name"]] = row
+    by_subject = defaultdict(list)
+    for path in sorted(args.references.glob("*.npz")):
+        reference = ReferenceMotion.load(path)
+        by_subject[reference.provenance.get("subject", "unknown")].append(reference)
+    totals = defaultdict(int)
+    for subject, references in sorted(by_subject.items()):
+        print(f"\n#### {subject}\n")
+        print("| sequence | chosen settings | penetration mm | replay / torque PD lift % (worst perturbed) | CMC lift % healthy / sarcopenic | margin | executable | keypoint error median cm | search s |")
+        print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+        for reference in references:
+            search = reference.provenance["grasp_search"]
+            chosen = search["candidates"][search["chosen"]]
+            runs = [chosen["nominal"], *chosen["perturbed"].values()]
+            check = checks.get(reference.name, {}).get("oracles", {})
+            sarcopenic = check.get("cmc_sarcopenia", {}).get("lift_success_rate")
+            totals["sequences"] += 1
+            totals["executable"] += bool(search["executable"])
+            totals["cmc50"] += chosen["nominal"]["cmc"] >= 0.5
+            print(f"| {reference.name} | {json.dumps(search['settings'])} | {1000 * max(r['penetration_m'] for r in runs):.2f} | "
+                  f"{_pct(chosen['nominal']['replay'])} / {_pct(chosen['nominal']['torque_pd'])} "
+                  f"({_pct(min(r['replay'] for r in runs))} / {_pct(min(r['torque_pd'] for r in runs))}) | "
+                  f"{_pct(chosen['nominal']['cmc'])} / {_pct(sarcopenic)} | {chosen['margin']:+.2f} | "
+                  f"{'yes' if search['executable'] else '**no**'} | {100 * np.median(reference.retarget_error_m):.1f} | {search['seconds']:.0f} |")
+    refused = []
+    if args.refused and args.refused.is_file():
+        refused = [line for line in args.refused.read_text().splitlines() if ": refused: " in line]
+    print(f"\n{totals['executable']} of {totals['sequences']} executable under every perturbation; CMC lift phase >= 50% on "
+          f"{totals['cmc50']}; {len(refused)} refused" + ("".join(f"\n- {line}" for line in refused)))
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))
