@@ -120,6 +120,9 @@ def test_bad_pipeline_config_fields_are_named_before_anything_is_written(tmp_pat
                                     "tracking.mount_reach is 'model'"),
     ({"grasp_settings": "no-such-table"}, "--grasp-settings: 'no-such-table' is neither 'checked' nor a JSON file"),
     ({"grasp_settings": "checked", "executable_grasps": False}, "grasp_settings needs executable_grasps: true"),
+    ({"grasp_search": True}, "grasp_search solves grasps for mount_reach 'actuators' but tracking.mount_reach is 'model'"),
+    ({"grasp_search": True, "grasp_settings": "checked", "tracking": {"mount_reach": "actuators"}},
+     "grasp_search needs executable_grasps: true and no grasp_settings"),
 ])
 def test_grasp_settings_that_do_not_fit_the_task_are_refused_before_anything_is_written(tmp_path, values, fragment):
     config = tmp_path / "c.yaml"
@@ -179,7 +182,7 @@ def test_checkpoints_are_written_atomically_with_the_umask_permissions(trained):
 
 
 def test_imported_references_get_the_umask_permissions(tmp_path, tomato):
-    result = exoglove("reference", "import", tomato, "--out", tmp_path / "refs")
+    result = exoglove("reference", "import", tomato, "--out", tmp_path / "refs", "--no-executable")
     assert result.returncode == 0, result.stderr[-2000:]
     mask = os.umask(0)
     os.umask(mask)
@@ -193,7 +196,7 @@ def test_a_folder_import_skips_objects_without_a_model_and_strict_refuses(tmp_pa
     banana = next(shared_data.glob("ycb-011_banana-*.npz"))
     for source in (paper_sequences[4], banana):
         (folder / source.name).symlink_to(source)
-    result = exoglove("reference", "import", folder, "--out", tmp_path / "refs", "--json")
+    result = exoglove("reference", "import", folder, "--out", tmp_path / "refs", "--json", "--no-executable")
     assert result.returncode == 0, result.stderr[-2000:]
     assert f"{folder / banana.name}: skipped: no simulation model for 011_banana; catalogued: " in result.stderr
     assert len(result.stdout.splitlines()) == 1 and len(list((tmp_path / "refs").glob("*.npz"))) == 1
@@ -227,7 +230,9 @@ def test_training_accepts_a_recording_wherever_a_reference_is_taken(tmp_path, pa
 
 
 @pytest.mark.parametrize("flags, fragments", [
-    (["--approach-lift-clearance-m", "0.02"], ["need --executable"]),
+    (["--no-executable", "--approach-lift-clearance-m", "0.03"], ["need --executable"]),
+    (["--workers", "0"], ["--workers must be >= 1"]),
+    (["--mass-change", "1.5"], ["--mass-change must be in [0, 1)", "1.5"]),
     (["--executable", "--approach-lift-clearance-m", "0.5"], ["--approach-lift-clearance-m", "(0.001, 0.1)", "0.5"]),
     (["--executable", "--approach-lift-smoothing-frames", "0"], ["--approach-lift-smoothing-frames", "> 0"]),
     (["--executable", "--pregrasp-blend-frames", "-1"], ["--pregrasp-blend-frames", ">= 0", "-1"]),

@@ -7,7 +7,8 @@ import pytest
 
 from exoglove.references.motion import ReferenceMotion
 
-SUMMARY_FIELDS = {"name", "object", "frames", "fps", "source", "retarget_error_m", "penetration_m", "executable_grasp", "path"}
+SUMMARY_FIELDS = {"name", "object", "frames", "fps", "source", "retarget_error_m", "penetration_m", "executable_grasp",
+                  "executable", "grasp_search", "path"}
 
 
 def exoglove(*args, check=True):
@@ -16,7 +17,7 @@ def exoglove(*args, check=True):
 
 
 def test_import_json_lines(paper_sequences, tmp_path):
-    out = exoglove("reference", "import", *paper_sequences[4:6], "--out", tmp_path, "--json").stdout
+    out = exoglove("reference", "import", *paper_sequences[4:6], "--out", tmp_path, "--json", "--no-executable").stdout
     lines = [json.loads(line) for line in out.splitlines()]
     assert len(lines) == 2 and all(set(line) == SUMMARY_FIELDS for line in lines)
     first = lines[0]
@@ -36,7 +37,7 @@ def test_synth_then_show_then_reimport(tmp_path):
     exoglove("reference", "show", path, "--png", tmp_path / "tuna.png")
     png = (tmp_path / "tuna.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
-    [line] = exoglove("reference", "import", path, "--out", tmp_path / "again", "--json").stdout.splitlines()
+    [line] = exoglove("reference", "import", path, "--out", tmp_path / "again", "--json", "--no-executable").stdout.splitlines()
     again = ReferenceMotion.load(json.loads(line)["path"])
     np.testing.assert_array_equal(again.keypoints_m, reference.keypoints_m)
     np.testing.assert_array_equal(again.hand_qpos, reference.hand_qpos)  # same IK, same start: same hand

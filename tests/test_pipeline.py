@@ -225,7 +225,7 @@ def test_from_models_names_a_missing_reference_in_one_line(tiny_run, tmp_path):
 def test_the_paper_preset_still_builds_the_papers_setup():
     """``--config paper`` is the paper's set-up, whatever the fast path adds: its three objects at 26M env
     steps per stage, TCDM's learner, plain muscle excitations with the human's keypoints, the paper's
-    reward, no curriculum, MyoSuite's arm mount (its reach widened for the checked references) and contacts,
+    reward, no curriculum, MyoSuite's arm mount (its reach widened for the searched grasps) and contacts,
     sarcopenia, and the three-cable glove."""
     from exoglove.pipeline import load_config
     from exoglove.sim.glove import GLOVE_ACTUATORS, glove_actuators
@@ -239,9 +239,10 @@ def test_the_paper_preset_still_builds_the_papers_setup():
     task = config.tracking
     assert (task.feedforward, task.muscle_action, task.demo_targets, task.start) == ("none", "raw", "human", "first_frame")
     assert (task.mount, task.contact, task.collision) == ("actuated", "myodm", "mujoco")
-    # the one documented departure: the references are the checked set (BENCHMARKS.md, "A checked set"),
+    # the one documented departure: the references' grasps are searched (README, "Automatic grasp search"),
     # solved for the mount's actuator ranges (myodm's ARTz ±0.1 m cannot lift the objects 18–27 cm)
-    assert config.executable_grasps and config.grasp_settings == "checked" and task.mount_reach == "actuators"
+    assert config.executable_grasps and config.grasp_search and config.grasp_settings is None
+    assert task.mount_reach == "actuators"
     assert task.curriculum.object_assist == 0.0 and task.curriculum.final_terminate_object_error_m is None
     rewards = task.rewards
     assert not rewards.object_reward_needs_contact and not rewards.lift_bonus_needs_lift_off

@@ -23,6 +23,7 @@ from exoglove.sim.scene import MountReach, PhysicsConfig
 from exoglove.training.mjx_ppo import BraxPPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, TrainingSettings
 from exoglove.training.stages import STAGES
+from exoglove.training.tasks import TaskName
 
 
 def _refuse_flags_the_table_sets(grasp: GraspConfig, settings) -> None:
@@ -93,6 +94,10 @@ class ReferenceImport:
             stage = lambda reference: search_grasp(reference, self.grasp, self.grasp_search).reference  # noqa: E731
         results, skipped = import_references(list(self.src), self.out, progress=not self.json, strict=self.strict,
                                              grasp=stage)
+        if not results:
+            if len(skipped) == 1 and skipped[0].object_name is None:
+                raise UserError(f"{skipped[0].source}: {skipped[0].reason}")
+            raise UserError(f"nothing imported from {', '.join(map(str, self.src))}: {import_summary(results, skipped)}")
         for skip in skipped:
             print(skip.message, file=sys.stderr)
         for result in results:
@@ -104,8 +109,6 @@ class ReferenceImport:
             if result.executable is False:
                 print(f"{result.path}: warning: no searched grasp passes every perturbed check (its candidates' scores: "
                       f"`exoglove reference check {result.path}`)", file=sys.stderr)
-        if not results:
-            raise UserError(f"nothing imported from {', '.join(map(str, self.src))}: {import_summary(results, skipped)}")
         for result in results:
             summary = result.summary()
             if self.json:
@@ -310,6 +313,10 @@ class TrainManipulation(_TrainRun):
     """How the run learns."""
     tracking: TrackingConfig = STAGES["manipulation"].tracking()
     """The task."""
+    task: TaskName | None = None
+    """A named task (``exoglove.training.tasks.TASKS``) whose task and learner settings this run takes:
+    ``residual`` (the method that lifts) or ``paper`` (the paper's task as written); the other flags given
+    change single fields of it."""
     backend: Literal["cpu", "mjx"] = "cpu"
     """``cpu``: SB3 PPO on MuJoCo C; ``mjx``: Brax PPO on MJX (JAX's device; needs ``--collision mjx``),
     the policy exported to the same run-folder format."""
@@ -331,8 +338,14 @@ class TrainManipulation(_TrainRun):
         init_from = str(self.init_from.resolve()) if self.init_from else None
         if init_from:
             RunFolder(init_from).policy_files()  # before any reference is imported into --out
+        tracking, training = self.tracking, self.training
+        if self.task is not None:
+            from exoglove.training.tasks import task_run_settings
+
+            tracking, training = task_run_settings(self.task, tracking, training)
         references = _reference_files(self.references, self.out / "references")
-        return STAGES["manipulation"].run_config(references, self.steps, self.training, self.tracking, init_from=init_from)
+        return STAGES["manipulation"].run_config(references, self.steps, training, tracking, init_from=init_from,
+                                                 task=self.task)
 
 
 @dataclasses.dataclass(frozen=True)

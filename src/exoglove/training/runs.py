@@ -92,6 +92,8 @@ class RunConfig(TrainingSettings):
     """Glove stage: the muscle weakness."""
     glove: GloveConfig | None = None
     """Glove stage: the glove design."""
+    task: str | None = None
+    """The named task (``exoglove.training.tasks``) this run's task and learner settings came from, if any."""
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

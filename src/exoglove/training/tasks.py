@@ -1,0 +1,72 @@
+"""Named tasks: a task and its learner under one name, so that the method is a word, not fifteen flags.
+
+MuJoCo Playground's ``_envs``/``_cfgs`` and mjlab's ``register_mjlab_task`` are the model: each entry holds
+the task (:class:`~exoglove.envs.tracking.TrackingConfig`) and the learner settings it trains with.
+``exoglove train manipulation --task residual --references FILE`` trains the method that lifts with no other
+flag; a flag given beside ``--task`` changes that one field (a flag given at the command's own default
+cannot be told from no flag: there the task's value stands).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Literal
+
+from exoglove.envs.curriculum import CurriculumConfig
+from exoglove.envs.tracking import RESIDUAL_SCENE, TrackingConfig
+from exoglove.training.ppo import PPOConfig
+from exoglove.training.runs import TrainingSettings
+from exoglove.training.stages import STAGES
+
+TaskName = Literal["paper", "residual"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    """One named manipulation task and how it learns."""
+
+    description: str
+    tracking: TrackingConfig
+    settings: TrainingSettings
+
+
+#: The manipulation tasks by name.
+TASKS: dict[str, Task] = {
+    "paper": Task("the paper's task as written: plain muscle excitations toward the human's keypoints, MyoSuite's "
+                  "arm mount and contacts, R_demo + R_obj, TCDM's learner (sits at its floor: BENCHMARKS.md)",
+                  STAGES["manipulation"].tracking(), STAGES["manipulation"].settings),
+    "residual": Task("the method that lifts: the policy's 39 muscle actions added to computed muscle control toward the "
+                     "next reference pose (scale 0.5), arm-mount offsets of 2 cm per unit action, R_demo toward the "
+                     "executable reference's own hand, the positioner mount with its actuators' reach, grip contacts, "
+                     "an object-assist curriculum withdrawn over 300k env steps; lr 1e-4, initial log-std -2",
+                     TrackingConfig(**RESIDUAL_SCENE, feedforward="cmc", arm_offset_scale=0.02, demo_targets="reference_hand",
+                                    curriculum=CurriculumConfig(object_assist=1.0, duration_steps=300_000)),
+                     TrainingSettings(ppo=PPOConfig(learning_rate=1e-4, log_std_init=-2.0), eval_every=100_000,
+                                      eval_trials=3, checkpoint_every=50_000)),
+}
+
+
+def overlay(base: Any, given: Any, default: Any) -> Any:
+    """``base`` with every field where ``given`` differs from ``default`` taken from ``given`` (nested
+    dataclasses field by field): the flags a person typed laid over a named task."""
+    if not dataclasses.is_dataclass(base):
+        return given if given != default else base
+    changes = {}
+    for field in dataclasses.fields(base):
+        if not field.init:
+            continue
+        b, g, d = (getattr(x, field.name) for x in (base, given, default))
+        if dataclasses.is_dataclass(b) and dataclasses.is_dataclass(g) and dataclasses.is_dataclass(d) \
+                and type(b) is type(g) is type(d):
+            changes[field.name] = overlay(b, g, d)
+        elif g != d:
+            changes[field.name] = g
+    return dataclasses.replace(base, **changes)
+
+
+def task_run_settings(name: str, tracking: TrackingConfig, settings: TrainingSettings) -> tuple[TrackingConfig, TrainingSettings]:
+    """The task ``name``'s tracking and learner settings with the flags that differ from the manipulation
+    command's defaults laid over them."""
+    task = TASKS[name]
+    stage = STAGES["manipulation"]
+    return overlay(task.tracking, tracking, stage.tracking()), overlay(task.settings, settings, stage.settings)

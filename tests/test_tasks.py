@@ -1,0 +1,34 @@
+"""Named tasks (``exoglove.training.tasks``): the method as one name, flags laid over it field by field."""
+
+import dataclasses
+import typing
+
+from exoglove.envs.tracking import TrackingConfig
+from exoglove.training.runs import TrainingSettings
+from exoglove.training.stages import STAGES
+from exoglove.training.tasks import TASKS, TaskName, overlay, task_run_settings
+
+
+def test_every_named_task_is_registered_once_and_the_residual_is_the_method_that_lifts():
+    assert set(typing.get_args(TaskName)) == set(TASKS)
+    residual = TASKS["residual"].tracking
+    assert (residual.feedforward, residual.mount, residual.contact, residual.mount_reach) == ("cmc", "positioner", "grip", "actuators")
+    assert (residual.arm_offset_scale, residual.demo_targets, residual.curriculum.object_assist) == (0.02, "reference_hand", 1.0)
+    assert TASKS["residual"].settings.ppo.learning_rate == 1e-4 and TASKS["residual"].settings.ppo.log_std_init == -2.0
+    assert TASKS["paper"].tracking == STAGES["manipulation"].tracking() and TASKS["paper"].tracking.feedforward == "none"
+
+
+def test_flags_beside_a_task_change_only_their_fields():
+    default_tracking, default_settings = STAGES["manipulation"].tracking(), STAGES["manipulation"].settings
+    # no flag: the task as registered
+    assert task_run_settings("residual", default_tracking, default_settings) == (TASKS["residual"].tracking, TASKS["residual"].settings)
+    # one nested flag each: that field changes, the task's other values (nested ones too) stay
+    given = dataclasses.replace(default_tracking, curriculum=dataclasses.replace(default_tracking.curriculum, duration_steps=150_000),
+                                obs_noise_std=0.03)
+    settings = dataclasses.replace(default_settings, ppo=dataclasses.replace(default_settings.ppo, n_epochs=10))
+    tracking, training = task_run_settings("residual", given, settings)
+    assert tracking.curriculum.duration_steps == 150_000 and tracking.curriculum.object_assist == 1.0
+    assert tracking.obs_noise_std == 0.03 and tracking.feedforward == "cmc" and tracking.mount == "positioner"
+    assert training.ppo.n_epochs == 10 and training.ppo.learning_rate == 1e-4 and training.eval_every == 100_000
+    assert overlay(TrainingSettings(seed=3), TrainingSettings(), TrainingSettings()).seed == 3
+    assert overlay(TrackingConfig(), TrackingConfig(frame_skip=5), TrackingConfig()).frame_skip == 5
