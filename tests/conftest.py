@@ -26,3 +26,32 @@ def paper_sequences(shared_data) -> list[Path]:
     files = sorted(p for p in shared_data.glob("ycb-*.npz") if p.name.split("-")[1] in PAPER_OBJECTS)
     assert len(files) == 12
     return files
+
+
+#: The subject-01 tomato-can sequence the executable-grasp tests build on.
+TOMATO = "20200709_142853"
+
+
+@pytest.fixture(scope="session")
+def grasp_search_cache(tmp_path_factory) -> Path:
+    """One grasp-search cache for every test worker of a session (xdist workers share the base's parent), so a
+    search two test files run is computed once."""
+    return tmp_path_factory.getbasetemp().parent / "grasp-search-cache"
+
+
+@pytest.fixture(scope="session")
+def searched_tomato(paper_sequences, tmp_path_factory, grasp_search_cache):
+    """The tomato can 142853: its keypoint-IK import (fingers through the can) and its executable version
+    found by the grasp search (its first two candidates, one jittered re-solve and the ±20% mass and friction
+    replays)."""
+    from exoglove.envs.grasp_search import CANDIDATES, search_grasp
+    from exoglove.references.grasp_config import METHOD_GRASP, GraspSearchConfig
+    from exoglove.references.importing import import_references
+
+    [source] = [p for p in paper_sequences if TOMATO in p.name]
+    folder = tmp_path_factory.mktemp("tomato")
+    search = GraspSearchConfig(jitter_replicas=1, cache=grasp_search_cache)
+    [plain], _ = import_references([source], folder / "plain", progress=False)
+    [executable], _ = import_references([source], folder / "executable", progress=False,
+                                        grasp=lambda reference: search_grasp(reference, METHOD_GRASP, search, CANDIDATES[:2]).reference)
+    return plain, executable, search

@@ -160,6 +160,23 @@ def test_evaluate_names_its_policy_and_refuses_an_unfinished_run(trained, tmp_pa
     assert at_256["model"] == "checkpoint 256" and at_256["env_steps"] == 256
 
 
+def test_evaluate_robustness_scores_every_perturbation_at_both_thresholds(trained):
+    """``evaluate --robustness``: the object's mass and the friction ±20%, observation noise and the reference
+    re-imported from jittered keypoints, each with the trials' rates at 2.5 cm and 1 cm; robustness.json
+    beside evaluation.json, which it leaves alone."""
+    from exoglove.evaluation.robustness import PERTURBATIONS
+
+    before = (trained / "evaluation.json").read_bytes() if (trained / "evaluation.json").exists() else None
+    result = json.loads(exoglove("evaluate", trained, "--trials", "1", "--robustness", "--json").stdout)
+    [reference] = result["references"]
+    assert list(reference["perturbations"]) == list(PERTURBATIONS) and result["trials"] == 1
+    for rates in reference["perturbations"].values():
+        assert 0.0 <= rates["success_rate_1cm"]["mean"] <= rates["success_rate"]["mean"] <= 1.0
+    assert json.loads((trained / "robustness.json").read_text()) == result
+    assert ((trained / "evaluation.json").read_bytes() if before is not None else None) == before
+    assert_user_error(exoglove("evaluate", trained, "--robustness", "--conditions", "healthy"), "--robustness", "--conditions")
+
+
 def test_resume_skips_a_truncated_newest_checkpoint(trained, tmp_path, tomato):
     run = tmp_path / "run"
     shutil.copytree(trained, run)

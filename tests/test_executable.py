@@ -18,7 +18,6 @@ from exoglove.references.importing import import_references, settings_stage
 from exoglove.references.penetration import MAX_PENETRATION_M, measure_penetration
 
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
-TOMATO = "20200709_142853"
 
 
 #: The scene the searched grasps are scored on and the residual policies train on.
@@ -26,17 +25,12 @@ TASK = method_task()
 
 
 @pytest.fixture(scope="module")
-def retargeted(paper_sequences, tmp_path_factory):
+def retargeted(searched_tomato):
     """The keypoint-IK reference (fingers through the can) and its executable version, found by the grasp
-    search (two candidates; accepted only where it passes re-solved from jittered keypoints and with the
-    can's mass and the friction ±20%: the default settings alone gave 2.5 mm / torque PD 100% on one machine
-    and 5.1 mm / 0% on another)."""
-    [source] = [p for p in paper_sequences if TOMATO in p.name]
-    folder = tmp_path_factory.mktemp("executable")
-    [plain], _ = import_references([source], folder / "plain", progress=False)
-    search = GraspSearchConfig(jitter_replicas=1, cache=folder / "cache")
-    [executable], _ = import_references([source], folder / "executable", progress=False,
-                                        grasp=lambda reference: search_grasp(reference, METHOD_GRASP, search, CANDIDATES[:2]).reference)
+    search (accepted only where it passes re-solved from jittered keypoints and with the can's mass and the
+    friction ±20%: the default settings alone gave 2.5 mm / torque PD 100% on one machine and 5.1 mm / 0% on
+    another)."""
+    plain, executable, _ = searched_tomato
     assert executable.executable
     return plain, executable
 

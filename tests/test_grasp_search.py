@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from exoglove.envs.grasp_search import (CANDIDATES, CandidateScore, GraspSearchConfig, Perturbation, jittered,
-                                        method_task, perturbations, perturbed_model, search_grasp)
+from exoglove.envs.grasp_search import (CANDIDATES, CandidateScore, GraspSearchConfig, Perturbation,
+                                        method_task, perturbations, search_grasp)
+from exoglove.envs.perturbations import jittered, perturbed_model
 from exoglove.envs.schedule import schedule_reference
 from exoglove.references.grasp import GraspRefused, grasp_frame
 from exoglove.references.grasp_config import METHOD_GRASP
@@ -21,14 +22,11 @@ from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import MAX_PENETRATION_M
 
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
-TOMATO = "20200709_142853"
 
 
 @pytest.fixture(scope="module")
-def plain_tomato(paper_sequences, tmp_path_factory):
-    [source] = [p for p in paper_sequences if TOMATO in p.name]
-    [result], _ = import_references([source], tmp_path_factory.mktemp("plain"), progress=False)
-    return result.reference
+def plain_tomato(searched_tomato):
+    return searched_tomato[0].reference
 
 
 def test_perturbed_model_scales_the_objects_mass_and_every_friction(plain_tomato):
@@ -38,7 +36,7 @@ def test_perturbed_model_scales_the_objects_mass_and_every_friction(plain_tomato
     shared = task_scene(plain_tomato.object_name, task)
     body = shared.body(plain_tomato.object_name).id
     mass, friction = float(shared.body_mass[body]), shared.geom_friction[:, 0].copy()
-    heavy = perturbed_model(plain_tomato, task, 1.2, 0.8)
+    heavy = perturbed_model(plain_tomato.object_name, task, 1.2, 0.8)
     assert heavy.body_mass[body] == pytest.approx(1.2 * mass) and mass > 0.3  # the YCB can, 0.349 kg
     np.testing.assert_allclose(heavy.geom_friction[:, 0], 0.8 * friction)
     hand = shared.body("lunate").id
@@ -110,7 +108,7 @@ def test_recordings_without_a_grasp_are_refused_with_their_reason_and_the_batch_
     _moved(plain_tomato, np.array([0.0, 0.4, 0.0])).save(far)
     still = tmp_path / "still" / f"{plain_tomato.name}.npz"
     _moved(plain_tomato, still=True).save(still)
-    [source] = [p for p in paper_sequences if TOMATO in p.name]
+    [source] = [p for p in paper_sequences if "20200709_142853" in p.name]
     results, refused = import_references([far, still, source], tmp_path / "out", progress=False,
                                          grasp=settings_stage(METHOD_GRASP))
     assert [r.path.name for r in results] == [f"{plain_tomato.name}.npz"]
@@ -126,13 +124,16 @@ def test_recordings_without_a_grasp_are_refused_with_their_reason_and_the_batch_
     assert strict.returncode == 2 and "object never lifted" in strict.stderr and len(strict.stderr.strip().splitlines()) == 1
 
 
-def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_every_candidate(plain_tomato, tmp_path):
+def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_every_candidate(searched_tomato, tmp_path):
     """Tomato 142853 with two candidates: the chosen grasp passes penetration, replay and torque PD in its
     nominal build, re-solved from keypoints jittered by 10 µm, and with the can's mass and the friction ±20%
     (on the developers' machine the default grasp's torque PD flipped 100% -> 0% under a 1e-6 m jitter). A
     second search is read from the cache and gives the same reference."""
-    search = GraspSearchConfig(jitter_replicas=1, cache=tmp_path / "cache")
-    result = search_grasp(plain_tomato, METHOD_GRASP, search, CANDIDATES[:2])
+    plain, executable, search = searched_tomato
+    start = time.perf_counter()
+    result = search_grasp(plain.reference, METHOD_GRASP, search, CANDIDATES[:2])
+    assert time.perf_counter() - start < 10  # from the cache the session's first search filled
+    np.testing.assert_array_equal(result.reference.hand_qpos, executable.reference.hand_qpos)
     assert result.executable and result.chosen.accepted(search) and result.chosen.margin(search) >= 0
     record = result.reference.provenance["grasp_search"]
     assert [c["index"] for c in record["candidates"]] == [0, 1] and record["chosen"] == result.chosen.index
@@ -140,14 +141,10 @@ def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_eve
     assert all(run["replay"] >= 0.9 and run["torque_pd"] >= 0.8 and run["penetration_m"] <= MAX_PENETRATION_M
                for run in [result.chosen.nominal, *result.chosen.perturbed.values()])
     assert result.reference.provenance["executable_grasp"]["mount_reach"] == "actuators"
-    start = time.perf_counter()
-    again = search_grasp(plain_tomato, METHOD_GRASP, search, CANDIDATES[:2])
-    assert time.perf_counter() - start < 10
-    np.testing.assert_array_equal(again.reference.hand_qpos, result.reference.hand_qpos)
     # `reference check` prints the search (and checks on the residual task's scene by default)
     path = result.reference.save(tmp_path / "searched.npz")
     out = subprocess.run([EXOGLOVE, "reference", "check", str(path)], capture_output=True, text=True, check=True).stdout
-    assert "grasp search" in out and "accepted" in out and len(out.strip().splitlines()) == 4
+    assert "grasp search" in out and "accepted" in out and len(out.strip().splitlines()) == 5  # check, search, header, 2 rows
     checked = json.loads(subprocess.run([EXOGLOVE, "reference", "check", str(path), "--json"], capture_output=True,
                                         text=True, check=True).stdout)
     assert checked["task"] == {"mount": "positioner", "mount_reach": "actuators", "contact": "grip", "collision": "mujoco"}

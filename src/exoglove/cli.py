@@ -412,12 +412,24 @@ class Evaluate:
     physics: PhysicsConfig = PhysicsConfig()
     """Physics options to check the policy on: each one set here replaces the run's own (the result then
     is not written to the run's evaluation.json); default: the run's physics."""
+    robustness: bool = False
+    """Score the policy under a fixed set of perturbations instead (object mass and friction ±20%, 3%
+    observation noise, the reference re-imported from jittered keypoints; ``exoglove.evaluation.robustness``),
+    written to the run's robustness.json."""
 
     def run(self) -> None:
         from exoglove.evaluation.evaluate import describe
 
         if self.trials < 1:
             raise UserError(f"--trials must be >= 1, got {self.trials}")
+        if self.robustness:
+            if self.conditions:
+                raise UserError("--robustness scores a hand policy; it does not take --conditions")
+            from exoglove.evaluation.robustness import describe_robustness, evaluate_robustness
+
+            result = evaluate_robustness(self.run_dir, self.trials, self.model)
+            print(json.dumps(result) if self.json else "\n".join(describe_robustness(result)))
+            return
         physics = _physics_over_run(self.run_dir, self.physics)
         if physics is not None and self.conditions:
             raise UserError("--solver-tolerance applies to a run's own evaluation, not to --conditions")

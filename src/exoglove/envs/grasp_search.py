@@ -26,7 +26,6 @@ scores go into the reference's provenance (``grasp_search``), which ``exoglove r
 from __future__ import annotations
 
 import concurrent.futures
-import copy
 import dataclasses
 import hashlib
 import json
@@ -40,6 +39,7 @@ import numpy as np
 
 from exoglove.config import from_dict
 from exoglove.envs.oracles import cmc, replay, torque_pd
+from exoglove.envs.perturbations import jittered, perturbed_model
 from exoglove.envs.tracking import RESIDUAL_SCENE, TrackingConfig, task_scene
 from exoglove.files import atomic_path, digest
 from exoglove.references.grasp import GraspConfig, make_executable
@@ -89,33 +89,6 @@ def perturbations(config: GraspSearchConfig) -> list[Perturbation]:
     return out
 
 
-def jittered(reference: ReferenceMotion, seed: int, std: float) -> ReferenceMotion:
-    """``reference`` with its keypoints (m) and IK postures jittered by ``std`` (a CPU's rounding, magnified)."""
-    rng = np.random.default_rng(seed)
-    return dataclasses.replace(reference, keypoints_m=reference.keypoints_m + rng.normal(0, std, reference.keypoints_m.shape),
-                               hand_qpos=reference.hand_qpos + rng.normal(0, std, reference.hand_qpos.shape))
-
-
-def perturbed_model(reference: ReferenceMotion, task: TrackingConfig, mass_scale: float, friction_scale: float) -> mujoco.MjModel:
-    """A private copy of the task's scene with the object's mass (and inertia) and every geom's friction scaled
-    (a contact takes the larger friction of its two geoms: scaling them all scales every contact's)."""
-    model = copy.copy(task_scene(reference.object_name, task))
-    root = model.body(reference.object_name).id
-    for body in range(root, model.nbody):
-        if _descends(model, body, root):
-            model.body_mass[body] *= mass_scale
-            model.body_inertia[body] *= mass_scale
-    model.geom_friction[:, 0] *= friction_scale
-    return model
-
-
-def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:
-    """Whether ``body`` is ``root`` or below it."""
-    while body > root:
-        body = int(model.body_parentid[body])
-    return body == root
-
-
 def _lift(result: dict) -> float:
     lift = result["lift_success_rate"]
     return 0.0 if lift is None else float(lift)
@@ -143,7 +116,7 @@ def _evaluate(plain: ReferenceMotion, settings: dict, base: GraspConfig, search:
             result["cmc"] = _lift(cmc(reference, task=task))
             result["reference"] = reference
     else:
-        model = perturbed_model(nominal, task, check.mass_scale, check.friction_scale)
+        model = perturbed_model(nominal.object_name, task, check.mass_scale, check.friction_scale)
         result = {"penetration_m": measure_penetration(nominal).max_m, **_oracles(nominal, task, model)}
     return {**result, "seconds": round(time.perf_counter() - start, 2)}
 

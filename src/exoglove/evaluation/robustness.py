@@ -1,0 +1,99 @@
+"""``exoglove evaluate --robustness``: a policy's success under a fixed set of perturbations a real grasp meets.
+
+Each perturbation changes one thing and plays the run's usual deterministic trials (seeds 0..trials-1):
+
+- ``mass-20%`` / ``mass+20%``: the object's mass and inertia;
+- ``friction-20%`` / ``friction+20%``: every contact's friction;
+- ``observation-noise``: Gaussian noise of 3% (the prior's) on every observation;
+- ``reference-jitter``: the reference re-imported as another machine would make it — the keypoint IK solved
+  again and the grasp rebuilt with the settings it records, from keypoints jittered by 10 µm (references
+  without an executable grasp are jittered only).
+
+Nothing changes the reference the policy is scored against except ``reference-jitter``, which scores it against
+the rebuilt reference (that is the point: the grasp a policy meets on another machine).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from exoglove.config import from_dict
+from exoglove.envs.perturbations import jittered, perturbed_model
+from exoglove.envs.tracking import TrackingEnv
+from exoglove.envs.trials import RATES, evaluation_config, run_trials, summarize
+from exoglove.files import write_json
+from exoglove.references.motion import ReferenceMotion
+from exoglove.training.policies import load_run_policy
+from exoglove.training.runs import RunFolder
+
+#: Relative change of the object's mass and of the friction.
+PHYSICS_CHANGE = 0.2
+#: Observation noise (relative standard deviation), the behaviour prior's.
+OBSERVATION_NOISE = 0.03
+#: Keypoint jitter of the re-imported reference (metres), the grasp search's.
+KEYPOINT_JITTER_M = 1e-5
+#: The perturbations, in the order they are reported.
+PERTURBATIONS = ("mass-20%", "mass+20%", "friction-20%", "friction+20%", "observation-noise", "reference-jitter")
+
+
+def rebuilt_reference(reference: ReferenceMotion, seed: int = 0) -> ReferenceMotion:
+    """``reference`` imported again from keypoints jittered by :data:`KEYPOINT_JITTER_M`: the keypoint IK solved
+    again, and, if it has an executable grasp, the grasp rebuilt with the settings it records."""
+    from exoglove.references.grasp import GraspConfig, make_executable
+    from exoglove.references.retarget import retarget
+
+    demonstration = reference.demonstration()
+    plain = retarget(dataclasses.replace(demonstration, keypoints_m=jittered(reference, seed, KEYPOINT_JITTER_M).keypoints_m))
+    settings = reference.provenance.get("executable_grasp")
+    if settings is None:
+        return plain
+    fields = {f.name for f in dataclasses.fields(GraspConfig)}
+    grasp = from_dict(GraspConfig, {k: v for k, v in settings.items() if k in fields}, "executable_grasp")
+    return make_executable(plain, grasp)
+
+
+def _environment(reference: ReferenceMotion, config, perturbation: str) -> TrackingEnv:
+    task = evaluation_config(config.tracking)
+    if perturbation.startswith(("mass", "friction")):
+        scale = 1 + (PHYSICS_CHANGE if "+" in perturbation else -PHYSICS_CHANGE)
+        kind = "mass_scale" if perturbation.startswith("mass") else "friction_scale"
+        return TrackingEnv(reference, task, model=perturbed_model(reference.object_name, task, **{kind: scale}))
+    if perturbation == "observation-noise":
+        return TrackingEnv(reference, dataclasses.replace(task, obs_noise_std=OBSERVATION_NOISE))
+    return TrackingEnv(rebuilt_reference(reference), task)
+
+
+def evaluate_robustness(run_dir: str | Path, trials: int = 30, which: str = "final") -> dict:
+    """Success and lift-phase success (2.5 cm and 1 cm) of the run's policy on each of its references under each
+    of :data:`PERTURBATIONS`; written to ``RUN_DIR/robustness.json``."""
+    folder = RunFolder(run_dir)
+    config = folder.load_config()
+    policy, env_steps, model = load_run_policy(folder.path, which)
+    references = []
+    for path in config.references:
+        reference = ReferenceMotion.load(path)
+        rows = {}
+        for perturbation in PERTURBATIONS:
+            env = _environment(reference, config, perturbation)
+            summary = summarize(run_trials(env, policy, trials))
+            rows[perturbation] = {key: summary[key] for key in RATES} | {"physics_diverged": summary["physics_diverged"]}
+        references.append({"object": reference.object_name, "reference": reference.name, "perturbations": rows})
+    result = {"model": model, "env_steps": env_steps, "trials": trials, "references": references,
+              "settings": {"physics_change": PHYSICS_CHANGE, "observation_noise": OBSERVATION_NOISE,
+                           "keypoint_jitter_m": KEYPOINT_JITTER_M}}
+    write_json(folder.path / "robustness.json", result)
+    return result
+
+
+def describe_robustness(result: dict) -> list[str]:
+    """Lines for a person: per reference and perturbation, success and lift-phase success at 2.5 cm and 1 cm."""
+    from exoglove.evaluation.recovery import percent
+
+    lines = [f"policy: {result['model']}, {result['env_steps']} env steps, {result['trials']} trials per perturbation"]
+    for reference in result["references"]:
+        for name, rates in reference["perturbations"].items():
+            lines.append(f"{reference['reference']} {name}: success {percent(rates['success_rate']['mean'])}, lift-phase "
+                         f"{percent(rates['lift_success_rate']['mean'])}; at 1 cm {percent(rates['success_rate_1cm']['mean'])} / "
+                         f"{percent(rates['lift_success_rate_1cm']['mean'])}")
+    return lines
