@@ -6,7 +6,7 @@ evaluations, so a floating-point difference in its inputs (another CPU's roundin
 jittering tomato 142853's keypoints by 1e-6 m flips its torque-PD oracle between 0% and 100%. A single
 setting that passes on one machine is no evidence it passes on the next. This stage therefore:
 
-1. builds the executable reference of every candidate in :data:`CANDIDATES` (settings laid over
+1. builds the executable reference of every candidate in :data:`CANDIDATES` (nine) (settings laid over
    the method's :data:`METHOD_GRASP`), in parallel processes, and scores each with the hand–object
    penetration and the kinematic-replay and torque-PD oracles of the method's scene
    (:func:`method_task`), and the muscle-level oracle (computed muscle control, the residual policy's
@@ -49,17 +49,20 @@ from exoglove.references.penetration import measure_penetration
 
 #: The candidates (GraspConfig fields over the base), in the order they are listed: the default wrap; a power
 #: wrap (contacts' centroid on the centre of mass, fingers started straight: the sugar boxes); a deeper squeeze
-#: with heavier contacts (tomato 142926); the straddle of a lying can (started raised: chef 141841); and their
-#: neighbours (phalanges farther from the keypoint-IK hand counted as used, a pinch-like start).
+#: with heavier contacts (tomato 142926); the straddle of a lying can (started raised: chef 141841); every
+#: phalanx a contact, started from the hand moved around the object (recordings whose retargeted hand sits
+#: beside the object: sugar 20200903_104228); and their neighbours (a pinch-like start, every phalanx a
+#: contact from where the human's hand was).
 CANDIDATES: tuple[dict, ...] = (
     {},
     {"enclosure": "centroid", "grasp_starts": [0.0]},
     {"squeeze_m": 0.002, "contact_weight": 40.0},
     {"grasp_starts": [0.0], "grasp_start_lifts_m": [0.025], "squeeze_m": 0.0015, "contact_weight": 40.0},
-    {"enclosure": "centroid"},
+    {"grasp_start_reach": [0.0, 0.5, 1.0], "human_contact_m": 0.1, "max_evaluations": 200, "contact_weight": 40.0},
     {"enclosure": "centroid", "grasp_starts": [0.0], "squeeze_m": 0.002, "contact_weight": 40.0},
     {"grasp_starts": [0.0, 0.35], "grasp_start_lifts_m": [0.0, 0.05], "contact_weight": 40.0},
     {"human_contact_m": 0.03, "squeeze_m": 0.0015},
+    {"human_contact_m": 0.1, "max_evaluations": 200, "contact_weight": 40.0},
 )
 
 

@@ -225,9 +225,22 @@ class ExecutableGrasp:
 
     def grasp(self, frame: int, start: np.ndarray, contact_m: float) -> np.ndarray:
         """The best grasp posture from :attr:`GraspConfig.grasp_starts` × :attr:`GraspConfig.grasp_start_lifts_m`."""
-        fits = [self.posture(frame, self.raised(self.flexed(start, share), lift), contact_m)
-                for share in self.config.grasp_starts for lift in self.config.grasp_start_lifts_m]
+        fits = [self.posture(frame, self.reached(self.raised(self.flexed(start, share), lift), frame, reach), contact_m)
+                for share in self.config.grasp_starts for lift in self.config.grasp_start_lifts_m
+                for reach in self.config.grasp_start_reach]
         return min(fits, key=lambda fit: fit.cost).x
+
+    def reached(self, hand_qpos: np.ndarray, frame: int, share: float) -> np.ndarray:
+        """``hand_qpos`` with the arm mount moved ``share`` of the way that puts the fingertips' centroid on
+        the object's centre of mass at ``frame`` (:attr:`GraspConfig.grasp_start_reach`; the mount's first three
+        joints slide along the world axes)."""
+        if share == 0.0:
+            return hand_qpos
+        self.scene.place(hand_qpos, self.poses[frame])
+        tips = tracked_points_m(self.scene.model, self.scene.data)[1:].mean(axis=0)
+        out = hand_qpos.copy()
+        out[:3] += share * (self.scene.data.xipos[self.scene.object_body] - tips)
+        return out
 
     @staticmethod
     def raised(hand_qpos: np.ndarray, lift_m: float) -> np.ndarray:
@@ -333,7 +346,8 @@ class ExecutableGrasp:
         return data.xpos[self.scene.wrist].copy(), Rotation.from_matrix(data.xmat[self.scene.wrist].reshape(3, 3))
 
     def carry(self, grasp: np.ndarray, g: int) -> np.ndarray:
-        """Hand qpos of frames g+1..end: the grasp carried rigidly with the reference object."""
+        """Hand qpos of frames g+1..end: the grasp carried rigidly with the reference object (see
+        :meth:`carried_object` for the object's pose in the hand the mount reaches)."""
         reference, scene, arm = self.reference, self.scene, len(ARM_JOINTS)
         wrist_g, wrist_rotation_g = self._wrist_pose(grasp, g)
         object_rotation = Rotation.from_quat(reference.object_quat_wxyz[:, [1, 2, 3, 0]])
@@ -353,6 +367,23 @@ class ExecutableGrasp:
             current = np.concatenate([mount, grasp[arm:]])
             out.append(current)
         return np.array(out).reshape(-1, HAND_QPOS_DIM)
+
+    def carried_object(self, hand_qpos: np.ndarray, g: int) -> tuple[np.ndarray, np.ndarray]:
+        """(T, 3) positions and (T, 4) wxyz orientations of the object held in the grasp of frame ``g`` by the
+        hand at ``hand_qpos`` (T, 29) from ``g`` on: the grasp's wrist-to-object transform applied to each
+        frame's wrist pose (see :attr:`GraspConfig.carry_object_follows_hand`)."""
+        reference = self.reference
+        wrist_g, wrist_rotation_g = self._wrist_pose(hand_qpos[0], g)
+        object_rotation_g = Rotation.from_quat(reference.object_quat_wxyz[g, [1, 2, 3, 0]])
+        offset = wrist_rotation_g.inv().apply(reference.object_pos_m[g] - wrist_g)
+        relative = wrist_rotation_g.inv() * object_rotation_g
+        positions, quaternions = [], []
+        for i, qpos in enumerate(hand_qpos):
+            wrist, rotation = self._wrist_pose(qpos, g + i)
+            positions.append(wrist + rotation.apply(offset))
+            xyzw = (rotation * relative).as_quat()
+            quaternions.append(xyzw[[3, 0, 1, 2]] * (1 if xyzw[3] >= 0 else -1))
+        return np.array(positions), np.array(quaternions)
 
     def build(self) -> ReferenceMotion:
         """The executable reference: approach, closing, grasp at ``g``, carry."""
@@ -377,9 +408,16 @@ class ExecutableGrasp:
         hand_qpos = np.concatenate([approach, closing, squeeze, self.carry(grasp, g)])
         error = np.linalg.norm(forward_keypoints_m(hand_qpos) - self.targets, axis=2)
         bodies = [self.scene.model.body(int(self.scene.model.geom_bodyid[group[0]])).name for group in self.contact_groups]
-        provenance = {**reference.provenance,
-                      "executable_grasp": {**dataclasses.asdict(config), "grasp_frame": g, "contact_bodies": bodies}}
-        return dataclasses.replace(reference, hand_qpos=hand_qpos, retarget_error_m=error, provenance=provenance)
+        record = {**dataclasses.asdict(config), "grasp_frame": g, "contact_bodies": bodies}
+        changes = {}
+        if config.carry_object_follows_hand:
+            position, quaternion = self.carried_object(hand_qpos[g:], g)
+            shift = np.linalg.norm(position - reference.object_pos_m[g:], axis=1)
+            record["carry_object_shift_m"] = {"max": float(shift.max()), "median": float(np.median(shift))}
+            changes = {"object_pos_m": np.concatenate([reference.object_pos_m[:g], position]),
+                       "object_quat_wxyz": np.concatenate([reference.object_quat_wxyz[:g], quaternion])}
+        provenance = {**reference.provenance, "executable_grasp": record}
+        return dataclasses.replace(reference, hand_qpos=hand_qpos, retarget_error_m=error, provenance=provenance, **changes)
 
 
 def make_executable(reference: ReferenceMotion, config: GraspConfig = GraspConfig()) -> ReferenceMotion:

@@ -96,6 +96,14 @@ class GraspConfig:
     """Weight pulling each joint toward the IK posture (per radian)."""
     carry_rotation_scale_m: float = 0.1
     """Metres per radian of wrist orientation error in the carry's fit."""
+    carry_object_follows_hand: bool = False
+    """After the grasp frame, replace the recorded object pose by the pose the grasped object has in the
+    carried hand (the grasp's hand–object transform applied to the wrist pose the arm mount reaches). Where
+    the mount reaches the recorded wrist pose this changes the object by the fit's residual; where it binds
+    (a human who lifts the object higher than the mount's 0.3 m, or turns it further), the recorded carry
+    pressed the object 9–25 mm into the hand (seven of the 22 development sequences), and this reference
+    carries it where the hand can. The largest change is recorded (``carry_object_shift_m``). ``False``: the
+    recorded object pose (the references the committed session 4–9 models trained on)."""
     max_evaluations: int = 80
     """Residual evaluations per least-squares solve (times the number of joints for the Jacobian)."""
     grasp_starts: tuple[float, ...] = (0.0, 0.35, 0.7)
@@ -106,6 +114,12 @@ class GraspConfig:
     keypoint-IK posture has the fingers inside a lying object is pushed out where it went in (the fingertips
     end on the near face); started above it, the solve can find the straddle the human used (chef can
     141841: thumb and fingers on either side of the lying can, the wrist beyond its end)."""
+    grasp_start_reach: tuple[float, ...] = (0.0,)
+    """Each grasp start is also tried with the arm mount moved this share of the way from where the
+    keypoint-IK fingertips' centroid is to the object's centre of mass (0: where the human's hand was). Where
+    the retargeted hand sits beside the object (keypoints centimetres off, a palm longer than the subject's:
+    tomato 20200813_150308's palm lies on the table beside the can), a start around the object lets the
+    solve find a wrap the human's hand placement does not give it."""
     mount_reach: MountReach = "model"
     """The arm mount's reach the grasp is solved for: ``model`` (myodm's joint ranges: ARTz ±0.1 m, where
     a reference lifting the object 18–27 cm binds and its carry presses the object into the hand) or
@@ -122,7 +136,8 @@ class GraspConfig:
                             f"got {clearance}")
         if self.pregrasp_blend_frames < 0:
             raise UserError(f"--pregrasp-blend-frames (GraspConfig.pregrasp_blend_frames) must be >= 0, got {self.pregrasp_blend_frames}")
-        for name, values in (("grasp-starts", self.grasp_starts), ("grasp-start-lifts-m", self.grasp_start_lifts_m)):
+        for name, values in (("grasp-starts", self.grasp_starts), ("grasp-start-lifts-m", self.grasp_start_lifts_m),
+                             ("grasp-start-reach", self.grasp_start_reach)):
             if not values or not all(math.isfinite(v) for v in values):
                 raise UserError(f"--{name} (GraspConfig.{name.replace('-', '_')}) needs at least one finite value, got {list(values)}")
         if not self.continuity_weight > 0:
@@ -133,12 +148,14 @@ class GraspConfig:
 
 #: The settings every candidate starts from: the arm mount's actuator reach (the references lift the object
 #: 18–27 cm, beyond myodm's ±0.1 m), the approach lifted 2 cm clear of the table, the closing blended from a
-#: pre-grasp posture (what made all six subject-01 paper-object sequences executable on the developers' machine).
-METHOD_GRASP = GraspConfig(mount_reach="actuators", approach_lift_clearance_m=0.02, pregrasp_blend_frames=12)
+#: pre-grasp posture (what made all six subject-01 paper-object sequences executable on the developers' machine),
+#: and the carried object where the hand can take it.
+METHOD_GRASP = GraspConfig(mount_reach="actuators", approach_lift_clearance_m=0.02, pregrasp_blend_frames=12,
+                           carry_object_follows_hand=True)
 
 
 #: Bump when what a searched grasp is changes (candidates, oracles, the solve): cached results and stage keys hold it.
-GRASP_SEARCH_VERSION = 1
+GRASP_SEARCH_VERSION = 2
 
 
 @dataclasses.dataclass(frozen=True)
