@@ -1,6 +1,6 @@
 """Physics cost of each ``PhysicsConfig`` option beside the default, interleaved in one process.
 
-    PYTHONPATH=src python benchmarks/bench_physics_options.py models/manipulation/005_tomato_soup_can \
+    PYTHONPATH=src python benchmarks/bench_physics_options.py models/manipulation/004_sugar_box \
         --reference runs/refs-exec/005_tomato_soup_can-20200709_142853.npz [--rounds 5] [--trials 3] \
         [--exclude-pairs profile.json]
 

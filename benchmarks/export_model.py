@@ -3,8 +3,8 @@ normalisation, config, metadata and learning curve — not its checkpoints (``--
 ``final/``). Paths in the config become relative to the repository root, so that the folder works on
 another machine once the references are imported again (see models/README.md).
 
-    .venv/bin/python benchmarks/export_model.py RUN models/manipulation/005_tomato_soup_can \\
-        [--init-from models/prior] [--hand-run models/manipulation/005_tomato_soup_can]
+    .venv/bin/python benchmarks/export_model.py RUN models/manipulation/004_sugar_box \\
+        [--init-from models/prior] [--hand-run models/manipulation/004_sugar_box]
 """
 
 from __future__ import annotations

@@ -219,7 +219,27 @@ def test_from_models_names_a_missing_reference_in_one_line(tiny_run, tmp_path):
     result = exoglove_run("--config", "paper", "--from-models", str(models), "--out", str(tmp_path / "out"))
     assert result.returncode == 2 and not (tmp_path / "out").exists()
     assert re.fullmatch(r"exoglove: .*manipulation/005_tomato_soup_can/config.json names .*gone.npz, which does not "
-                        r"exist; import the references as models/README.md says \(from the repository root\)\n", result.stderr)
+                        r"exist; a committed model carries its references in its references/ folder \(paths relative to "
+                        r"the repository root: run from there\)\n", result.stderr)
+
+
+def test_every_committed_model_carries_the_references_it_was_trained_on():
+    """models/ reproduces on any machine without an import step: every reference a committed run names lies in
+    that run's own references/ folder (the executable-grasp solve gives other grasps on other CPUs), beside a
+    licence notice, and loads."""
+    from exoglove.references.motion import ReferenceMotion
+    from exoglove.training.runs import RunFolder
+
+    root = Path(__file__).resolve().parents[1]
+    folders = sorted(p.parent for p in (root / "models").rglob("config.json"))
+    assert len(folders) >= 6
+    for folder in folders:
+        config = RunFolder(folder).load_config()
+        assert config.references, folder
+        for path in config.references:
+            assert Path(path).parent == folder.relative_to(root) / "references", (folder, path)
+            assert ReferenceMotion.load(root / path).name == Path(path).stem
+        assert "CC BY-NC 4.0" in (folder / "references" / "NOTICE.md").read_text()
 
 
 def test_the_paper_preset_still_builds_the_papers_setup():

@@ -378,8 +378,8 @@ def run_from_models(config: PipelineConfig, out: str | Path, models: str | Path 
     ``config.trials`` trials, deterministic: the committed numbers again) and the report run as usual.
     Objects of ``config`` without a committed glove model are left out of the report and listed under
     ``objects_without_models``. Paths inside the models are relative to the repository root (run from
-    there); a reference they name that is missing is an error naming the file (``models/README.md``
-    says how to import it)."""
+    there; each model carries the references it was trained on in its ``references/`` folder); a reference
+    they name that is missing is an error naming the file."""
     out, models = Path(out), Path(models)
     available = tuple(name for name in config.objects if (models / "glove" / name / "config.json").is_file())
     if not available:
@@ -407,8 +407,8 @@ def _check_model_inputs(folder: Path) -> None:
     config = RunFolder(folder).load_config()
     for path in [*config.references, config.init_from, config.hand_run]:
         if path and not Path(path).exists():
-            raise UserError(f"{folder}/config.json names {path}, which does not exist; import the references as "
-                            f"models/README.md says (from the repository root)")
+            raise UserError(f"{folder}/config.json names {path}, which does not exist; a committed model carries its "
+                            f"references in its references/ folder (paths relative to the repository root: run from there)")
 
 
 def _folder_key(folder: Path) -> str:
