@@ -34,9 +34,11 @@ TOMATO = "20200709_142853"
 
 @pytest.fixture(scope="session")
 def grasp_search_cache(tmp_path_factory) -> Path:
-    """One grasp-search cache for every test worker of a session (xdist workers share the base's parent), so a
-    search two test files run is computed once."""
-    return tmp_path_factory.getbasetemp().parent / "grasp-search-cache"
+    """One grasp-search cache for every test worker of this session (xdist workers' base folders share a parent
+    that is this session's own), so a search two test files run is computed once, and never read from an
+    earlier session."""
+    base = tmp_path_factory.getbasetemp()
+    return (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "grasp-search-cache"
 
 
 @pytest.fixture(scope="session")

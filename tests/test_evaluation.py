@@ -77,7 +77,11 @@ def test_success_at_1cm_is_the_same_count_at_tcdms_threshold_and_never_above_the
     tight = result.series["success"].astype(bool) & (error <= 0.01)
     assert result.success_rate_1cm == pytest.approx(tight.mean()) and result.success_rate_1cm <= result.success_rate
     assert result.lift_success_rate_1cm == pytest.approx(tight[lift].mean())
-    assert 0 < result.success_rate_1cm < result.success_rate  # the object leaves 1 cm before it leaves 2.5 cm
+    # counted per step: within 2.5 cm and within 1 cm; lost steps (success False) fail at both thresholds
+    counted = dataclasses.replace(result, series={"success": np.array([1.0, 1.0, 1.0, 0.0, 0.0]),
+                                                  "object_error_m": np.array([0.005, 0.015, 0.009, 0.004, 0.03]),
+                                                  "lift_phase": np.array([0.0, 0.0, 1.0, 1.0, 1.0])})
+    assert counted.success_rate_1cm == pytest.approx(2 / 5) and counted.lift_success_rate_1cm == pytest.approx(1 / 3)
     summary = summarize([result])
     assert summary["success_rate_1cm"]["per_trial"] == [result.success_rate_1cm]
     assert set(floors(evaluated, trials=1)["zero_action"]) == {"success_rate", "lift_success_rate", "success_rate_1cm",

@@ -34,14 +34,15 @@ def test_perturbed_model_scales_the_objects_mass_and_every_friction(plain_tomato
 
     task = method_task()
     shared = task_scene(plain_tomato.object_name, task)
-    body = shared.body(plain_tomato.object_name).id
-    mass, friction = float(shared.body_mass[body]), shared.geom_friction[:, 0].copy()
+    root = shared.body(plain_tomato.object_name).id
+    mass, friction = float(shared.body_subtreemass[root]), shared.geom_friction[:, 0].copy()
     heavy = perturbed_model(plain_tomato.object_name, task, 1.2, 0.8)
-    assert heavy.body_mass[body] == pytest.approx(1.2 * mass) and mass > 0.3  # the YCB can, 0.349 kg
+    subtree = [b for b in range(shared.nbody) if shared.body_rootid[b] == shared.body_rootid[root] and b >= root]
+    assert sum(heavy.body_mass[b] for b in subtree) == pytest.approx(1.2 * mass) and mass > 0.3  # the YCB can, 0.349 kg
     np.testing.assert_allclose(heavy.geom_friction[:, 0], 0.8 * friction)
     hand = shared.body("lunate").id
     assert heavy.body_mass[hand] == shared.body_mass[hand]  # only the object is heavier
-    assert shared.body_mass[body] == mass  # the shared scene is untouched
+    assert float(shared.body_subtreemass[root]) == mass and sum(shared.body_mass[b] for b in subtree) == pytest.approx(mass)
 
 
 def test_jitter_is_seeded_and_of_the_size_asked(plain_tomato):
@@ -76,15 +77,16 @@ def test_a_candidate_is_accepted_only_when_every_perturbed_run_passes_and_the_ma
 
 def test_a_last_control_step_a_rounding_error_past_the_last_frame_is_scheduled(plain_tomato):
     """Sugar 20200813_145951 (70 frames at 30 fps): 115 steps of 20 ms end at 2.3000000000000003 s > 2.3 s,
-    which scipy's slerp refused (`reference check` raised an internal error)."""
-    frames = 70
+    which scipy's slerp refused (`reference check` raised an internal error). The first 58 frames of the
+    tomato can (1.9 s) end the same way."""
+    frames = 58
     reference = dataclasses.replace(plain_tomato, time_s=np.arange(frames) / 30.0,
                                     **{f: getattr(plain_tomato, f)[:frames] for f in
                                        ("keypoints_m", "object_pos_m", "object_quat_wxyz", "hand_qpos", "retarget_error_m")})
-    assert reference.time_s[0] + 0.02 * 115 > reference.time_s[-1]
+    assert reference.time_s[0] + 0.02 * 95 > reference.time_s[-1]
     schedule = schedule_reference(reference, 0.02)
-    assert schedule.steps == 116 and np.all(np.isfinite(schedule.object_quat_wxyz))
-    np.testing.assert_allclose(schedule.object_quat_wxyz[-1], reference.object_quat_wxyz[-1], atol=1e-9)
+    assert schedule.steps == 96 and np.all(np.isfinite(schedule.object_quat_wxyz))
+    np.testing.assert_allclose(np.abs(schedule.object_quat_wxyz[-1] @ reference.object_quat_wxyz[-1]), 1.0, atol=1e-9)
 
 
 def _moved(reference: ReferenceMotion, shift_m: np.ndarray | None = None, still: bool = False) -> ReferenceMotion:
