@@ -101,7 +101,7 @@ class GraspConfig:
     carried hand (the grasp's hand–object transform applied to the wrist pose the arm mount reaches). Where
     the mount reaches the recorded wrist pose this changes the object by the fit's residual; where it binds
     (a human who lifts the object higher than the mount's 0.3 m, or turns it further), the recorded carry
-    pressed the object 9–25 mm into the hand (seven of the 22 development sequences), and this reference
+    pressed the object 9–25 mm into the hand (six of the 22 development sequences), and this reference
     carries it where the hand can. The largest change is recorded (``carry_object_shift_m``). ``False``: the
     recorded object pose (the references the committed session 4–9 models trained on)."""
     max_evaluations: int = 80
