@@ -174,10 +174,10 @@ def import_references(sources: list[str | Path], out_dir: str | Path, progress: 
             try:
                 reference = grasp(reference)
             except GraspRefused as error:
+                reason = str(error).removeprefix(f"{reference.name}: ")
                 if strict:
-                    raise UserError(f"{source}: refused: {_reason(source, error).removeprefix(reference.name + ': ')} "
-                                    f"(--strict; {len(results)} written before it)") from None
-                skipped.append(Skipped(source, _reason(source, error).removeprefix(reference.name + ": ")))
+                    raise UserError(f"{source}: refused: {reason} (--strict; {len(results)} written before it)") from None
+                skipped.append(Skipped(source, reason))
                 continue
         path = reference.save(Path(out_dir) / f"{reference.name}.npz")
         results.append(ImportResult(reference, source_format, path, measure_penetration(reference)))
