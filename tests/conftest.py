@@ -2,6 +2,7 @@ import os
 from pathlib import Path
 
 import pytest
+from filelock import FileLock
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
@@ -54,6 +55,8 @@ def searched_tomato(paper_sequences, tmp_path_factory, grasp_search_cache):
     folder = tmp_path_factory.mktemp("tomato")
     search = GraspSearchConfig(jitter_replicas=1, cache=grasp_search_cache)
     [plain], _ = import_references([source], folder / "plain", progress=False)
-    [executable], _ = import_references([source], folder / "executable", progress=False,
-                                        grasp=lambda reference: search_grasp(reference, METHOD_GRASP, search, CANDIDATES[:2]).reference)
+    grasp_search_cache.mkdir(parents=True, exist_ok=True)
+    with FileLock(grasp_search_cache / "tomato.lock"):  # one worker searches, the others read its cache
+        [executable], _ = import_references([source], folder / "executable", progress=False,
+                                            grasp=lambda reference: search_grasp(reference, METHOD_GRASP, search, CANDIDATES[:2]).reference)
     return plain, executable, search

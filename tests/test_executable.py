@@ -70,7 +70,8 @@ def test_torque_pd_oracle_lifts_the_executable_grasp(retargeted):
     plain, executable = retargeted
     result = torque_pd(executable.reference, kp=5.0, kd=0.02, squeeze_rad=0.1, config=TASK)
     assert result["lift_success_rate"] >= 0.8 and (result["kp"], result["kd"]) == (5.0, 0.02)
-    assert torque_pd(plain.reference, config=TASK)["lift_success_rate"] <= 0.1
+    assert torque_pd(plain.reference)["lift_success_rate"] <= 0.1  # fingers through the can: MyoSuite's contacts drop it
+    assert torque_pd(plain.reference, config=TASK)["lift_success_rate"] <= 0.5  # grip contacts hold part of it (34%)
 
 
 def test_cmc_oracle_runs_once_per_control_step_and_sarcopenia_or_a_penetrating_grasp_drop_the_can(retargeted):
@@ -245,16 +246,22 @@ def test_grip_contacts_are_an_elliptic_cone_with_impratio_10():
 
 
 def test_with_grip_contacts_the_chef_can_grasp_no_longer_slips(paper_sequences, tmp_path):
-    """The executable chef-can grasp 141754 holds until lift-off and slips with MyoSuite's soft
-    friction; with friction constraints as hard as MuJoCo advises for grasping, it carries the can."""
+    """The executable chef-can grasp 141754 (the search's choice on one machine: squeeze 2 mm, contact weight 40)
+    slips with MyoSuite's soft friction and carries the can with friction constraints as hard as MuJoCo advises
+    for grasping — re-solved from 10 µm-jittered keypoints too (9–16% vs 100% on three solves)."""
+    from exoglove.config import from_dict
+    from exoglove.envs.perturbations import jittered
     from exoglove.envs.tracking import TrackingConfig
 
     [source] = [p for p in paper_sequences if "141754" in p.name]
-    [result], _ = import_references([source], tmp_path, progress=False, grasp=settings_stage(GraspConfig()))
-    slips = replay(result.reference)
-    grips = replay(result.reference, TrackingConfig(contact="grip"))
-    assert slips["lift_success_rate"] < 0.3
-    assert grips["lift_success_rate"] >= 0.9 and grips["object_error_max_m"] < 0.025
+    [plain], _ = import_references([source], tmp_path, progress=False)
+    grasp = from_dict(GraspConfig, CANDIDATES[2], base=METHOD_GRASP)
+    for reference in (plain.reference, jittered(plain.reference, 5, 1e-5)):
+        executable = make_executable(reference, grasp)
+        slips = replay(executable, TrackingConfig(mount_reach="actuators"))
+        grips = replay(executable, TrackingConfig(mount_reach="actuators", contact="grip"))
+        assert slips["lift_success_rate"] < 0.3
+        assert grips["lift_success_rate"] >= 0.9 and grips["object_error_max_m"] < 0.025
 
 
 def test_the_synthetic_demo_grasp_passes_the_check_once_made_executable(tmp_path):

@@ -469,6 +469,8 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
                 (grasp(reference) if grasp else reference).save(target)
             return {"files": len(list(folder.glob("*.npz")))}
         results, skipped = import_references(_reference_files(config), folder, progress=False, grasp=grasp)
+        if not results:
+            raise UserError(f"references: nothing imported from {config.references}: {import_summary(results, skipped)}")
         return {"files": len(results), "summary": import_summary(results, skipped)}
 
     stages.run("references", key, work, fields=fields)

@@ -168,7 +168,7 @@ def import_references(sources: list[str | Path], out_dir: str | Path, progress: 
         raise UserError(f"{skipped[0].message} (--strict: a skipped recording is an error; nothing was written)")
     retargeter = Retargeter(config)
     results = []
-    for source, recording, source_format in tqdm(recordings, desc="import", unit="motion", disable=not progress):
+    for source, recording, source_format in tqdm(recordings, desc="import", unit="motion", disable=not progress or not recordings):
         reference = recording if isinstance(recording, ReferenceMotion) else retargeter.retarget(recording)
         if grasp is not None:
             try:
