@@ -32,3 +32,23 @@ def test_flags_beside_a_task_change_only_their_fields():
     assert training.ppo.n_epochs == 10 and training.ppo.learning_rate == 1e-4 and training.eval_every == 100_000
     assert overlay(TrainingSettings(seed=3), TrainingSettings(), TrainingSettings()).seed == 3
     assert overlay(TrackingConfig(), TrackingConfig(frame_skip=5), TrackingConfig()).frame_skip == 5
+
+
+def test_task_residual_alone_reproduces_the_committed_tomato_policys_config(tmp_path):
+    """``exoglove train manipulation --task residual --references FILE`` with no other flag resolves to the run
+    config the committed tomato-can policy was trained with (its task, learner and intervals)."""
+    import json
+    from pathlib import Path
+
+    import tyro
+
+    from exoglove import cli
+    from exoglove.training.runs import RunConfig
+
+    root = Path(__file__).resolve().parents[1]
+    committed = RunConfig.from_dict(json.loads((root / "models/manipulation/005_tomato_soup_can/config.json").read_text()))
+    args = ["train", "manipulation", "--task", "residual", "--references", str(root / committed.references[0]),
+            "--steps", str(committed.steps), "--out", str(tmp_path / "run")]
+    resolved = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
+    assert resolved.task == committed.task == "residual"
+    assert resolved.tracking == committed.tracking and resolved.settings() == committed.settings()
