@@ -218,17 +218,12 @@ def _run_all(jobs: list[tuple], cache: _Cache,
         for i in todo:
             results[i] = _evaluate(*jobs[i])
     else:
-        with concurrent.futures.ProcessPoolExecutor(min(workers, len(todo)), mp_context=multiprocessing.get_context("fork"),
-                                                    initializer=_single_thread) as pool:
+        with concurrent.futures.ProcessPoolExecutor(min(workers, len(todo)), mp_context=multiprocessing.get_context("fork")) as pool:
             for i, result in zip(todo, pool.map(_evaluate_job, [jobs[i] for i in todo])):
                 results[i] = result
     for i in todo:
         cache.put(jobs[i][1], jobs[i][4], results[i])
     return results
-
-
-def _single_thread() -> None:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 def _evaluate_job(job: tuple) -> dict:
