@@ -47,7 +47,7 @@ def searched_tomato(paper_sequences, tmp_path_factory, grasp_search_cache):
     """The tomato can 142853: its keypoint-IK import (fingers through the can) and its executable version
     found by the grasp search (its first two candidates, one jittered re-solve and the ±20% mass and friction
     replays)."""
-    from exoglove.envs.grasp_search import CANDIDATES, search_grasp
+    from exoglove.envs.grasp_search import CANDIDATES, search_stage
     from exoglove.references.grasp_config import METHOD_GRASP, GraspSearchConfig
     from exoglove.references.importing import import_references
 
@@ -58,5 +58,5 @@ def searched_tomato(paper_sequences, tmp_path_factory, grasp_search_cache):
     grasp_search_cache.mkdir(parents=True, exist_ok=True)
     with FileLock(grasp_search_cache / "tomato.lock"):  # one worker searches, the others read its cache
         [executable], _ = import_references([source], folder / "executable", progress=False,
-                                            grasp=lambda reference: search_grasp(reference, METHOD_GRASP, search, CANDIDATES[:2]).reference)
+                                            grasp=search_stage(METHOD_GRASP, search, CANDIDATES[:2]))
     return plain, executable, search

@@ -89,9 +89,9 @@ class ReferenceImport:
         if self.executable and (settings is not None or not self.search):
             stage = settings_stage(self.grasp, settings)
         elif self.executable:
-            from exoglove.envs.grasp_search import search_grasp
+            from exoglove.envs.grasp_search import search_stage
 
-            stage = lambda reference: search_grasp(reference, self.grasp, self.grasp_search).reference  # noqa: E731
+            stage = search_stage(self.grasp, self.grasp_search)
         results, skipped = import_references(list(self.src), self.out, progress=not self.json, strict=self.strict,
                                              grasp=stage)
         if not results:

@@ -456,9 +456,9 @@ def _stage_references(stages: _Stages, config: PipelineConfig, out: Path) -> dic
         if not config.executable_grasps:
             grasp = None
         elif config.grasp_search:
-            from exoglove.envs.grasp_search import search_grasp
+            from exoglove.envs.grasp_search import search_stage
 
-            grasp = lambda reference: search_grasp(reference, METHOD_GRASP, GraspSearchConfig(cache=out / "grasp-search-cache")).reference  # noqa: E731
+            grasp = search_stage(METHOD_GRASP, GraspSearchConfig(cache=out / "grasp-search-cache"))
         else:
             grasp = settings_stage(GraspConfig(), settings)
         shutil.rmtree(folder, ignore_errors=True)

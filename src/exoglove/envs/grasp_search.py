@@ -42,7 +42,7 @@ from exoglove.envs.oracles import cmc, replay, torque_pd
 from exoglove.envs.perturbations import jittered, perturbed_model
 from exoglove.envs.tracking import RESIDUAL_SCENE, TrackingConfig, task_scene
 from exoglove.files import atomic_path, digest
-from exoglove.references.grasp import GraspConfig, make_executable
+from exoglove.references.grasp import GraspConfig, grasp_frame, make_executable
 from exoglove.references.grasp_config import GRASP_SEARCH_VERSION, METHOD_GRASP, GraspSearchConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import measure_penetration
@@ -251,7 +251,6 @@ def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, searc
     cache = _Cache(search, plain, base)
     settings = [dict(c) for c in candidates]
     # A recording that cannot be grasped is refused by the first build, before the processes start.
-    from exoglove.references.grasp import grasp_frame
     grasp_frame(plain, from_dict(GraspConfig, settings[0], "candidate", base=base))
     nominal = _run_all([(plain, s, base, search, None) for s in settings], cache, search.workers)
     scores = [CandidateScore(i, s, r) for i, (s, r) in enumerate(zip(settings, nominal))]
@@ -274,3 +273,11 @@ def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, searc
               "candidates": [c.record(search) for c in scores]}
     reference = dataclasses.replace(reference, provenance={**reference.provenance, "grasp_search": record})
     return SearchResult(reference, scores, chosen, bool(accepted), seconds)
+
+
+def search_stage(base: GraspConfig = METHOD_GRASP, search: GraspSearchConfig = GraspSearchConfig(),
+                 candidates: tuple[dict, ...] = CANDIDATES):
+    """The grasp stage of an import that searches (:func:`search_grasp`; the fixed-settings one is
+    :func:`exoglove.references.importing.settings_stage`): a function from a retargeted reference to the chosen
+    executable one."""
+    return lambda reference: search_grasp(reference, base, search, candidates).reference

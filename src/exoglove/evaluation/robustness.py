@@ -1,13 +1,16 @@
 """``exoglove evaluate --robustness``: a policy's success under a fixed set of perturbations a real grasp meets.
 
-Each perturbation changes one thing and plays the run's usual deterministic trials (seeds 0..trials-1):
+Each perturbation changes one thing and plays the run's usual deterministic trials (seeds 0..trials-1). The
+physical ones and the jitter are the grasp search's own (:func:`exoglove.envs.grasp_search.perturbations` at
+the :class:`~exoglove.references.grasp_config.GraspSearchConfig` defaults), so a policy is checked against what
+its reference was accepted under:
 
 - ``mass-20%`` / ``mass+20%``: the object's mass and inertia;
 - ``friction-20%`` / ``friction+20%``: every contact's friction;
 - ``observation-noise``: Gaussian noise of 3% (the prior's) on every observation;
 - ``reference-jitter``: the reference re-imported as another machine would make it — the keypoint IK solved
-  again and the grasp rebuilt with the settings it records, from keypoints jittered by 10 µm (references
-  without an executable grasp are jittered only).
+  again and the grasp rebuilt with the settings it records, from keypoints jittered by the search's 10 µm
+  (references without an executable grasp are jittered only).
 
 Nothing changes the reference the policy is scored against except ``reference-jitter``, which scores it against
 the rebuilt reference (that is the point: the grasp a policy meets on another machine).
@@ -19,22 +22,24 @@ import dataclasses
 from pathlib import Path
 
 from exoglove.config import from_dict
+from exoglove.envs.grasp_search import perturbations
 from exoglove.envs.perturbations import jittered, perturbed_model
-from exoglove.envs.tracking import TrackingEnv
+from exoglove.envs.tracking import PRIOR_TASK, TrackingEnv
 from exoglove.envs.trials import RATES, evaluation_config, run_trials, summarize
 from exoglove.files import write_json
+from exoglove.references.grasp_config import GraspSearchConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.policies import load_run_policy
 from exoglove.training.runs import RunFolder
 
-#: Relative change of the object's mass and of the friction.
-PHYSICS_CHANGE = 0.2
-#: Observation noise (relative standard deviation), the behaviour prior's.
-OBSERVATION_NOISE = 0.03
+#: The search's physical perturbations (object mass, friction), by name.
+PHYSICAL = {p.name: p for p in perturbations(GraspSearchConfig(jitter_replicas=0))}
 #: Keypoint jitter of the re-imported reference (metres), the grasp search's.
-KEYPOINT_JITTER_M = 1e-5
+KEYPOINT_JITTER_M = GraspSearchConfig().keypoint_jitter_m
+#: Observation noise (relative standard deviation), the behaviour prior's.
+OBSERVATION_NOISE = PRIOR_TASK["obs_noise_std"]
 #: The perturbations, in the order they are reported.
-PERTURBATIONS = ("mass-20%", "mass+20%", "friction-20%", "friction+20%", "observation-noise", "reference-jitter")
+PERTURBATIONS = (*PHYSICAL, "observation-noise", "reference-jitter")
 
 
 def rebuilt_reference(reference: ReferenceMotion, seed: int = 0) -> ReferenceMotion:
@@ -55,10 +60,10 @@ def rebuilt_reference(reference: ReferenceMotion, seed: int = 0) -> ReferenceMot
 
 def _environment(reference: ReferenceMotion, config, perturbation: str) -> TrackingEnv:
     task = evaluation_config(config.tracking)
-    if perturbation.startswith(("mass", "friction")):
-        scale = 1 + (PHYSICS_CHANGE if "+" in perturbation else -PHYSICS_CHANGE)
-        kind = "mass_scale" if perturbation.startswith("mass") else "friction_scale"
-        return TrackingEnv(reference, task, model=perturbed_model(reference.object_name, task, **{kind: scale}))
+    if perturbation in PHYSICAL:
+        change = PHYSICAL[perturbation]
+        return TrackingEnv(reference, task, model=perturbed_model(reference.object_name, task, change.mass_scale,
+                                                                  change.friction_scale))
     if perturbation == "observation-noise":
         return TrackingEnv(reference, dataclasses.replace(task, obs_noise_std=OBSERVATION_NOISE))
     return TrackingEnv(rebuilt_reference(reference), task)
@@ -80,8 +85,8 @@ def evaluate_robustness(run_dir: str | Path, trials: int = 30, which: str = "fin
             rows[perturbation] = {key: summary[key] for key in RATES} | {"physics_diverged": summary["physics_diverged"]}
         references.append({"object": reference.object_name, "reference": reference.name, "perturbations": rows})
     result = {"model": model, "env_steps": env_steps, "trials": trials, "references": references,
-              "settings": {"physics_change": PHYSICS_CHANGE, "observation_noise": OBSERVATION_NOISE,
-                           "keypoint_jitter_m": KEYPOINT_JITTER_M}}
+              "settings": {"physical": {name: dataclasses.asdict(p) for name, p in PHYSICAL.items()},
+                           "observation_noise": OBSERVATION_NOISE, "keypoint_jitter_m": KEYPOINT_JITTER_M}}
     write_json(folder.path / "robustness.json", result)
     return result
 
