@@ -38,7 +38,8 @@ def search_table(search: dict) -> str:
     for c in search["candidates"]:
         n, runs = c["nominal"], list(c["perturbed"].values())
         worst = (f"{100 * min(r['replay'] for r in runs):.0f} / {100 * min(r['torque_pd'] for r in runs):.0f}" if runs else "-")
+        muscle = f"{100 * n['cmc']:.0f}" if "cmc" in n else "-"  # run for the accepted and the chosen only
         lines.append(f"  {c['index']}{'*' if c['index'] == search['chosen'] else ' '} | {json.dumps(c['settings'])} | "
-                     f"{1000 * n['penetration_m']:.2f} | {100 * n['replay']:.0f} / {100 * n['torque_pd']:.0f} / {100 * n['cmc']:.0f} | "
+                     f"{1000 * n['penetration_m']:.2f} | {100 * n['replay']:.0f} / {100 * n['torque_pd']:.0f} / {muscle} | "
                      f"{worst} | {c['margin']:+.2f}")
     return "\n".join(lines)

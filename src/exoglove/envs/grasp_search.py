@@ -52,7 +52,11 @@ from exoglove.references.penetration import measure_penetration
 #: with heavier contacts (tomato 142926); the straddle of a lying can (started raised: chef 141841); every
 #: phalanx a contact, started from the hand moved around the object (recordings whose retargeted hand sits
 #: beside the object: sugar 20200903_104228); and their neighbours (a pinch-like start, every phalanx a
-#: contact from where the human's hand was).
+#: contact from where the human's hand was). Then the grasp frame that waits for the recorded hand with the
+#: fingertips held to the human's (chef 20200820_135323, tomato 20200903_104428 pass only so; the power-wrap
+#: variant, sugar 20200903_104157), and the object at rest where the simulator holds it until the grasp (8 of
+#: the 22 development sequences start from a recorded pose that tips or rolls 7–56 mm in a second), alone, with
+#: the waiting hand, and with an open pre-grasp 3 cm back.
 CANDIDATES: tuple[dict, ...] = (
     {},
     {"enclosure": "centroid", "grasp_starts": [0.0]},
@@ -63,6 +67,11 @@ CANDIDATES: tuple[dict, ...] = (
     {"grasp_starts": [0.0, 0.35], "grasp_start_lifts_m": [0.0, 0.05], "contact_weight": 40.0},
     {"human_contact_m": 0.03, "squeeze_m": 0.0015},
     {"human_contact_m": 0.1, "max_evaluations": 200, "contact_weight": 40.0},
+    {"grasp_waits_for_hand": True, "fingertip_weight": 2.0},
+    {"grasp_waits_for_hand": True, "fingertip_weight": 2.0, "enclosure": "centroid", "grasp_starts": [0.0]},
+    {"object_rests_until_grasp": True},
+    {"object_rests_until_grasp": True, "grasp_waits_for_hand": True, "fingertip_weight": 2.0},
+    {"object_rests_until_grasp": True, "pregrasp_retreat_m": 0.03, "pregrasp_open": 0.5},
 )
 
 
@@ -80,6 +89,11 @@ class Perturbation:
     jitter_seed: int | None = None
     mass_scale: float = 1.0
     friction_scale: float = 1.0
+
+
+#: Not a perturbation: the muscle-level oracle (CMC's lift phase) of a nominal build, run only for the candidates
+#: that are accepted (it ranks them) or chosen (it is reported), the costliest of the checks.
+CMC_CHECK = Perturbation("cmc")
 
 
 def perturbations(config: GraspSearchConfig) -> list[Perturbation]:
@@ -116,8 +130,9 @@ def _evaluate(plain: ReferenceMotion, settings: dict, base: GraspConfig, search:
         result = {"penetration_m": measure_penetration(reference).max_m, **_oracles(reference, task),
                   "keypoint_error_median_m": float(np.median(reference.retarget_error_m))}
         if check is None:
-            result["cmc"] = _lift(cmc(reference, task=task))
             result["reference"] = reference
+    elif check == CMC_CHECK:
+        result = {"cmc": _lift(cmc(nominal, task=task))}
     else:
         model = perturbed_model(nominal.object_name, task, check.mass_scale, check.friction_scale)
         result = {"penetration_m": measure_penetration(nominal).max_m, **_oracles(nominal, task, model)}
@@ -151,7 +166,7 @@ class CandidateScore:
 
     def score(self, search: GraspSearchConfig) -> float:
         """What the search maximises among accepted candidates: the margin plus the CMC oracle's lift phase."""
-        return self.margin(search) + self.nominal["cmc"]
+        return self.margin(search) + self.nominal.get("cmc", 0.0)
 
     def record(self, search: GraspSearchConfig) -> dict:
         nominal = {k: v for k, v in self.nominal.items() if k != "reference"}
@@ -261,8 +276,12 @@ def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, searc
     for (candidate, check), result in zip(pairs, _run_all(jobs, cache, search.workers)):
         candidate.perturbed[check.name] = result
     accepted = [c for c in scores if c.accepted(search)]
-    chosen = max(accepted, key=lambda c: (c.score(search), -c.index)) if accepted else \
-        max(scores, key=lambda c: (c.passes(c.nominal, search), c.margin(search), -c.nominal["penetration_m"], -c.index))
+    fallback = max(scores, key=lambda c: (c.passes(c.nominal, search), c.margin(search), -c.nominal["penetration_m"], -c.index))
+    muscle = accepted or [fallback]
+    jobs = [(plain, c.settings, base, search, CMC_CHECK, c.nominal["reference"]) for c in muscle]
+    for candidate, result in zip(muscle, _run_all(jobs, cache, search.workers)):
+        candidate.nominal["cmc"] = result["cmc"]
+    chosen = max(accepted, key=lambda c: (c.score(search), -c.index)) if accepted else fallback
     seconds = time.perf_counter() - start
     reference = chosen.nominal["reference"]
     record = {"chosen": chosen.index, "settings": chosen.settings, "executable": bool(accepted), "seconds": round(seconds, 1),

@@ -51,7 +51,7 @@ from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
 from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGER_FLEXION_JOINTS, HAND_QPOS_DIM, WRIST_BODY, MountReach,
                                  hand_geoms, shared_scene)
-from exoglove.sim.table import table_top_geom
+from exoglove.sim.table import settled_pose, table_top_geom
 
 #: The arm-mount joint that moves the hand vertically (a slide along the world's z axis, metres), and
 #: its index in ``hand_qpos``.
@@ -63,6 +63,8 @@ MOUNT_RANGE_MARGIN_M = 0.001
 APPROACH_LIFT_ITERATIONS = 20
 #: A finger farther than this (metres) from the object at the grasp frame: the recording has no contact to build on.
 NO_CONTACT_M = 0.1
+#: A phalanx of the keypoint-IK hand this close to the object (metres) is on it (:meth:`ExecutableGrasp.hand_arrival_frame`).
+ARRIVED_M = 0.01
 #: Bodies whose surfaces make a grasp's contacts (every digit's, :data:`exoglove.sim.scene.DIGIT_BODIES`).
 CONTACT_BODIES = tuple(body for bodies in DIGIT_BODIES.values() for body in bodies)
 
@@ -102,6 +104,7 @@ class _Scene:
         self.wrist = self.model.body(WRIST_BODY).id
         self.object_body = self.model.body(reference.object_name).id
         self.low, self.high = self._ranges()
+        self.thumb = {self.model.body(name).id for name in DIGIT_BODIES["thumb"]}
         self.flexion = np.array([self.model.jnt_qposadr[self.model.joint(j).id] for j in FINGER_FLEXION_JOINTS])
 
     def _ranges(self) -> tuple[np.ndarray, np.ndarray]:
@@ -155,6 +158,44 @@ class ExecutableGrasp:
         self.weights = np.array([config.wrist_weight, config.thumb_weight, *[config.fingertip_weight] * 4])[:, None]
         self.contact_groups, self.other_geoms = self.scene.contact_groups, self.scene.other
 
+    def hand_arrival_frame(self, earliest: int) -> int:
+        """The grasp frame that waits for the recorded hand (:attr:`GraspConfig.grasp_waits_for_hand`): the first
+        frame from ``earliest`` on at which the keypoint-IK hand has its thumb and
+        :attr:`GraspConfig.arrival_share` of the most phalanges it has on the object before the lift (within
+        :data:`ARRIVED_M`) on it, at the latest :attr:`GraspConfig.lead_frames` before the object is lifted."""
+        config, scene, reference = self.config, self.scene, self.reference
+        rise = reference.object_pos_m[:, 2] - reference.object_pos_m[0, 2]
+        lifted = np.flatnonzero(rise > config.lift_onset_m)
+        latest = max(earliest, (int(lifted[0]) if lifted.size else reference.frames - 1) - config.lead_frames)
+        thumb = np.array([self._body(group) in scene.thumb for group in scene.contact_groups])
+        on = []
+        for frame in range(earliest, latest + 1):
+            scene.place(reference.hand_qpos[frame], self.poses[frame])
+            on.append([min(scene.distance(g, scene.object_geoms) for g in group) <= ARRIVED_M for group in scene.contact_groups])
+        on = np.array(on)
+        count = on.sum(axis=1)
+        arrived = np.flatnonzero((count >= config.arrival_share * count.max()) & on[:, thumb].any(axis=1) & (count > 0))
+        return earliest + int(arrived[0]) if arrived.size else latest
+
+    def rested(self, g: int) -> ReferenceMotion:
+        """The reference with its object at rest where the simulator holds it until the grasp frame ``g`` (the
+        recorded first pose settled on the table: :func:`~exoglove.sim.table.settled_pose`) and, after it, the
+        recorded motion since ``g`` started from there (:attr:`GraspConfig.object_rests_until_grasp`); the stage's
+        later solves use it."""
+        reference = self.reference
+        rest_pos, rest_quat = settled_pose(self.scene.model, reference.object_name, reference.object_pos_m[0],
+                                           reference.object_quat_wxyz[0])
+        rest = Rotation.from_quat(rest_quat[[1, 2, 3, 0]])
+        rotation = Rotation.from_quat(reference.object_quat_wxyz[:, [1, 2, 3, 0]])
+        since = rotation * rotation[g].inv()
+        position = reference.object_pos_m + (rest_pos - reference.object_pos_m[g])
+        xyzw = (since * rest).as_quat()
+        position[:g + 1], xyzw[:g + 1] = rest_pos, rest.as_quat()
+        quaternion = xyzw[:, [3, 0, 1, 2]] * np.where(xyzw[:, 3:] >= 0, 1.0, -1.0)
+        self.reference = dataclasses.replace(reference, object_pos_m=position, object_quat_wxyz=quaternion)
+        self.poses = object_qpos(position, quaternion)
+        return self.reference
+
     def choose_contacts(self, frame: int) -> None:
         """Contact targets for the phalanges the human used at ``frame`` (see :attr:`GraspConfig.human_contact_m`);
         every other hand part only keeps clear of the object."""
@@ -172,6 +213,9 @@ class ExecutableGrasp:
         used = [distance <= reach for distance in distances]
         self.contact_groups = [group for group, use in zip(scene.contact_groups, used) if use]
         self.other_geoms = scene.other + [g for group, use in zip(scene.contact_groups, used) if not use for g in group]
+
+    def _body(self, group: list[int]) -> int:
+        return int(self.scene.model.geom_bodyid[group[0]])
 
     def _keypoint_residuals(self, frame: int) -> np.ndarray:
         points = tracked_points_m(self.scene.model, self.scene.data)
@@ -272,8 +316,31 @@ class ExecutableGrasp:
 
     def pregrasp(self, frame: int, touch: np.ndarray) -> np.ndarray:
         """The posture nearest ``touch`` (the touch posture) that keeps the approach clearance from the
-        object and the table clearance."""
+        object and the table clearance; with :attr:`GraspConfig.pregrasp_retreat_m`, first opened
+        (:attr:`GraspConfig.pregrasp_open`) and moved back from the object until every hand part is that far from it."""
+        config = self.config
+        if config.pregrasp_retreat_m > 0:
+            flexion, straight = self.scene.flexion, np.clip(0.0, self.scene.low, self.scene.high)[self.scene.flexion]
+            touch = touch.copy()
+            touch[flexion] += config.pregrasp_open * (straight - touch[flexion])
+            touch = self.retreated(frame, touch, config.pregrasp_retreat_m)
         return self.posture(frame, touch, contact_m=None, anchored=True).x
+
+    def retreated(self, frame: int, hand_qpos: np.ndarray, clearance_m: float) -> np.ndarray:
+        """``hand_qpos`` with the arm mount moved straight away from the object (from its centre of mass toward
+        the wrist) until every hand part is ``clearance_m`` from it (to a millimetre; at most
+        :data:`APPROACH_LIFT_ITERATIONS` steps, like the table's lift)."""
+        scene, out = self.scene, hand_qpos.copy()
+        scene.place(out, self.poses[frame])
+        away = scene.data.xpos[scene.wrist] - scene.data.xipos[scene.object_body]
+        away /= max(np.linalg.norm(away), 1e-9)
+        for _ in range(APPROACH_LIFT_ITERATIONS):
+            scene.place(out, self.poses[frame])
+            short = clearance_m - min(scene.distance(g, scene.object_geoms, distmax=TABLE_DISTANCE_RANGE_M) for g in scene.hand)
+            if short <= APPROACH_LIFT_STEP_M:
+                break
+            out[:3] += short * away
+        return np.clip(out, scene.low, scene.high)
 
     def onto_pregrasp(self, approach: np.ndarray, touch: np.ndarray) -> np.ndarray:
         """``approach`` with its last :attr:`GraspConfig.pregrasp_blend_frames` frames blended (cosine ramp) onto
@@ -389,6 +456,13 @@ class ExecutableGrasp:
         """The executable reference: approach, closing, grasp at ``g``, carry."""
         config, reference = self.config, self.reference
         g = grasp_frame(reference, config)
+        if config.grasp_waits_for_hand:
+            g = self.hand_arrival_frame(g)
+        rest_record = {}
+        if config.object_rests_until_grasp:
+            recorded = reference.object_pos_m[g]
+            reference = self.rested(g)
+            rest_record = {"object_rest_shift_m": float(np.linalg.norm(reference.object_pos_m[g] - recorded))}
         touch_at, approach_end = g - config.touch_frames, g - config.touch_frames - config.closing_frames
         approach = self.approach(approach_end)
         self.choose_contacts(g)
@@ -408,7 +482,7 @@ class ExecutableGrasp:
         hand_qpos = np.concatenate([approach, closing, squeeze, self.carry(grasp, g)])
         error = np.linalg.norm(forward_keypoints_m(hand_qpos) - self.targets, axis=2)
         bodies = [self.scene.model.body(int(self.scene.model.geom_bodyid[group[0]])).name for group in self.contact_groups]
-        record = {**dataclasses.asdict(config), "grasp_frame": g, "contact_bodies": bodies}
+        record = {**dataclasses.asdict(config), "grasp_frame": g, "contact_bodies": bodies, **rest_record}
         changes = {}
         if config.carry_object_follows_hand:
             position, quaternion = self.carried_object(hand_qpos[g:], g)

@@ -58,6 +58,15 @@ class GraspConfig:
     the human's hand was. Without it the closing of chef can 141841 jumps the mount 9.7 cm between two
     frames (33 ms) and knocks the can away; sugar box 142553's, 37.5 cm. 0: the recorded approach and
     independently solved closing postures (the references the committed models trained on)."""
+    pregrasp_retreat_m: float = 0.0
+    """With :attr:`pregrasp_blend_frames`: if > 0, the pre-grasp posture is the touch posture opened
+    (:attr:`pregrasp_open`) and moved straight back from the object until every hand part is this far from it
+    (metres), so the closing comes in from there. The human's hand arrives fast (tomato 20200820_140158: 2 cm per
+    control step), and a pre-grasp 5 mm from the object with the fingers already curled round it knocks the
+    object away on the way in. 0: the clear posture nearest the touch posture."""
+    pregrasp_open: float = 0.3
+    """With :attr:`pregrasp_retreat_m`: share of the way the finger flexion joints open from the touch posture
+    toward straight (the pre-grasp's open hand)."""
     continuity_weight: float = 1.0
     """With :attr:`pregrasp_blend_frames`: weight (per metre or radian) pulling each joint of a pre-grasp,
     closing or squeeze posture toward its interpolated start."""
@@ -69,6 +78,24 @@ class GraspConfig:
     """The grasp frame is set by the first frame whose object has moved this far."""
     lead_frames: int = 2
     """Frames between the grasp frame and the object's first motion."""
+    grasp_waits_for_hand: bool = False
+    """If set, the grasp frame waits, after the object's first motion, for the recorded hand: it is the first
+    frame at which the keypoint-IK hand has its thumb and :attr:`arrival_share` of its phalanges on the object
+    (within a centimetre; the share of the most it has there before the lift), but no later than :attr:`lead_frames` before the object is :attr:`lift_onset_m` above its start. DexYCB's object
+    poses drift and the human pushes the object before closing on it (7 of the 22 development sequences
+    "move" 4–8 frames before the hand arrives: at the motion-onset frame the thumb of chef can 20200820_135323
+    is 3.3 cm from the can, of tomato 20200820_140158 2.7 cm), and a grasp solved there pulls the hand
+    centimetres from where the human closed it. ``False``: the motion-onset frame (session 4–10 references)."""
+    arrival_share: float = 0.8
+    """With :attr:`grasp_waits_for_hand`: share of the most phalanges on the object that makes the hand arrived."""
+    lift_onset_m: float = 0.01
+    object_rests_until_grasp: bool = False
+    """If set, the reference object stays at its first (resting) pose until the grasp frame and moves from there
+    as recorded since the grasp frame. DexYCB's object poses drift by millimetres while the object stands and the
+    human pushes it before lifting (8 mm by chef can 20200820_135323's grasp frame); the simulated object stands
+    where it was put, so a grasp solved around the recorded, drifted pose closes beside the simulated object and
+    knocks it. The shift at the grasp frame is recorded (``object_rest_shift_m``). ``False``: the recorded poses."""
+    """With :attr:`grasp_waits_for_hand`: the object's rise (metres, above its first height) by which it is held."""
     touch_frames: int = 2
     """Frames from the touch posture to the grasp posture."""
     closing_frames: int = 3
@@ -155,7 +182,7 @@ METHOD_GRASP = GraspConfig(mount_reach="actuators", approach_lift_clearance_m=0.
 
 
 #: Bump when what a searched grasp is changes (candidates, oracles, the solve): cached results and stage keys hold it.
-GRASP_SEARCH_VERSION = 2
+GRASP_SEARCH_VERSION = 3
 
 
 @dataclasses.dataclass(frozen=True)

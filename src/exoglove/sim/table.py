@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import mujoco
 import numpy as np
 
@@ -34,3 +36,33 @@ def object_clearance_m(model: mujoco.MjModel, name: str, pos_m, quat_wxyz) -> fl
     top = table_top_geom(model)
     return min(mujoco.mj_geomDistance(model, data, g, top, 1.0, None)
                for g in object_collision_geoms(model, name))
+
+
+#: Damping of the object's six joints while it settles (N·s/m on the slides, N·m·s/rad on the hinges): a tilted
+#: can comes to rest on its base (or a lying one on its side) within a second instead of rolling away.
+SETTLE_DAMPING = (5.0, 0.05)
+#: How long (seconds) an object settles, damped.
+SETTLE_SECONDS = 1.5
+
+
+def settled_pose(model: mujoco.MjModel, name: str, pos_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
+    """(position, wxyz quaternion) of the body origin of object ``name`` after it settles on the table from the
+    given pose, alone (every other body's collisions off) and damped (:data:`SETTLE_DAMPING`): the nearest pose
+    the simulator holds still. A recorded first pose tilted by the pose estimate's error (DexYCB cans 7–25°)
+    otherwise tips over or rolls centimetres in simulation before any hand reaches it."""
+    alone = copy.copy(model)
+    objects = set(int(g) for g in object_collision_geoms(model, name)) | {table_top_geom(model)}
+    for g in range(model.ngeom):
+        if g not in objects:
+            alone.geom_contype[g] = alone.geom_conaffinity[g] = 0
+    joints = [model.joint(j).id for j in OBJECT_JOINTS]
+    for i, joint in enumerate(joints):
+        alone.dof_damping[model.jnt_dofadr[joint]] = SETTLE_DAMPING[i // 3]
+    data = mujoco.MjData(alone)
+    qpos_adr = model.jnt_qposadr[joints[0]]
+    data.qpos[qpos_adr:qpos_adr + 6] = object_qpos(np.asarray(pos_m), np.asarray(quat_wxyz))
+    mujoco.mj_forward(alone, data)
+    for _ in range(int(SETTLE_SECONDS / alone.opt.timestep)):
+        mujoco.mj_step(alone, data)
+    body = model.body(name).id
+    return data.xpos[body].copy(), data.xquat[body].copy()
