@@ -39,16 +39,20 @@ def object_clearance_m(model: mujoco.MjModel, name: str, pos_m, quat_wxyz) -> fl
 
 
 #: Damping of the object's six joints while it settles (N·s/m on the slides, N·m·s/rad on the hinges): a tilted
-#: can comes to rest on its base (or a lying one on its side) within a second instead of rolling away.
-SETTLE_DAMPING = (5.0, 0.05)
-#: How long (seconds) an object settles, damped.
-SETTLE_SECONDS = 1.5
+#: can comes to rest on its base, a lying one rolls to the side its centre of mass is lowest on, slowly, instead
+#: of rolling away.
+SETTLE_DAMPING = (2.0, 0.02)
+#: Longest an object settles (seconds); it stops earlier once it is still (:data:`SETTLED_SPEED_M_S`).
+SETTLE_SECONDS = 10.0
+#: Speed (m/s; rad/s for the turn) below which a settling object counts as still, checked every 0.1 s.
+SETTLED_SPEED_M_S = 5e-4
 
 
 def settled_pose(model: mujoco.MjModel, name: str, pos_m, quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
     """(position, wxyz quaternion) of the body origin of object ``name`` after it settles on the table from the
-    given pose, alone (every other body's collisions off) and damped (:data:`SETTLE_DAMPING`): the nearest pose
-    the simulator holds still. A recorded first pose tilted by the pose estimate's error (DexYCB cans 7–25°)
+    given pose, alone (every other body's collisions off) and damped (:data:`SETTLE_DAMPING`), then moved across
+    the table so that its centre of mass is above where it was: the nearest pose the simulator holds still, at the
+    recorded place (a lying can rolls centimetres while it settles). A recorded first pose tilted by the pose estimate's error (DexYCB cans 7–25°)
     otherwise tips over or rolls centimetres in simulation before any hand reaches it."""
     alone = copy.copy(model)
     objects = set(int(g) for g in object_collision_geoms(model, name)) | {table_top_geom(model)}
@@ -62,7 +66,14 @@ def settled_pose(model: mujoco.MjModel, name: str, pos_m, quat_wxyz) -> tuple[np
     qpos_adr = model.jnt_qposadr[joints[0]]
     data.qpos[qpos_adr:qpos_adr + 6] = object_qpos(np.asarray(pos_m), np.asarray(quat_wxyz))
     mujoco.mj_forward(alone, data)
-    for _ in range(int(SETTLE_SECONDS / alone.opt.timestep)):
-        mujoco.mj_step(alone, data)
     body = model.body(name).id
-    return data.xpos[body].copy(), data.xquat[body].copy()
+    start_com = data.xipos[body].copy()
+    dofs = [model.jnt_dofadr[joint] for joint in joints]
+    check = max(int(0.1 / alone.opt.timestep), 1)
+    for step in range(1, int(SETTLE_SECONDS / alone.opt.timestep) + 1):
+        mujoco.mj_step(alone, data)
+        if step % check == 0 and np.abs(data.qvel[dofs]).max() < SETTLED_SPEED_M_S:
+            break
+    mujoco.mj_kinematics(alone, data)
+    back = np.array([*(start_com[:2] - data.xipos[body][:2]), 0.0])  # the flat table: the same rest, where it was
+    return data.xpos[body] + back, data.xquat[body].copy()
