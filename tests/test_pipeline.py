@@ -259,7 +259,7 @@ def test_the_paper_preset_still_builds_the_papers_setup():
     task = config.tracking
     assert (task.feedforward, task.muscle_action, task.demo_targets, task.start) == ("none", "raw", "human", "first_frame")
     assert (task.mount, task.contact, task.collision) == ("actuated", "myodm", "mujoco")
-    # the one documented departure: the references' grasps are searched (README, "Automatic grasp search"),
+    # the one documented departure: the references' grasps are searched (docs/guide.md, "Automatic grasp search"),
     # solved for the mount's actuator ranges (myodm's ARTz ±0.1 m cannot lift the objects 18–27 cm)
     assert config.executable_grasps and config.grasp_search and config.grasp_settings is None
     assert task.mount_reach == "actuators"

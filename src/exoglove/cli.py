@@ -189,7 +189,7 @@ class ReferenceSynth:
 
 @dataclasses.dataclass(frozen=True)
 class ReferenceShow:
-    """Plot a reference's trajectories and render its retargeted hand (set MUJOCO_GL, see README)."""
+    """Plot a reference's trajectories and render its retargeted hand (set MUJOCO_GL, see docs/guide.md)."""
 
     file: tyro.conf.Positional[Path]
     """Reference file (.npz)."""
@@ -565,7 +565,7 @@ class FigureTransfer:
 @dataclasses.dataclass(frozen=True)
 class FigureVideos:
     """Videos of a glove run's three conditions (healthy, impaired, assisted): the hand, the object and
-    the reference object as a translucent ghost (set MUJOCO_GL, see README)."""
+    the reference object as a translucent ghost (set MUJOCO_GL, see docs/guide.md)."""
 
     glove_run: tyro.conf.Positional[Path]
     """Glove run folder (its hand run's policy drives the hand)."""

@@ -709,7 +709,7 @@ class TrackingEnv(gym.Env):
         return qpos
 
     def render(self):
-        """An RGB frame from the close object camera (needs an offscreen GL, see README)."""
+        """An RGB frame from the close object camera (needs an offscreen GL, see docs/guide.md)."""
         from exoglove.sim.render import render_frame
 
         return render_frame(self.model, self.data.qpos)
