@@ -215,3 +215,24 @@ def test_the_actuator_mount_reach_widens_each_mount_joint_to_its_actuator_range(
     others = np.setdiff1d(np.arange(model.njnt), arm)
     np.testing.assert_array_equal(wide.jnt_range[others], model.jnt_range[others])
     np.testing.assert_array_equal(wide.actuator_ctrlrange, model.actuator_ctrlrange)
+
+
+def test_renders_leave_out_the_table_boxes_that_z_fight_and_the_target_sphere_but_never_change_the_model():
+    from exoglove.sim.render import TARGET_SITE, renderable
+
+    model = build_scene("005_tomato_soup_can")
+    before = model.geom_rgba.copy(), model.site_rgba.copy()
+    copy = renderable(model, 640, 480)
+    table = model.body(TABLE_BODY).id
+    colliding = [g for g in range(model.ngeom) if model.geom_bodyid[g] == table and model.geom_contype[g]]
+    visual = [g for g in range(model.ngeom) if model.geom_bodyid[g] == table and not model.geom_contype[g]]
+    assert colliding and visual
+    # every collision box of the table lies exactly where a visual one is drawn: the faces would fight for the depth
+    mujoco.mj_forward(model, data := mujoco.MjData(model))
+    assert table_top_geom(model) in colliding
+    assert any(np.allclose(data.geom_xpos[c][2] + model.geom_size[c][2], data.geom_xpos[v][2] + model.geom_size[v][2])
+               for c in colliding for v in visual)
+    assert np.all(copy.geom_rgba[colliding, 3] == 0) and np.all(copy.geom_rgba[visual, 3] == model.geom_rgba[visual, 3])
+    assert copy.site_rgba[model.site(TARGET_SITE).id, 3] == 0
+    assert np.array_equal(model.geom_rgba, before[0]) and np.array_equal(model.site_rgba, before[1])
+    assert copy.vis.global_.offwidth >= 640 and copy.vis.global_.offheight >= 480

@@ -5,8 +5,9 @@ Set ``MUJOCO_GL`` before Python starts: ``egl`` with a GPU, ``osmesa`` (with
 display and without ``MUJOCO_GL``, ``import exoglove`` sets ``osmesa``.
 
 Renders show every geom group (the MyoHand's skin and bones are in groups the default option hides),
-and never change the model they are given: a render that needs a larger offscreen buffer renders a
-copy.
+and never change the model they are given: they render a copy (:func:`renderable`), with a larger offscreen
+buffer where needed and without the table's collision boxes (which z-fight with its visual ones) and myodm's
+target sphere.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import mujoco
 import numpy as np
 
 from exoglove.sim.scene import OBJECT_CAMERA, WRIST_BODY
+from exoglove.sim.table import TABLE_BODY
 
 #: Opacity of the reference object's ghost.
 GHOST_ALPHA = 0.4
@@ -31,14 +33,31 @@ def all_groups_option() -> mujoco.MjvOption:
     return option
 
 
+#: Site of myodm's scene that marks the object's target (a green sphere at its default place: it hides what the
+#: object should do; the reference object's ghost shows it instead).
+TARGET_SITE = "target"
+
+
+def hidden_in_renders(model: mujoco.MjModel) -> tuple[list[int], list[int]]:
+    """(geoms, sites) a render leaves out: the table's collision boxes, which lie exactly where its visual boxes are
+    (drawn with every group on, the two faces fight for the same depth and the top shatters and flickers), and
+    myodm's :data:`TARGET_SITE`."""
+    table = model.body(TABLE_BODY).id
+    geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == table and (model.geom_contype[g] or model.geom_conaffinity[g])]
+    sites = [s for s in range(model.nsite) if model.site(s).name == TARGET_SITE]
+    return geoms, sites
+
+
 def renderable(model: mujoco.MjModel, width: int, height: int) -> mujoco.MjModel:
-    """``model`` itself if its offscreen buffer fits ``width`` × ``height``, else a copy whose buffer does."""
-    if model.vis.global_.offwidth >= width and model.vis.global_.offheight >= height:
-        return model
-    enlarged = copy.copy(model)
-    enlarged.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
-    enlarged.vis.global_.offheight = max(model.vis.global_.offheight, height)
-    return enlarged
+    """A copy of ``model`` to render: its offscreen buffer at least ``width`` × ``height``, and what
+    :func:`hidden_in_renders` names transparent (the simulated model is never changed)."""
+    out = copy.copy(model)
+    out.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
+    out.vis.global_.offheight = max(model.vis.global_.offheight, height)
+    geoms, sites = hidden_in_renders(model)
+    out.geom_rgba[geoms, 3] = 0.0
+    out.site_rgba[sites, 3] = 0.0
+    return out
 
 
 def hand_and_object_camera(model: mujoco.MjModel, data: mujoco.MjData, object_body: str | None,
