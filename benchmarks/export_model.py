@@ -1,7 +1,8 @@
 """Copy a trained run folder into ``models/`` (small, committed): its final policy with its
 normalisation, config, metadata and learning curve — not its checkpoints (``--resume`` continues from
-``final/``). Paths in the config become relative to the repository root, so that the folder works on
-another machine once the references are imported again (see models/README.md).
+``final/``) — and the exact reference files it was trained on, into its own ``references/`` with their
+licence notice. Paths in the config become relative to the repository root and name those copies, so the folder
+works on another machine with nothing imported (see models/README.md).
 
     .venv/bin/python benchmarks/export_model.py RUN models/manipulation/004_sugar_box \\
         [--init-from models/prior] [--hand-run models/manipulation/004_sugar_box]
@@ -17,6 +18,15 @@ from pathlib import Path
 from exoglove.files import read_json, write_json
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The licence notice beside a model's DexYCB-derived references.
+NOTICE = """# The reference this model was trained and evaluated on
+
+Derived from DexYCB (Chao et al., CVPR 2021) through the ViViDex trajectory files (Chen et al., 2024):
+**CC BY-NC 4.0** — non-commercial use only; cite DexYCB and ViViDex. The file is this project's reference
+format (`exoglove reference show FILE`); its `provenance_json` names the source sequence and the grasp
+settings it was built with. It is committed so that the model reproduces on any machine: the grasp solve
+that made it gives other grasps on other CPUs.
+"""
 
 
 def _relative(path: str) -> str:
@@ -26,7 +36,8 @@ def _relative(path: str) -> str:
 def export(run: Path, destination: Path, init_from: str | None, hand_run: str | None) -> Path:
     """Copy ``run`` to ``destination`` (replacing it) and return it."""
     config = read_json(run / "config.json")
-    config["references"] = [_relative(p) for p in config["references"]]
+    sources = [Path(p) if Path(p).is_absolute() else ROOT / p for p in config["references"]]
+    config["references"] = [_relative(destination / "references" / p.name) for p in sources]
     config["init_from"] = init_from if init_from is not None else (config["init_from"] and _relative(config["init_from"]))
     config["hand_run"] = hand_run if hand_run is not None else (config["hand_run"] and _relative(config["hand_run"]))
     staging = destination.with_name(destination.name + ".part")
@@ -34,6 +45,10 @@ def export(run: Path, destination: Path, init_from: str | None, hand_run: str | 
     (staging / "final").mkdir(parents=True)
     for name in ("final/model.zip", "final/vecnormalize.pkl", "metadata.json", "learning_curve.csv"):
         shutil.copy2(run / name, staging / name)
+    (staging / "references").mkdir()
+    for source in sources:
+        shutil.copy2(source, staging / "references" / source.name)
+    (staging / "references" / "NOTICE.md").write_text(NOTICE)
     write_json(staging / "config.json", config)
     shutil.rmtree(destination, ignore_errors=True)
     staging.replace(destination)
