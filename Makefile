@@ -13,7 +13,7 @@ $(BIN)/exoglove: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $@
 
-.PHONY: install demo test
+.PHONY: install demo test test-quick
 install: $(BIN)/exoglove
 
 # Main job on its offline default: `exoglove run` with the demo config (synthetic tomato-can reference,
@@ -23,3 +23,7 @@ demo: install
 
 test: install
 	$(BIN)/python -m pytest -q -n auto --dist loadfile
+
+# The inner loop: everything but the tests marked slow (training, searches, MJX compiles, whole pipelines).
+test-quick: install
+	$(BIN)/python -m pytest -q -n auto --dist loadfile -m "not slow"

@@ -17,6 +17,8 @@ from exoglove.references.grasp import GraspConfig, grasp_frame, make_executable
 from exoglove.references.importing import import_references, settings_stage
 from exoglove.references.penetration import MAX_PENETRATION_M, measure_penetration
 
+pytestmark = pytest.mark.slow  # imports, builds and replays executable grasps
+
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 
 

@@ -21,6 +21,8 @@ from exoglove.references.importing import import_references, import_summary, set
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import MAX_PENETRATION_M
 
+pytestmark = pytest.mark.slow  # searches grasps (many builds and oracle runs)
+
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 
 

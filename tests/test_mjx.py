@@ -17,6 +17,8 @@ from exoglove.envs.tracking import TrackingConfig
 from exoglove.errors import UserError
 from exoglove.references.synthetic import synthesize
 
+pytestmark = pytest.mark.slow  # compiles the MJX task
+
 OBJECT = "005_tomato_soup_can"
 PARITY_STEPS = 4
 #: Parity tolerances (float64 on both sides). Measured: qpos within 3e-8 until the fingers first touch

@@ -15,6 +15,8 @@ from exoglove.training.ppo import PPOConfig
 from exoglove.training.runs import TrainingSettings
 from exoglove.training.stages import STAGES
 
+pytestmark = pytest.mark.slow  # compiles MJX and trains with Brax
+
 OBJECT = "005_tomato_soup_can"
 
 

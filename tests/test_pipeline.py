@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+pytestmark = pytest.mark.slow  # runs the whole pipeline (tiny budgets) and a headless browser
+
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 TINY = {"name": "tiny", "prior_steps": 512, "manipulation_steps": 512, "glove_steps": 512, "transfer_steps": 512,
         "trials": 2, "n_envs": 4, "checkpoint_every": 512, "video_seconds": 0.5,

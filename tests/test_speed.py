@@ -11,6 +11,8 @@ from exoglove.references.synthetic import synthesize
 from exoglove.training.envs import tracking_env_fns
 from exoglove.training.speed import benchmark_training
 
+pytestmark = pytest.mark.slow  # benchmarks physics and training
+
 OBJECT = "005_tomato_soup_can"
 
 

@@ -12,6 +12,8 @@ import yaml
 
 from exoglove.errors import UserError
 
+pytestmark = pytest.mark.slow  # runs a sweep on a local Ray
+
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 TINY = {"name": "tiny", "executable_grasps": False, "prior_steps": 256, "manipulation_steps": 256, "glove_steps": 256,
         "transfer_steps": 256, "trials": 1, "n_envs": 2, "checkpoint_every": 256, "video_seconds": 0.1,

@@ -24,6 +24,8 @@ from exoglove.training.runs import RunConfig, RunFolder
 from exoglove.training.envs import make_vec_env, tracking_env_fns
 from exoglove.training.train import _restore, train
 
+pytestmark = pytest.mark.slow  # trains and resumes PPO runs
+
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 QUICK_PPO = PPOConfig(learning_rate=1e-3, steps_per_update=1024)
 
