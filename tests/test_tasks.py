@@ -52,3 +52,33 @@ def test_task_residual_alone_reproduces_the_committed_tomato_policys_config(tmp_
     resolved = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
     assert resolved.task == committed.task == "residual"
     assert resolved.tracking == committed.tracking and resolved.settings() == committed.settings()
+
+
+def test_the_perturbed_residual_task_draws_each_episodes_mass_and_friction_and_evaluation_runs_the_nominal_scene():
+    import numpy as np
+
+    from exoglove.envs.tracking import TrackingEnv, task_scene
+    from exoglove.envs.trials import evaluation_config
+    from exoglove.references.synthetic import synthesize
+
+    task = TASKS["residual-perturbed"].tracking
+    assert task.physics_perturbation == 0.2 and task.obs_noise_std == 0.03
+    assert dataclasses.replace(task, physics_perturbation=0.0, obs_noise_std=0.0) == TASKS["residual"].tracking
+    reference = synthesize("005_tomato_soup_can")
+    shared = task_scene(reference.object_name, task)
+    nominal_mass, nominal_friction = shared.body_mass.copy(), shared.geom_friction.copy()
+    env = TrackingEnv(reference, task)
+    body = env.model.body(reference.object_name).id
+    masses, frictions = [], []
+    for seed in range(12):
+        env.reset(seed=seed)
+        masses.append(env.model.body_mass[body] / nominal_mass[body])
+        frictions.append(env.model.geom_friction[0, 0] / nominal_friction[0, 0])
+    assert 0.8 <= min(masses) < 0.95 and 1.05 < max(masses) <= 1.2 and 0.8 <= min(frictions) < 0.95 and 1.05 < max(frictions) <= 1.2
+    env.reset(seed=3)
+    again = env.model.body_mass[body]
+    env.reset(seed=3)
+    assert env.model.body_mass[body] == again  # the same seed draws the same physics
+    # the shared scene every other environment builds from is never changed
+    assert np.array_equal(shared.body_mass, nominal_mass) and np.array_equal(shared.geom_friction, nominal_friction)
+    assert evaluation_config(task).physics_perturbation == 0.0 and TrackingEnv(reference, evaluation_config(task)).model is shared

@@ -45,6 +45,7 @@ UNSUPPORTED = {
     "feedforward": (lambda c: c.feedforward != "none", "'none' (no CMC feed-forward on MJX)"),
     "muscle_action": (lambda c: c.muscle_action != "raw", "'raw' (no synergies on MJX)"),
     "curriculum": (lambda c: c.curriculum.active, "the default CurriculumConfig() (no curriculum on MJX)"),
+    "physics_perturbation": (lambda c: c.physics_perturbation != 0, "0 (one model for every MJX world)"),
     "rewards.rotation_error": (lambda c: c.rewards.rotation_error != "geodesic", "'geodesic'"),
     "rewards.object_reward_needs_contact": (lambda c: c.rewards.object_reward_needs_contact, "False (no contact terms on MJX)"),
     "rewards.contact_bonus_weight": (lambda c: c.rewards.contact_bonus_weight != 0, "0 (no contact terms on MJX)"),

@@ -12,26 +12,15 @@ import numpy as np
 
 from exoglove.envs.tracking import TrackingConfig, task_scene
 from exoglove.references.motion import ReferenceMotion
+from exoglove.sim.objects import ObjectPhysics
 
 
 def perturbed_model(object_name: str, task: TrackingConfig, mass_scale: float = 1.0, friction_scale: float = 1.0) -> mujoco.MjModel:
     """A private copy of the task's scene with the object's mass (and inertia) and every geom's friction scaled
-    (a contact takes the larger friction of its two geoms: scaling them all scales every contact's)."""
+    (:class:`~exoglove.sim.objects.ObjectPhysics`)."""
     model = copy.copy(task_scene(object_name, task))
-    root = model.body(object_name).id
-    for body in range(root, model.nbody):
-        if _descends(model, body, root):
-            model.body_mass[body] *= mass_scale
-            model.body_inertia[body] *= mass_scale
-    model.geom_friction[:, 0] *= friction_scale
+    ObjectPhysics(model, object_name).scale(mass_scale, friction_scale)
     return model
-
-
-def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:
-    """Whether ``body`` is ``root`` or below it."""
-    while body > root:
-        body = int(model.body_parentid[body])
-    return body == root
 
 
 def jittered(reference: ReferenceMotion, seed: int, std: float) -> ReferenceMotion:

@@ -16,6 +16,7 @@ a = 1 gives 0.924).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from pathlib import Path
@@ -35,7 +36,7 @@ from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.cmc import CMCConfig, ComputedMuscleControl
 from exoglove.envs.schedule import ReferenceSchedule, positional_encoding, reference_contact_steps, schedule_reference
 from exoglove.references.motion import ReferenceMotion
-from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
+from exoglove.sim.objects import OBJECT_JOINTS, ObjectPhysics, object_collision_geoms, object_qpos
 from exoglove.sim.table import TABLE_BODY
 from exoglove.sim.glove import ALL_GLOVE_ACTUATORS
 from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGERTIP_SITES, HAND_QPOS_DIM, MIDDLE_PIP_JOINT, WRIST_BODY,
@@ -95,6 +96,10 @@ class TrackingConfig:
     reset_noise_std: float = 0.0
     """Gaussian noise (rad) on the 23 hand joint angles of the initial state; evaluation trials use it
     so that seeds give distinct trials."""
+    physics_perturbation: float = 0.0
+    """Training under the perturbations a real grasp meets: at each reset the object's mass (and inertia) and every
+    contact's friction are scaled by factors drawn uniformly from [1 − p, 1 + p] (the grasp search and ``evaluate
+    --robustness`` check ±0.2), on the environment's private copy of the scene. Evaluation runs the nominal scene (0)."""
     time_encoding_dim: int = 8
     """Size of the sinusoidal encoding of the reference step (even)."""
     success_threshold_m: float = 0.025
@@ -144,6 +149,8 @@ class TrackingConfig:
             raise UserError(f"frame_skip must be >= 1, got {self.frame_skip}")
         if not 0.0 <= self.synergy_phi <= 1.0:
             raise UserError(f"synergy_phi must be in [0, 1], got {self.synergy_phi}")
+        if not 0.0 <= self.physics_perturbation < 1.0:
+            raise UserError(f"physics_perturbation must be in [0, 1), got {self.physics_perturbation}")
 
 
 #: What makes a task the paper's behaviour-prior task: R_demo only, random phases, 3% observation noise.
@@ -341,6 +348,10 @@ class TrackingEnv(gym.Env):
         self.reference, self.config, self.render_mode = reference, config, render_mode
         check_mount_reach(reference, config)
         self.model = model if model is not None else task_scene(reference.object_name, config)
+        self._physics = None
+        if config.physics_perturbation > 0:
+            self.model = copy.copy(self.model)  # drawn each episode: never the shared scene
+            self._physics = ObjectPhysics(self.model, reference.object_name)
         self.data = mujoco.MjData(self.model)
         self._index = _SceneIndex(self.model, reference.object_name)
         self.schedule: ReferenceSchedule = schedule_reference(reference, self.model.opt.timestep * config.frame_skip)
@@ -473,6 +484,9 @@ class TrackingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode; ``options={"start_step": k}`` starts at reference step ``k``."""
         super().reset(seed=seed)
+        if self._physics is not None:
+            p = self.config.physics_perturbation
+            self._physics.scale(*self.np_random.uniform(1 - p, 1 + p, 2))
         self.set_reference_state(self._start_step(options))
         if self.config.reset_noise_std > 0:
             hand = slice(self._index.position_count, HAND_QPOS_DIM)

@@ -139,3 +139,31 @@ def _aabb_corners(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> np.n
     signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
     local = centre + signs * half
     return data.geom_xpos[geom] + local @ data.geom_xmat[geom].reshape(3, 3).T
+
+
+class ObjectPhysics:
+    """Scales the object's mass (and inertia) and every geom's friction of ``model`` (changed in place: give it a
+    private copy) from their values when this was made, as another object or another day would: the grasp search
+    checks a grasp under it, ``exoglove evaluate --robustness`` a policy, and training may draw it each episode
+    (``TrackingConfig.physics_perturbation``). A contact takes the larger friction of its two geoms, so scaling
+    every geom's scales every contact's."""
+
+    def __init__(self, model: mujoco.MjModel, name: str):
+        self.model = model
+        root = model.body(name).id
+        self.bodies = np.array([b for b in range(root, model.nbody) if _descends(model, b, root)])
+        self.mass, self.inertia = model.body_mass[self.bodies].copy(), model.body_inertia[self.bodies].copy()
+        self.friction = model.geom_friction[:, 0].copy()
+
+    def scale(self, mass_scale: float = 1.0, friction_scale: float = 1.0) -> None:
+        """Set the object's mass and inertia to ``mass_scale`` × and every friction to ``friction_scale`` × the original."""
+        self.model.body_mass[self.bodies] = mass_scale * self.mass
+        self.model.body_inertia[self.bodies] = mass_scale * self.inertia
+        self.model.geom_friction[:, 0] = friction_scale * self.friction
+
+
+def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:
+    """Whether ``body`` is ``root`` or below it."""
+    while body > root:
+        body = int(model.body_parentid[body])
+    return body == root
