@@ -6,12 +6,13 @@ evaluations, so a floating-point difference in its inputs (another CPU's roundin
 jittering tomato 142853's keypoints by 1e-6 m flips its torque-PD oracle between 0% and 100%. A single
 setting that passes on one machine is no evidence it passes on the next. This stage therefore:
 
-1. builds the executable reference of every candidate in :data:`CANDIDATES` (nine) (settings laid over
+1. builds the executable reference of every candidate in :data:`CANDIDATES` (twelve) (settings laid over
    the method's :data:`METHOD_GRASP`), in parallel processes, and scores each with the hand–object
    penetration and the kinematic-replay and torque-PD oracles of the method's scene
    (:func:`method_task`), and the muscle-level oracle (computed muscle control, the residual policy's
    feed-forward);
-2. re-checks every candidate that passes under perturbations (:func:`perturbations`): re-solved from
+2. re-checks the candidates that pass (the :attr:`GraspSearchConfig.max_checked` with the largest nominal margin)
+   under perturbations (:func:`perturbations`): re-solved from
    keypoints and IK postures jittered by :attr:`GraspSearchConfig.keypoint_jitter_m` (as another CPU's
    rounding does), replayed with the object's mass and every contact's friction changed by ±20%;
 3. keeps the candidate that passes every perturbation with the largest score: its *margin* (the
@@ -55,8 +56,8 @@ from exoglove.references.penetration import measure_penetration
 #: contact from where the human's hand was). Then the grasp frame that waits for the recorded hand with the
 #: fingertips held to the human's (chef 20200820_135323, tomato 20200903_104428 pass only so; the power-wrap
 #: variant, sugar 20200903_104157), and the object at rest where the simulator holds it until the grasp (8 of
-#: the 22 development sequences start from a recorded pose that tips or rolls 7–56 mm in a second), alone, with
-#: the waiting hand, and with an open pre-grasp 3 cm back.
+#: the 22 development sequences start from a recorded pose that tips or rolls 7–56 mm in a second; sugar
+#: 20200813_145951 passes only so). Two more were measured and dropped for adding no sequence (BENCHMARKS.md).
 CANDIDATES: tuple[dict, ...] = (
     {},
     {"enclosure": "centroid", "grasp_starts": [0.0]},
@@ -70,8 +71,6 @@ CANDIDATES: tuple[dict, ...] = (
     {"grasp_waits_for_hand": True, "fingertip_weight": 2.0},
     {"grasp_waits_for_hand": True, "fingertip_weight": 2.0, "enclosure": "centroid", "grasp_starts": [0.0]},
     {"object_rests_until_grasp": True},
-    {"object_rests_until_grasp": True, "grasp_waits_for_hand": True, "fingertip_weight": 2.0},
-    {"object_rests_until_grasp": True, "pregrasp_retreat_m": 0.03, "pregrasp_open": 0.5},
 )
 
 
@@ -195,7 +194,7 @@ class _Cache:
 
     def key(self, settings: dict, check: Perturbation | None) -> str:
         fields = dataclasses.asdict(self.search)
-        fields.pop("workers"), fields.pop("cache")
+        fields.pop("workers"), fields.pop("cache"), fields.pop("max_checked")  # none changes a result
         return digest(GRASP_SEARCH_VERSION, self.plain, dataclasses.asdict(self.base), settings, fields,
                       dataclasses.asdict(check) if check else None)
 
@@ -269,7 +268,7 @@ def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, searc
     grasp_frame(plain, from_dict(GraspConfig, settings[0], "candidate", base=base))
     nominal = _run_all([(plain, s, base, search, None) for s in settings], cache, search.workers)
     scores = [CandidateScore(i, s, r) for i, (s, r) in enumerate(zip(settings, nominal))]
-    passing = [c for c in scores if c.passes(c.nominal, search)]
+    passing = sorted((c for c in scores if c.passes(c.nominal, search)), key=lambda c: -c.margin(search))[:search.max_checked]
     checks = perturbations(search)
     pairs = [(c, check) for c in passing for check in checks]
     jobs = [(plain, c.settings, base, search, check, c.nominal["reference"]) for c, check in pairs]

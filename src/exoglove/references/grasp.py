@@ -316,31 +316,8 @@ class ExecutableGrasp:
 
     def pregrasp(self, frame: int, touch: np.ndarray) -> np.ndarray:
         """The posture nearest ``touch`` (the touch posture) that keeps the approach clearance from the
-        object and the table clearance; with :attr:`GraspConfig.pregrasp_retreat_m`, first opened
-        (:attr:`GraspConfig.pregrasp_open`) and moved back from the object until every hand part is that far from it."""
-        config = self.config
-        if config.pregrasp_retreat_m > 0:
-            flexion, straight = self.scene.flexion, np.clip(0.0, self.scene.low, self.scene.high)[self.scene.flexion]
-            touch = touch.copy()
-            touch[flexion] += config.pregrasp_open * (straight - touch[flexion])
-            touch = self.retreated(frame, touch, config.pregrasp_retreat_m)
+        object and the table clearance."""
         return self.posture(frame, touch, contact_m=None, anchored=True).x
-
-    def retreated(self, frame: int, hand_qpos: np.ndarray, clearance_m: float) -> np.ndarray:
-        """``hand_qpos`` with the arm mount moved straight away from the object (from its centre of mass toward
-        the wrist) until every hand part is ``clearance_m`` from it (to a millimetre; at most
-        :data:`APPROACH_LIFT_ITERATIONS` steps, like the table's lift)."""
-        scene, out = self.scene, hand_qpos.copy()
-        scene.place(out, self.poses[frame])
-        away = scene.data.xpos[scene.wrist] - scene.data.xipos[scene.object_body]
-        away /= max(np.linalg.norm(away), 1e-9)
-        for _ in range(APPROACH_LIFT_ITERATIONS):
-            scene.place(out, self.poses[frame])
-            short = clearance_m - min(scene.distance(g, scene.object_geoms, distmax=TABLE_DISTANCE_RANGE_M) for g in scene.hand)
-            if short <= APPROACH_LIFT_STEP_M:
-                break
-            out[:3] += short * away
-        return np.clip(out, scene.low, scene.high)
 
     def onto_pregrasp(self, approach: np.ndarray, touch: np.ndarray) -> np.ndarray:
         """``approach`` with its last :attr:`GraspConfig.pregrasp_blend_frames` frames blended (cosine ramp) onto

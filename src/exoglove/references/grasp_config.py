@@ -58,15 +58,6 @@ class GraspConfig:
     the human's hand was. Without it the closing of chef can 141841 jumps the mount 9.7 cm between two
     frames (33 ms) and knocks the can away; sugar box 142553's, 37.5 cm. 0: the recorded approach and
     independently solved closing postures (the references the committed models trained on)."""
-    pregrasp_retreat_m: float = 0.0
-    """With :attr:`pregrasp_blend_frames`: if > 0, the pre-grasp posture is the touch posture opened
-    (:attr:`pregrasp_open`) and moved straight back from the object until every hand part is this far from it
-    (metres), so the closing comes in from there. The human's hand arrives fast (tomato 20200820_140158: 2 cm per
-    control step), and a pre-grasp 5 mm from the object with the fingers already curled round it knocks the
-    object away on the way in. 0: the clear posture nearest the touch posture."""
-    pregrasp_open: float = 0.3
-    """With :attr:`pregrasp_retreat_m`: share of the way the finger flexion joints open from the touch posture
-    toward straight (the pre-grasp's open hand)."""
     continuity_weight: float = 1.0
     """With :attr:`pregrasp_blend_frames`: weight (per metre or radian) pulling each joint of a pre-grasp,
     closing or squeeze posture toward its interpolated start."""
@@ -203,6 +194,9 @@ class GraspSearchConfig:
     """Relative change of the object's mass (both signs) it is replayed with."""
     friction_change: float = 0.2
     """Relative change of every contact's friction (both signs) it is replayed with."""
+    max_checked: int = 3
+    """Candidates that pass nominally re-checked under the perturbations, the largest nominal margin first (on the
+    development set the accepted one was among the three best every time; an easy recording passes with ten)."""
     workers: int = 2
     """Processes building and scoring candidates at once (1: in this process)."""
     cache: Path | None = None
@@ -210,8 +204,9 @@ class GraspSearchConfig:
 
     def check(self) -> None:
         """Refuse settings the search cannot use, one line naming the flag."""
-        if self.workers < 1 or self.jitter_replicas < 0:
-            raise UserError(f"--workers must be >= 1 and --jitter-replicas >= 0, got {self.workers}, {self.jitter_replicas}")
+        if self.workers < 1 or self.jitter_replicas < 0 or self.max_checked < 1:
+            raise UserError(f"--workers and --max-checked must be >= 1 and --jitter-replicas >= 0, got {self.workers}, "
+                            f"{self.max_checked}, {self.jitter_replicas}")
         for name in ("mass_change", "friction_change"):
             if not 0 <= getattr(self, name) < 1:
                 raise UserError(f"--{name.replace('_', '-')} must be in [0, 1), got {getattr(self, name)}")
