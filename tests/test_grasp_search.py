@@ -156,17 +156,19 @@ def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_eve
 
 
 def test_only_the_best_nominal_candidates_are_re_checked_and_the_cache_serves_any_number_of_them(searched_tomato):
-    """With ``max_checked=1`` only the nominally passing candidate with the largest margin is perturbed; the
-    results come from the cache the session's search filled (how many are checked changes no single result)."""
+    """With ``max_checked=1`` the nominally passing candidate with the largest margin is perturbed first, and
+    the next only if it does not hold; the results come from the cache the session's search filled (how many are
+    checked changes no single result)."""
     plain, _, search = searched_tomato
     start = time.perf_counter()
     result = search_grasp(plain.reference, METHOD_GRASP, dataclasses.replace(search, max_checked=1), CANDIDATES[:2])
     assert time.perf_counter() - start < 10
     passing = [c for c in result.candidates if c.passes(c.nominal, search)]
-    checked = [c for c in result.candidates if c.perturbed]
     nominal_margin = lambda c: CandidateScore(c.index, c.settings, c.nominal).margin(search)  # noqa: E731
-    assert len(checked) == 1 and all(nominal_margin(checked[0]) >= nominal_margin(c) for c in passing)
-    assert result.executable and result.chosen is checked[0] and "cmc" in result.chosen.nominal
+    checked = sorted((c for c in result.candidates if c.perturbed), key=lambda c: -nominal_margin(c))
+    assert checked and all(nominal_margin(checked[0]) >= nominal_margin(c) for c in passing)
+    assert [c.accepted(search) for c in checked] == [False] * (len(checked) - 1) + [True]  # stopped at the first that holds
+    assert result.executable and result.chosen is checked[-1] and "cmc" in result.chosen.nominal
 
 
 def test_a_perturbation_is_named_by_what_it_changes():

@@ -11,8 +11,8 @@ setting that passes on one machine is no evidence it passes on the next. This st
    penetration and the kinematic-replay and torque-PD oracles of the method's scene
    (:func:`method_task`), and the muscle-level oracle (computed muscle control, the residual policy's
    feed-forward);
-2. re-checks the candidates that pass (the :attr:`GraspSearchConfig.max_checked` with the largest nominal margin)
-   under perturbations (:func:`perturbations`): re-solved from
+2. re-checks the candidates that pass under perturbations, :attr:`GraspSearchConfig.max_checked` at a time with
+   the largest nominal margin first, until one holds (:func:`perturbations`): re-solved from
    keypoints and IK postures jittered by :attr:`GraspSearchConfig.keypoint_jitter_m` (as another CPU's
    rounding does), replayed with the object's mass and every contact's friction changed by ±20%;
 3. keeps the candidate that passes every perturbation with the largest score: its *margin* (the
@@ -268,14 +268,19 @@ def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, searc
     grasp_frame(plain, from_dict(GraspConfig, settings[0], "candidate", base=base))
     nominal = _run_all([(plain, s, base, search, None) for s in settings], cache, search.workers)
     scores = [CandidateScore(i, s, r) for i, (s, r) in enumerate(zip(settings, nominal))]
-    passing = sorted((c for c in scores if c.passes(c.nominal, search)), key=lambda c: -c.margin(search))[:search.max_checked]
+    passing = sorted((c for c in scores if c.passes(c.nominal, search)), key=lambda c: -c.margin(search))
     checks = perturbations(search)
-    pairs = [(c, check) for c in passing for check in checks]
-    jobs = [(plain, c.settings, base, search, check, c.nominal["reference"]) for c, check in pairs]
-    for (candidate, check), result in zip(pairs, _run_all(jobs, cache, search.workers)):
-        candidate.perturbed[check.name] = result
+    for start in range(0, len(passing), search.max_checked):  # the best first, the next ones only if none holds
+        batch = passing[start:start + search.max_checked]
+        pairs = [(c, check) for c in batch for check in checks]
+        jobs = [(plain, c.settings, base, search, check, c.nominal["reference"]) for c, check in pairs]
+        for (candidate, check), result in zip(pairs, _run_all(jobs, cache, search.workers)):
+            candidate.perturbed[check.name] = result
+        if any(c.accepted(search) for c in batch):
+            break
     accepted = [c for c in scores if c.accepted(search)]
-    fallback = max(scores, key=lambda c: (c.passes(c.nominal, search), c.margin(search), -c.nominal["penetration_m"], -c.index))
+    checked = [c for c in scores if c.perturbed] or scores  # a candidate never perturbed is no fallback beside one that was
+    fallback = max(checked, key=lambda c: (c.passes(c.nominal, search), c.margin(search), -c.nominal["penetration_m"], -c.index))
     muscle = accepted or [fallback]
     jobs = [(plain, c.settings, base, search, CMC_CHECK, c.nominal["reference"]) for c in muscle]
     for candidate, result in zip(muscle, _run_all(jobs, cache, search.workers)):

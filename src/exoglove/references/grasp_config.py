@@ -195,8 +195,8 @@ class GraspSearchConfig:
     friction_change: float = 0.2
     """Relative change of every contact's friction (both signs) it is replayed with."""
     max_checked: int = 3
-    """Candidates that pass nominally re-checked under the perturbations, the largest nominal margin first (on the
-    development set the accepted one was among the three best every time; an easy recording passes with ten)."""
+    """Candidates that pass nominally re-checked under the perturbations at a time, the largest nominal margin
+    first; the next ones only if none of them holds (an easy recording passes with ten candidates)."""
     workers: int = 2
     """Processes building and scoring candidates at once (1: in this process)."""
     cache: Path | None = None
