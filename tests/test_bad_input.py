@@ -249,6 +249,7 @@ def test_training_accepts_a_recording_wherever_a_reference_is_taken(tmp_path, pa
 @pytest.mark.parametrize("flags, fragments", [
     (["--no-executable", "--approach-lift-clearance-m", "0.03"], ["need --executable"]),
     (["--workers", "0"], ["--workers must be >= 1"]),
+    (["--max-checked", "0"], ["--max-checked must be >= 1"]),
     (["--mass-change", "1.5"], ["--mass-change must be in [0, 1)", "1.5"]),
     (["--executable", "--approach-lift-clearance-m", "0.5"], ["--approach-lift-clearance-m", "(0.001, 0.1)", "0.5"]),
     (["--executable", "--approach-lift-smoothing-frames", "0"], ["--approach-lift-smoothing-frames", "> 0"]),

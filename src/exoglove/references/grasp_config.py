@@ -204,9 +204,10 @@ class GraspSearchConfig:
 
     def check(self) -> None:
         """Refuse settings the search cannot use, one line naming the flag."""
-        if self.workers < 1 or self.jitter_replicas < 0 or self.max_checked < 1:
-            raise UserError(f"--workers and --max-checked must be >= 1 and --jitter-replicas >= 0, got {self.workers}, "
-                            f"{self.max_checked}, {self.jitter_replicas}")
+        for name, value, low in (("workers", self.workers, 1), ("max-checked", self.max_checked, 1),
+                                 ("jitter-replicas", self.jitter_replicas, 0)):
+            if value < low:
+                raise UserError(f"--{name} must be >= {low}, got {value}")
         for name in ("mass_change", "friction_change"):
             if not 0 <= getattr(self, name) < 1:
                 raise UserError(f"--{name.replace('_', '-')} must be in [0, 1), got {getattr(self, name)}")
