@@ -57,6 +57,7 @@ def trained(tmp_path_factory, tomato) -> Path:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["empty", "half"])
 def test_an_invalid_npz_is_named_on_import_and_in_training(tmp_path, damaged_npz, which):
     path = damaged_npz[which]
@@ -73,6 +74,7 @@ def test_a_step_budget_below_one_is_refused(tmp_path, tomato, steps):
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.slow
 def test_budgets_are_rounded_up_to_whole_updates_and_the_trained_number_recorded(tmp_path, tomato):
     out = tmp_path / "run"
     result = exoglove("train", "manipulation", "--references", tomato, "--steps", "300", "--out", out, *TINY_TRAIN)
@@ -82,6 +84,7 @@ def test_budgets_are_rounded_up_to_whole_updates_and_the_trained_number_recorded
     assert PPO.load(out / "final" / "model.zip", device="cpu").num_timesteps == 512
 
 
+@pytest.mark.slow
 def test_an_invalid_reference_leaves_nothing_and_the_retry_works(tmp_path, tomato):
     arrays = dict(np.load(tomato))
     arrays["keypoints_m"] = arrays["keypoints_m"].copy()
@@ -132,6 +135,7 @@ def test_grasp_settings_that_do_not_fit_the_task_are_refused_before_anything_is_
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_unwritable_output_folders_are_refused_for_every_command(tomato):
     target = Path("/proc/exoglove-test")
     for args in (("run", "--out", target), ("reference", "import", tomato, "--out", target),
@@ -140,11 +144,13 @@ def test_unwritable_output_folders_are_refused_for_every_command(tomato):
     assert not target.exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("trials", ["0", "-3"])
 def test_evaluate_refuses_fewer_than_one_trial(trained, trials):
     assert_user_error(exoglove("evaluate", trained, "--trials", trials), f"--trials must be >= 1, got {trials}")
 
 
+@pytest.mark.slow
 def test_evaluate_names_its_policy_and_refuses_an_unfinished_run(trained, tmp_path):
     result = json.loads(exoglove("evaluate", trained, "--trials", "1", "--json").stdout)
     assert result["model"] == "final" and result["env_steps"] == 512
@@ -160,6 +166,7 @@ def test_evaluate_names_its_policy_and_refuses_an_unfinished_run(trained, tmp_pa
     assert at_256["model"] == "checkpoint 256" and at_256["env_steps"] == 256
 
 
+@pytest.mark.slow
 def test_evaluate_robustness_scores_every_perturbation_at_both_thresholds(trained):
     """``evaluate --robustness``: the object's mass and the friction ±20%, observation noise and the reference
     re-imported from jittered keypoints, each with the trials' rates at 2.5 cm and 1 cm; robustness.json
@@ -177,6 +184,7 @@ def test_evaluate_robustness_scores_every_perturbation_at_both_thresholds(traine
     assert_user_error(exoglove("evaluate", trained, "--robustness", "--conditions", "healthy"), "--robustness", "--conditions")
 
 
+@pytest.mark.slow
 def test_resume_skips_a_truncated_newest_checkpoint(trained, tmp_path, tomato):
     run = tmp_path / "run"
     shutil.copytree(trained, run)
@@ -207,6 +215,7 @@ def test_imported_references_get_the_umask_permissions(tmp_path, tomato):
     assert written.stat().st_mode & 0o777 == 0o666 & ~mask
 
 
+@pytest.mark.slow
 def test_a_folder_import_skips_objects_without_a_model_and_strict_refuses(tmp_path, paper_sequences, shared_data):
     folder = tmp_path / "recordings"
     folder.mkdir()
@@ -222,6 +231,7 @@ def test_a_folder_import_skips_objects_without_a_model_and_strict_refuses(tmp_pa
     assert not (tmp_path / "strict").exists()
 
 
+@pytest.mark.slow
 def test_a_run_committed_without_checkpoints_resumes_from_its_final_policy(trained, tmp_path, tomato):
     run = tmp_path / "model"
     shutil.copytree(trained, run)
@@ -232,6 +242,7 @@ def test_a_run_committed_without_checkpoints_resumes_from_its_final_policy(train
     assert PPO.load(run / "final" / "model.zip", device="cpu").num_timesteps == 768
 
 
+@pytest.mark.slow
 def test_training_accepts_a_recording_wherever_a_reference_is_taken(tmp_path, paper_sequences):
     """`exoglove run --references` takes DexYCB files; so does `exoglove train` (imported into --out)."""
     [recording] = [p for p in paper_sequences if "142853" in p.name]

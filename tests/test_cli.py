@@ -29,6 +29,7 @@ def test_import_json_lines(paper_sequences, tmp_path):
     assert np.median(reference.retarget_error_m) == pytest.approx(first["retarget_error_m"]["median"])
 
 
+@pytest.mark.slow
 def test_synth_then_show_then_reimport(tmp_path):
     path = tmp_path / "tuna.npz"
     exoglove("reference", "synth", "007_tuna_fish_can", "--grasp", "precision", "--out", path)

@@ -244,6 +244,7 @@ def test_glove_cables_are_visible_in_renders():
     assert changed.mean() > 0.002  # the cables and their sheath sites show up
 
 
+@pytest.mark.slow
 def test_train_glove_and_evaluate_conditions_through_the_cli(tmp_path):
     from exoglove.envs.tracking import TrackingConfig as Task
     from exoglove.training.ppo import PPOConfig
