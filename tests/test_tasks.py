@@ -3,6 +3,8 @@
 import dataclasses
 import typing
 
+import pytest
+
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.training.runs import TrainingSettings
 from exoglove.training.stages import STAGES
@@ -34,9 +36,14 @@ def test_flags_beside_a_task_change_only_their_fields():
     assert overlay(TrackingConfig(), TrackingConfig(frame_skip=5), TrackingConfig()).frame_skip == 5
 
 
-def test_task_residual_alone_reproduces_the_committed_tomato_policys_config(tmp_path):
-    """``exoglove train manipulation --task residual --references FILE`` with no other flag resolves to the run
-    config the committed tomato-can policy was trained with (its task, learner and intervals)."""
+@pytest.mark.parametrize("folder, task, flags", [
+    ("manipulation-nominal/005_tomato_soup_can", "residual", []),
+    ("manipulation/005_tomato_soup_can", "residual-perturbed", ["--duration-steps", "1"]),
+])
+def test_a_named_task_alone_reproduces_the_committed_tomato_policys_config(tmp_path, folder, task, flags):
+    """``exoglove train manipulation --task NAME --references FILE`` with no other flag (the perturbed fine-tune: its
+    assist withdrawn at once) resolves to the run config the committed tomato-can policy was trained with (its task,
+    learner and intervals)."""
     import json
     from pathlib import Path
 
@@ -46,11 +53,11 @@ def test_task_residual_alone_reproduces_the_committed_tomato_policys_config(tmp_
     from exoglove.training.runs import RunConfig
 
     root = Path(__file__).resolve().parents[1]
-    committed = RunConfig.from_dict(json.loads((root / "models/manipulation/005_tomato_soup_can/config.json").read_text()))
-    args = ["train", "manipulation", "--task", "residual", "--references", str(root / committed.references[0]),
-            "--steps", str(committed.steps), "--out", str(tmp_path / "run")]
+    committed = RunConfig.from_dict(json.loads((root / "models" / folder / "config.json").read_text()))
+    args = ["train", "manipulation", "--task", task, "--references", str(root / committed.references[0]),
+            "--steps", str(committed.steps), "--out", str(tmp_path / "run"), *flags]
     resolved = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
-    assert resolved.task == committed.task == "residual"
+    assert resolved.task == committed.task == task
     assert resolved.tracking == committed.tracking and resolved.settings() == committed.settings()
 
 
