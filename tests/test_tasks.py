@@ -70,6 +70,8 @@ def test_the_perturbed_residual_task_draws_each_episodes_mass_and_friction_and_e
 
     task = TASKS["residual-perturbed"].tracking
     assert task.physics_perturbation == 0.2 and task.obs_noise_std == 0.03
+    from exoglove.references.grasp_config import GraspSearchConfig
+    assert task.physics_perturbation == GraspSearchConfig().mass_change == GraspSearchConfig().friction_change
     assert dataclasses.replace(task, physics_perturbation=0.0, obs_noise_std=0.0) == TASKS["residual"].tracking
     reference = synthesize("005_tomato_soup_can")
     shared = task_scene(reference.object_name, task)

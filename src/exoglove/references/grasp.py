@@ -458,7 +458,7 @@ class ExecutableGrasp:
                    for i, s in enumerate(shares)] + [grasp]
         hand_qpos = np.concatenate([approach, closing, squeeze, self.carry(grasp, g)])
         error = np.linalg.norm(forward_keypoints_m(hand_qpos) - self.targets, axis=2)
-        bodies = [self.scene.model.body(int(self.scene.model.geom_bodyid[group[0]])).name for group in self.contact_groups]
+        bodies = [self.scene.model.body(self._body(group)).name for group in self.contact_groups]
         record = {**dataclasses.asdict(config), "grasp_frame": g, "contact_bodies": bodies, **rest_record}
         changes = {}
         if config.carry_object_follows_hand:

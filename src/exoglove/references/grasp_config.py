@@ -72,21 +72,23 @@ class GraspConfig:
     grasp_waits_for_hand: bool = False
     """If set, the grasp frame waits, after the object's first motion, for the recorded hand: it is the first
     frame at which the keypoint-IK hand has its thumb and :attr:`arrival_share` of its phalanges on the object
-    (within a centimetre; the share of the most it has there before the lift), but no later than :attr:`lead_frames` before the object is :attr:`lift_onset_m` above its start. DexYCB's object
-    poses drift and the human pushes the object before closing on it (7 of the 22 development sequences
-    "move" 4–8 frames before the hand arrives: at the motion-onset frame the thumb of chef can 20200820_135323
-    is 3.3 cm from the can, of tomato 20200820_140158 2.7 cm), and a grasp solved there pulls the hand
-    centimetres from where the human closed it. ``False``: the motion-onset frame (session 4–10 references)."""
+    (within a centimetre; the share of the most it has there before the lift), but no later than
+    :attr:`lead_frames` before the object is :attr:`lift_onset_m` above its start. DexYCB's object poses drift and
+    the human pushes the object before closing on it (7 of the 22 development sequences "move" 2–6 frames before
+    the hand arrives: at the motion-onset frame the thumb of chef can 20200820_135323 is 3.3 cm from the can, of
+    tomato 20200820_140158 2.7 cm), and a grasp solved there pulls the hand centimetres from where the human
+    closed it. ``False``: the motion-onset frame (session 4–10 references)."""
     arrival_share: float = 0.8
     """With :attr:`grasp_waits_for_hand`: share of the most phalanges on the object that makes the hand arrived."""
     lift_onset_m: float = 0.01
-    object_rests_until_grasp: bool = False
-    """If set, the reference object stays at its first (resting) pose until the grasp frame and moves from there
-    as recorded since the grasp frame. DexYCB's object poses drift by millimetres while the object stands and the
-    human pushes it before lifting (8 mm by chef can 20200820_135323's grasp frame); the simulated object stands
-    where it was put, so a grasp solved around the recorded, drifted pose closes beside the simulated object and
-    knocks it. The shift at the grasp frame is recorded (``object_rest_shift_m``). ``False``: the recorded poses."""
     """With :attr:`grasp_waits_for_hand`: the object's rise (metres, above its first height) by which it is held."""
+    object_rests_until_grasp: bool = False
+    """If set, the reference object rests where the simulator holds it until the grasp frame — its first pose
+    settled on the table (:func:`exoglove.sim.table.settled_pose`) — and moves from there as recorded since the
+    grasp frame. DexYCB's first pose is an estimate: in 8 of the 22 development sequences it is tilted enough that
+    the simulated object tips or rolls 7–56 mm within a second before any hand reaches it, and the recorded poses
+    drift by millimetres while the object stands. The shift at the grasp frame is recorded
+    (``object_rest_shift_m``). ``False``: the recorded poses."""
     touch_frames: int = 2
     """Frames from the touch posture to the grasp posture."""
     closing_frames: int = 3

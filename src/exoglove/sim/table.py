@@ -52,8 +52,8 @@ def settled_pose(model: mujoco.MjModel, name: str, pos_m, quat_wxyz) -> tuple[np
     """(position, wxyz quaternion) of the body origin of object ``name`` after it settles on the table from the
     given pose, alone (every other body's collisions off) and damped (:data:`SETTLE_DAMPING`), then moved across
     the table so that its centre of mass is above where it was: the nearest pose the simulator holds still, at the
-    recorded place (a lying can rolls centimetres while it settles). A recorded first pose tilted by the pose estimate's error (DexYCB cans 7–25°)
-    otherwise tips over or rolls centimetres in simulation before any hand reaches it."""
+    recorded place (a lying can rolls centimetres while it settles). A recorded first pose tilted by the pose
+    estimate's error (DexYCB cans 7–25°) otherwise tips over or rolls centimetres before any hand reaches it."""
     alone = copy.copy(model)
     objects = set(int(g) for g in object_collision_geoms(model, name)) | {table_top_geom(model)}
     for g in range(model.ngeom):

@@ -14,6 +14,7 @@ from typing import Any, Literal
 
 from exoglove.envs.curriculum import CurriculumConfig
 from exoglove.envs.tracking import PRIOR_TASK, RESIDUAL_SCENE, TrackingConfig
+from exoglove.references.grasp_config import GraspSearchConfig
 from exoglove.training.ppo import PPOConfig
 from exoglove.training.runs import TrainingSettings
 from exoglove.training.stages import STAGES
@@ -44,11 +45,12 @@ TASKS: dict[str, Task] = {
                      TrainingSettings(ppo=PPOConfig(learning_rate=1e-4, log_std_init=-2.0), eval_every=100_000,
                                       eval_trials=3, checkpoint_every=50_000)),
 }
-#: The method trained under the perturbations a real grasp meets (``evaluate --robustness`` checks them): each
-#: episode's object mass and friction drawn within ±20%, and the prior's 3% observation noise.
+#: The method trained under the perturbations a real grasp meets, the ones the grasp search accepts a grasp under
+#: and ``evaluate --robustness`` checks (object mass and friction, each ±20%), and the prior's 3% observation noise.
 TASKS["residual-perturbed"] = Task(
     "the residual task with each episode's object mass and friction drawn within ±20% and 3% observation noise",
-    dataclasses.replace(TASKS["residual"].tracking, physics_perturbation=0.2, obs_noise_std=PRIOR_TASK["obs_noise_std"]),
+    dataclasses.replace(TASKS["residual"].tracking, physics_perturbation=GraspSearchConfig().mass_change,  # = its friction change
+                        obs_noise_std=PRIOR_TASK["obs_noise_std"]),
     TASKS["residual"].settings)
 
 
