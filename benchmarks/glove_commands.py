@@ -52,7 +52,7 @@ def main() -> None:
     for start in args.from_steps:
         for text in args.commands:
             command = np.array([float(v) for v in text.split(",")], np.float32)
-            s = summarize(run_trials(env, lambda observation: command if env._step >= start else idle, args.trials), env.dt)
+            s = summarize(run_trials(env, lambda observation: command if env.step_count >= start else idle, args.trials), env.dt)
             print(f"| {start} | {text} | {100 * s['success_rate']['mean']:.1f} | {100 * s['lift_success_rate']['mean']:.1f} | "
                   f"{s['glove_force_n']:.1f} |", flush=True)
     for label, (bound_env, policy) in (("healthy hand", run.setups["healthy"]()), ("idle glove", (env, lambda o: idle))):

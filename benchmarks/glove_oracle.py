@@ -47,7 +47,7 @@ def removed_torque(env: GloveEnv, factors: np.ndarray) -> tuple[np.ndarray, np.n
     (nu, nv) moment arms of every actuator there."""
     model, data = env.model, env.data
     mujoco.mj_forward(model, data)
-    muscles = env._index.muscles
+    muscles = env.scene_index.muscles
     force = data.actuator_force.copy()
     act = data.act.copy()
     data.act[:] = 0.0
@@ -61,7 +61,7 @@ def removed_torque(env: GloveEnv, factors: np.ndarray) -> tuple[np.ndarray, np.n
 
 def muscle_factors(env: GloveEnv, impairment) -> np.ndarray:
     """The impairment's factor of each muscle, in the model's actuator order."""
-    names = [env.model.actuator(i).name for i in np.arange(env.model.nu)[env._index.muscles]]
+    names = [env.model.actuator(i).name for i in np.arange(env.model.nu)[env.scene_index.muscles]]
     return np.array([impairment.factors()[name] for name in names])
 
 
@@ -95,7 +95,7 @@ def muscles_of(tokens: list[str]) -> tuple[str, ...]:
 
 
 def cable_policy(env: GloveEnv, factors: np.ndarray, dofs: np.ndarray):
-    glove = env._index.glove
+    glove = env.scene_index.glove
     limits = -env.model.actuator_gainprm[glove, 0]  # N per unit command
 
     def policy(observation):

@@ -37,6 +37,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from exoglove.envs.schedule import reference_contact_steps
 from exoglove.envs.speed import machine
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import evaluation_config, zero_action
@@ -74,10 +75,11 @@ def set_clock(folder: Path) -> str:
 def _episode(env: TrackingEnv, policy, seed: int, per_step) -> None:
     """One episode; ``per_step(env, contact_phase)`` after each control step."""
     observation, _ = env.reset(seed=seed)
+    touches = reference_contact_steps(env.reference, env.dt)
     done = False
     while not done:
-        k = min(env._step, env.schedule.steps - 2)
-        contact_phase = bool(env._reference_touches[k])
+        k = min(env.step_count, env.schedule.steps - 2)
+        contact_phase = bool(touches[k])
         observation, _, terminated, truncated, _ = env.step(policy(observation))
         per_step(env, contact_phase)
         done = terminated or truncated

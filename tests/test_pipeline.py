@@ -15,7 +15,8 @@ pytestmark = pytest.mark.slow  # runs the whole pipeline (tiny budgets) and a he
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 TINY = {"name": "tiny", "prior_steps": 512, "manipulation_steps": 512, "glove_steps": 512, "transfer_steps": 512,
         "trials": 2, "n_envs": 4, "checkpoint_every": 512, "video_seconds": 0.5,
-        "ppo": {"learning_rate": 3e-4, "steps_per_update": 256, "batch_size": 128}}
+        "ppo": {"learning_rate": 3e-4, "steps_per_update": 256, "batch_size": 128},
+        "glove_ppo": {"learning_rate": 3e-4, "steps_per_update": 256, "batch_size": 128}}
 
 
 def write_config(folder: Path, **changes) -> Path:
@@ -43,7 +44,9 @@ def test_every_artifact_is_written(tiny_run):
     for condition in ("healthy", "impaired", "assisted"):
         rate = tomato["conditions"][condition]["success_rate"]
         assert len(rate["per_trial"]) == 2 and 0 <= rate["mean"] <= 1
-        assert set(tomato["conditions"][condition]["floors"]) == {"zero_action", "static"}
+        # the residual task has a feed-forward: the hand's floors add the hand at rest (no feed-forward)
+        hand_floors = {"zero_action", "static"} | ({"no_feedforward"} if condition != "assisted" else set())
+        assert set(tomato["conditions"][condition]["floors"]) == hand_floors
         assert tomato["conditions"][condition]["lift_success_rate"]["per_trial"]
     assert "glove_work_j" in tomato["conditions"]["assisted"]
     # a 512-step policy does not lift the can: every ratio is reported as not valid, with the reason
@@ -62,7 +65,11 @@ def test_every_artifact_is_written(tiny_run):
     report = (tiny_run / "report.html").read_text()
     assert "Small budget" in report and "90.5%" in report and "93.8%" in report
     assert "not valid yet" in report and "zero-action floor" in report and "lift-phase success" in report
-    assert "glove: contraction and extension on index + middle (40 / 40 N), thumb opposition (10 N) (the paper&#x27;s design)" in report
+    # the demo's task is the method's (the residual task) and its glove the method's four-cable design
+    assert "glove: contraction and extension on index + middle (40 / 40 N), thumb opposition (10 N) + thumb cmc extension (50 N)" in report
+    config = json.loads((tiny_run / "manipulation/005_tomato_soup_can/config.json").read_text())
+    assert config["tracking"]["feedforward"] == "cmc" and config["tracking"]["mount"] == "positioner"
+    assert json.loads((tiny_run / "glove/005_tomato_soup_can/config.json").read_text())["tracking"]["rewards"]["glove_effort_weight"] == -0.003
 
 
 def test_unchanged_stages_are_skipped(tiny_run):
@@ -100,7 +107,8 @@ def test_report_images_and_videos_load_in_headless_chromium(tiny_run):
     ({"references": "/nonexistent/dexycb"}, [], "reference folder /nonexistent/dexycb does not exist"),
     ({"impairment": "tired"}, [], "valid impairments are: healthy, sarcopenia"),
     ({"glove": {"contraction_force_limit_n": -5}}, [], "contraction_force_limit_n = -5"),
-    ({"colour": "red"}, [], "colour: unknown key; valid keys here: name, objects"),
+    ({"colour": "red"}, [], "colour: unknown key; valid keys here: name, task, objects"),
+    ({"task": "lifting"}, [], "task: unknown task 'lifting'; give one of paper, residual, residual-perturbed"),
 ])
 def test_bad_input_fails_before_any_stage(tmp_path, changes, args, message):
     out = tmp_path / "run"
@@ -244,8 +252,10 @@ def test_every_committed_model_carries_the_references_it_was_trained_on():
         assert "CC BY-NC 4.0" in (folder / "references" / "NOTICE.md").read_text()
 
 
-def test_the_paper_preset_still_builds_the_papers_setup():
-    """``--config paper`` is the paper's set-up, whatever the fast path adds: its three objects at 26M env
+def test_the_paper_preset_runs_the_method_and_paper_faithful_the_papers_setup():
+    """``--config paper`` runs the method that lifts (the residual task under perturbation, its glove) on the
+    paper's objects with budgets a 2-core machine finishes; ``--config paper-faithful`` is the paper's set-up,
+    whatever the fast path adds: its three objects at 26M env
     steps per stage, TCDM's learner, plain muscle excitations with the human's keypoints, the paper's
     reward, no curriculum, MyoSuite's arm mount (its reach widened for the searched grasps) and contacts,
     sarcopenia, and the three-cable glove."""
@@ -254,8 +264,15 @@ def test_the_paper_preset_still_builds_the_papers_setup():
     from exoglove.sim.scene import build_scene
     from exoglove.training.ppo import PPOConfig
 
-    config = load_config("paper")
-    assert config.objects == ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
+    from exoglove.training.tasks import TASKS
+
+    method = load_config("paper")
+    assert method.task == "residual-perturbed" and method.tracking == TASKS["residual-perturbed"].tracking
+    assert method.ppo == TASKS["residual-perturbed"].settings.ppo and method.glove == TASKS["residual-perturbed"].glove.glove
+    assert method.grasp_search and method.objects == ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
+    assert method.manipulation_steps <= 1_000_000 and method.trials == 30
+    config = load_config("paper-faithful")
+    assert config.task == "paper" and config.objects == method.objects
     assert config.manipulation_steps == config.glove_steps == config.prior_steps == 26_000_000 and config.trials == 30
     assert config.ppo == PPOConfig() and config.ppo.learning_rate == 1e-5
     task = config.tracking

@@ -61,6 +61,32 @@ def test_a_named_task_alone_reproduces_the_committed_tomato_policys_config(tmp_p
     assert resolved.tracking == committed.tracking and resolved.settings() == committed.settings()
 
 
+def test_the_hand_runs_task_alone_reproduces_the_committed_tomato_gloves_config(tmp_path):
+    """``exoglove train glove --hand RUN --steps N`` with no other flag takes the glove design, effort term and
+    learner of the hand run's named task: the run config the committed tomato-can glove was trained with."""
+    import json
+    from pathlib import Path
+
+    import tyro
+
+    from exoglove import cli
+    from exoglove.training.runs import RunConfig
+
+    root = Path(__file__).resolve().parents[1]
+    committed = RunConfig.from_dict(json.loads((root / "models/glove/005_tomato_soup_can/config.json").read_text()))
+    args = ["train", "glove", "--hand", str(root / committed.hand_run), "--steps", str(committed.steps), "--out", str(tmp_path / "glove")]
+    resolved = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
+    assert resolved.glove == committed.glove and resolved.glove.extra_cables == ("thumb_cmc_extension",)
+    assert resolved.tracking == committed.tracking and resolved.tracking.rewards.glove_effort_weight == -0.003
+    assert resolved.settings() == committed.settings() and resolved.impairment == committed.impairment
+    # a flag changes its one field; a hand run without a task gets the paper's glove
+    args += ["--glove-effort-weight", "-0.01"]
+    changed = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
+    assert changed.tracking.rewards.glove_effort_weight == -0.01 and changed.glove == committed.glove
+    from exoglove.training.tasks import GloveTask, glove_run_settings
+    assert glove_run_settings(None, GloveTask()) == GloveTask() and GloveTask().glove.extra_cables == ()
+
+
 def test_the_perturbed_residual_task_draws_each_episodes_mass_and_friction_and_evaluation_runs_the_nominal_scene():
     import numpy as np
 

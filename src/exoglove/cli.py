@@ -12,7 +12,6 @@ from typing import Annotated, Literal, Union
 import tyro
 
 from exoglove.errors import UserError
-from exoglove.envs.rewards import RewardConfig
 from exoglove.envs.tracking import RESIDUAL_SCENE, TrackingConfig
 from exoglove.files import check_writable_folder
 from exoglove.references.grasp_config import METHOD_GRASP, GraspConfig, GraspSearchConfig, load_grasp_settings
@@ -23,7 +22,7 @@ from exoglove.sim.scene import MountReach, PhysicsConfig
 from exoglove.training.mjx_ppo import BraxPPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, TrainingSettings
 from exoglove.training.stages import STAGES
-from exoglove.training.tasks import TaskName
+from exoglove.training.tasks import GloveTask, TaskName, glove_run_settings
 
 
 def _refuse_flags_the_table_sets(grasp: GraspConfig, settings) -> None:
@@ -350,27 +349,28 @@ class TrainManipulation(_TrainRun):
 
 @dataclasses.dataclass(frozen=True)
 class TrainGlove(_TrainRun):
-    """Train the exoglove controller on the impaired hand, the hand run's policy frozen."""
+    """Train the exoglove controller on the impaired hand, the hand run's policy frozen. The glove design,
+    its effort term and its learner are the hand run's named task's (``exoglove.training.tasks``; the
+    paper's glove for a run without one); a flag given changes that one field."""
 
     hand: Path = Path("runs/manipulation")
     """Manipulation run whose policy drives the hand."""
     impairment: str = "sarcopenia"
     """Impairment profile name (healthy, sarcopenia) or YAML file."""
-    glove: GloveConfig = GloveConfig()
+    glove: GloveConfig = GloveTask().glove
     """The glove design."""
-    glove_effort_weight: float = RewardConfig().glove_effort_weight
+    glove_effort_weight: float = GloveTask().effort_weight
     """Reward per newton of the summed cable force (negative, e.g. -0.01, penalises the glove's effort);
     the rest of the task is the hand run's."""
-    training: TrainingSettings = STAGES["glove"].settings
+    training: TrainingSettings = GloveTask().settings
     """How the run learns."""
 
     def run_config(self) -> RunConfig:
         hand = RunFolder(self.hand).load_config()
-        tracking = dataclasses.replace(hand.tracking, rewards=dataclasses.replace(
-            hand.tracking.rewards, glove_effort_weight=self.glove_effort_weight))
-        return STAGES["glove"].run_config(hand.references, self.steps, self.training, tracking,
+        glove = glove_run_settings(hand.task, GloveTask(self.glove, self.glove_effort_weight, self.training))
+        return STAGES["glove"].run_config(hand.references, self.steps, glove.settings, glove.tracking(hand.tracking),
                                           hand_run=str(self.hand.resolve()), impairment=load_impairment(self.impairment),
-                                          glove=self.glove)
+                                          glove=glove.glove)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -449,7 +449,8 @@ class Run:
     """The main job: reference -> prior -> manipulation -> impairment -> glove -> evaluation -> report."""
 
     config: str = "demo"
-    """``demo`` (offline, small budgets), ``paper`` (DexYCB subject-01, 26M steps) or a YAML file."""
+    """``demo`` (the method offline, small budgets), ``paper`` (the method on DexYCB subject-01, budgets for a 2-core
+    machine), ``paper-faithful`` (the paper's own set-up, 26M env steps per stage) or a YAML file (its ``task:`` first)."""
     out: Path = Path("runs/demo")
     """Run folder (continued if it exists: unchanged stages are skipped)."""
     budget_scale: float = 1.0

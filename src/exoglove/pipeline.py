@@ -28,16 +28,22 @@ from exoglove.sim.objects import PAPER_OBJECTS, check_object_name
 from exoglove.training.ppo import PPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, TrainingSettings, provenance
 from exoglove.training.stages import STAGES
+from exoglove.training.tasks import TASKS, GloveTask, TaskName
 
 log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass(frozen=True)
 class PipelineConfig:
-    """What ``exoglove run`` does; ``demo`` and ``paper`` are presets, a YAML file may set any field."""
+    """What ``exoglove run`` does; ``demo``, ``paper`` and ``paper-faithful`` are presets, a YAML file may set
+    any field. ``task`` names the task (``exoglove.training.tasks.TASKS``) that ``tracking``, ``ppo``, ``glove``,
+    ``glove_effort_weight`` and ``glove_ppo`` come from (:func:`with_task`); a YAML file's fields are laid over
+    the task it names."""
 
     name: str = "demo"
     """Label of the run."""
+    task: TaskName = "residual"
+    """The named task the task fields below were taken from (what the runs' ``config.json`` name)."""
     objects: tuple[str, ...] = ("005_tomato_soup_can",)
     """Objects whose manipulation, glove and evaluation stages run."""
     references: str = "synthetic"
@@ -70,13 +76,17 @@ class PipelineConfig:
     """Evaluation trials per object and condition."""
     impairment: str = "sarcopenia"
     """Impairment profile name (healthy, sarcopenia) or a YAML file (name, everything, groups, muscles)."""
-    glove: GloveConfig = GloveConfig()
+    glove: GloveConfig = TASKS["residual"].glove.glove
     """The glove design."""
-    tracking: TrackingConfig = TrackingConfig()
+    glove_effort_weight: float = TASKS["residual"].glove.effort_weight
+    """The glove stage's reward per newton of summed cable force."""
+    tracking: TrackingConfig = TASKS["residual"].tracking
     """The task of the manipulation, transfer and glove stages and of the evaluation; the prior's is the
     same with ``PRIOR_TASK`` (R_demo only, random phases, 3% observation noise)."""
-    ppo: PPOConfig = PPOConfig(learning_rate=3e-4, steps_per_update=2048)
-    """PPO hyperparameters of every stage."""
+    ppo: PPOConfig = TASKS["residual"].settings.ppo
+    """PPO hyperparameters of the prior, transfer and manipulation stages."""
+    glove_ppo: PPOConfig = TASKS["residual"].glove.settings.ppo
+    """PPO hyperparameters of the glove stage."""
     n_envs: int = 8
     """Parallel environments of every training stage."""
     seed: int = 0
@@ -99,7 +109,8 @@ class PipelineConfig:
             raise UserError(f"eval_every must be >= 0 (0: start and end only), got {self.eval_every}")
         if self.video_seconds <= 0:
             raise UserError(f"video_seconds must be > 0, got {self.video_seconds}")
-        self.ppo.n_steps(self.n_envs)  # steps_per_update must split evenly over the environments
+        for ppo in (self.ppo, self.glove_ppo):
+            ppo.n_steps(self.n_envs)  # steps_per_update must split evenly over the environments
 
     def scaled(self, factor: float) -> PipelineConfig:
         """Every training budget and the trial count multiplied by ``factor``."""
@@ -111,14 +122,33 @@ class PipelineConfig:
                                    trials=max(int(round(self.trials * factor)), 1))
 
 
+def with_task(config: PipelineConfig, task: str) -> PipelineConfig:
+    """``config`` running the named task: its scene, rewards and learner, its glove's design, effort and learner."""
+    if task not in TASKS:
+        raise UserError(f"unknown task {task!r}; give one of {', '.join(TASKS)}")
+    spec = TASKS[task]
+    return dataclasses.replace(config, task=task, tracking=spec.tracking, ppo=spec.settings.ppo, glove=spec.glove.glove,
+                               glove_effort_weight=spec.glove.effort_weight, glove_ppo=spec.glove.settings.ppo)
+
+
+_PAPER_OBJECTS = ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
+#: ``demo``: the method (the residual task) on the synthetic tomato-can grasp, small budgets (minutes, offline).
+#: ``paper``: the method trained under the perturbations a real grasp meets, on the paper's objects of the
+#: subject-01 recordings, with budgets sized for a 2-core machine (BENCHMARKS.md: 0.3–0.7M env steps lifted
+#: the committed sequences). ``paper-faithful``: the paper's own set-up (its task, TCDM's learner, 26M env steps
+#: per stage, the three-cable glove), the documented comparison; both search the references' grasps.
 PRESETS = {
     "demo": PipelineConfig(),
-    "paper": PipelineConfig(
-        name="paper", objects=("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can"),
-        references="../shared/data/dexycb-subject01", grasp_search=True, tracking=TrackingConfig(mount_reach=METHOD_GRASP.mount_reach),
-        prior_objects=PAPER_OBJECTS, prior_steps=26_000_000,
-        manipulation_steps=26_000_000, glove_steps=26_000_000, transfer_steps=5_000_000, trials=30, ppo=PPOConfig(), n_envs=16,
-        checkpoint_every=500_000, eval_every=1_000_000, small_budget=False),
+    "paper": with_task(PipelineConfig(
+        name="paper", objects=_PAPER_OBJECTS, references="../shared/data/dexycb-subject01", grasp_search=True,
+        prior_objects=PAPER_OBJECTS, prior_steps=1_000_000, manipulation_steps=600_000, glove_steps=150_000,
+        transfer_steps=150_000, trials=30, n_envs=16, checkpoint_every=50_000, eval_every=25_000, small_budget=False),
+        "residual-perturbed"),
+    "paper-faithful": dataclasses.replace(with_task(PipelineConfig(
+        name="paper-faithful", objects=_PAPER_OBJECTS, references="../shared/data/dexycb-subject01", grasp_search=True,
+        prior_objects=PAPER_OBJECTS, prior_steps=26_000_000, manipulation_steps=26_000_000, glove_steps=26_000_000,
+        transfer_steps=5_000_000, trials=30, n_envs=16, checkpoint_every=500_000, eval_every=1_000_000,
+        small_budget=False), "paper"), tracking=TrackingConfig(mount_reach=METHOD_GRASP.mount_reach)),
 }
 
 
@@ -128,8 +158,12 @@ def load_config(name_or_file: str) -> PipelineConfig:
         return PRESETS[name_or_file]
     path = Path(name_or_file)
     if not path.is_file():
-        raise UserError(f"unknown config {name_or_file!r}; give demo, paper or a YAML file")
-    return from_dict(PipelineConfig, read_yaml(path) or {}, base=PRESETS["demo"], source=str(path))
+        raise UserError(f"unknown config {name_or_file!r}; give {', '.join(PRESETS)} or a YAML file")
+    fields = read_yaml(path) or {}
+    task = fields.get("task", PRESETS["demo"].task) if isinstance(fields, dict) else PRESETS["demo"].task
+    if task not in TASKS:
+        raise UserError(f"{path}: task: unknown task {task!r}; give one of {', '.join(TASKS)}")
+    return from_dict(PipelineConfig, fields, base=with_task(PRESETS["demo"], task), source=str(path))
 
 
 def _reference_files(config: PipelineConfig) -> list[Path]:
@@ -486,16 +520,23 @@ def _transfer_reference(config: PipelineConfig, out: Path) -> Path:
     return sorted((out / "references").glob(f"{name}*.npz"))[-1]
 
 
-def _settings(config: PipelineConfig) -> TrainingSettings:
-    """The learner settings of every training stage of ``config``."""
-    return TrainingSettings(ppo=config.ppo, n_envs=config.n_envs, seed=config.seed,
+def _settings(config: PipelineConfig, stage: str) -> TrainingSettings:
+    """The learner settings of a training stage of ``config`` (the glove's learner is its own)."""
+    return TrainingSettings(ppo=config.glove_ppo if stage == "glove" else config.ppo, n_envs=config.n_envs, seed=config.seed,
                             checkpoint_every=config.checkpoint_every, eval_every=config.eval_every)
 
 
 def _run_config(config: PipelineConfig, stage: str, references: list[Path], steps: int, **inputs) -> RunConfig:
-    """A training stage's run config: the registry's stage with the pipeline's task and learner."""
+    """A training stage's run config: the registry's stage with the pipeline's task and learner (the glove's:
+    its effort term); the manipulation runs name the task when they run it as registered."""
     spec = STAGES[stage]
-    return spec.run_config(references, steps, _settings(config), spec.tracking(config.tracking), **inputs)
+    tracking = spec.tracking(config.tracking)
+    if stage == "glove":
+        tracking = GloveTask(config.glove, config.glove_effort_weight).tracking(tracking)
+    task = TASKS[config.task]
+    as_registered = stage == "manipulation" and tracking == task.tracking and config.ppo == task.settings.ppo
+    return spec.run_config(references, steps, _settings(config, stage), tracking,
+                           **({"task": config.task} if as_registered else {}), **inputs)
 
 
 def _train(stages: _Stages, name: str, run_dir: Path, run_config: RunConfig, upstream: str | None = None,

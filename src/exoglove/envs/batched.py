@@ -42,7 +42,7 @@ class _Gathered:
     their counters advanced as ``TrackingEnv.step`` advances them."""
 
     def __init__(self, envs: Sequence[TrackingEnv]):
-        n, keypoints, obs_dim = len(envs), len(envs[0]._keypoint_buffer), envs[0].observation_space.shape[0]
+        n, keypoints, obs_dim = len(envs), envs[0].keypoint_count, envs[0].observation_space.shape[0]
         self.keypoint_delta_m = np.empty((n, keypoints, 3))
         self.object_com_m, self.wrist_com_m, self.target_com_m = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
         self.object_quat, self.target_quat = np.empty((n, 4)), np.empty((n, 4))
@@ -57,17 +57,15 @@ class _Gathered:
 
     def _read(self, i: int, env: TrackingEnv) -> tuple:
         diverged = env.take_physics_result()
-        env._step += 1
-        env._episode_step += 1
-        data, index, schedule = env.data, env._index, env.schedule
-        k = env._reference_step()
-        env._read_keypoints_m(data, self.keypoint_delta_m[i])
+        k = env.count_step()
+        data, index, schedule, targets = env.data, env.scene_index, env.schedule, env.step_targets()
+        env.read_keypoints_m(data, self.keypoint_delta_m[i])
         self.keypoint_delta_m[i] -= schedule.tracked_m[k]
         self.object_com_m[i], self.wrist_com_m[i] = data.xipos[index.object_com], data.xipos[index.wrist]
-        self.target_com_m[i], self.target_quat[i] = env._target_com_m[k], schedule.object_quat_wxyz[k]
+        self.target_com_m[i], self.target_quat[i] = targets["target_com_m"][k], schedule.object_quat_wxyz[k]
         self.object_quat[i], self.inertia_frame[i] = data.xquat[index.object_root], data.ximat[index.object_com]
         self.pip_wrist_m[i] = data.xanchor[index.middle_pip] - data.xpos[index.wrist]
-        row, encoding = self.observation[i], env._time_encoding[k]
+        row, encoding = self.observation[i], targets["time_encoding"][k]
         row[:HAND_QPOS_DIM], row[HAND_QPOS_DIM:2 * HAND_QPOS_DIM] = data.qpos[:HAND_QPOS_DIM], data.qvel[:HAND_QPOS_DIM]
         row[2 * HAND_QPOS_DIM:_KINEMATICS - 6] = self.object_com_m[i]
         row[_KINEMATICS - 6:_KINEMATICS - 3] = data.qpos[index.object_rotation_qpos]
@@ -75,13 +73,13 @@ class _Gathered:
         row[_KINEMATICS:_KINEMATICS + len(encoding)] = encoding
         row[_KINEMATICS + len(encoding):] = schedule.keypoints_m[k].ravel()
         far_object = env.terminate_object_error_m
-        return (diverged, env._step, env._episode_step, schedule.steps, env._planned_steps, env._lift_z_m,
-                env._reference_wrist_object_m[k], np.nan if far_object is None else far_object, env.lift_phase[k])
+        return (diverged, env.step_count, env.episode_step, schedule.steps, env.planned_steps, env.lift_z_m,
+                targets["reference_wrist_object_m"][k], np.nan if far_object is None else far_object, env.lift_phase[k])
 
     def measurement(self, envs: Sequence[TrackingEnv]) -> Measurement:
         """The batch's :class:`Measurement` (arrays over the environments)."""
         touching, on_table = np.zeros(len(envs), dtype=int), np.zeros(len(envs), dtype=bool)
-        if envs[0]._needs_contacts:
+        if envs[0].needs_contacts:
             for i, env in enumerate(envs):
                 touching[i], on_table[i] = env.contacts()
         return Measurement(
@@ -102,7 +100,7 @@ def finish_steps(envs: Sequence[TrackingEnv]) -> tuple[np.ndarray, np.ndarray, n
     """What ``TrackingEnv.step`` returns, for environments whose physics has advanced
     (:meth:`TrackingEnv.advance_physics`): observations (n, obs) float32, rewards, terminated and
     truncated (n,), and the infos. Needs :func:`batchable` ``envs``."""
-    config, weights = envs[0].config, envs[0]._weights
+    config, weights = envs[0].config, envs[0].reward_weights
     batch = _Gathered(envs)
     m = batch.measurement(envs)
     terminated = np.zeros(len(envs), dtype=bool)
@@ -130,21 +128,18 @@ def _infos(envs: Sequence[TrackingEnv], batch: _Gathered, m: Measurement,
     """The per-environment ``info`` dicts (and the success counters), as ``TrackingEnv._metrics``."""
     errors = m.object_error_m.tolist()
     rotations, pip = m.rotation_error_rad.tolist(), _norm(batch.pip_wrist_m).tolist()
-    successes = (m.object_error_m <= envs[0].config.success_threshold_m).tolist()
     term_lists = {_INFO_KEYS[name]: value.tolist() for name, value in terms.items()}
     infos = []
     for i, (env, k, lift_phase, diverged) in enumerate(zip(envs, batch.reference_step.tolist(),
                                                             batch.lift_phase.tolist(), batch.diverged.tolist())):
-        success = successes[i]
-        env._successes += int(success)
-        env._lift_successes += int(success and lift_phase)
+        counted = env.record_success(errors[i], lift_phase)
         infos.append({
-            "success": success, "object_error_m": errors[i], "rotation_error_rad": rotations[i],
-            "accumulated_error_m": env._accumulate_error(errors[i]), "pip_wrist_m": pip[i],
+            "success": counted["success"], "object_error_m": errors[i], "rotation_error_rad": rotations[i],
+            "accumulated_error_m": counted["accumulated_error_m"], "pip_wrist_m": pip[i],
             "mean_activation": float(env.data.act.sum()) / env.model.na,
             **{key: values[i] for key, values in term_lists.items()},
-            "success_rate": env._successes / env._planned_steps, "lift_phase": lift_phase,
-            "lift_success_rate": env._lift_success_rate(), "reference_step": k, "physics_diverged": diverged,
+            "success_rate": counted["success_rate"], "lift_phase": lift_phase,
+            "lift_success_rate": counted["lift_success_rate"], "reference_step": k, "physics_diverged": diverged,
         })
     return infos
 

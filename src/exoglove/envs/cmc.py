@@ -77,8 +77,8 @@ class ComputedMuscleControl:
         self.last_activation = np.zeros(len(self.muscles))
         """The activation the last solution asks for by the end of the control step."""
 
-    def _linear_forces(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """(G, b): muscle force = G · activation + b at the current state."""
+    def linear_forces(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """(G, b): muscle force = G · activation + b at the current state (N; MuJoCo's sign: pulling is negative)."""
         saved = data.act.copy()
         data.act[self.act_index] = 0.0
         mujoco.mj_fwdActuation(self.model, data)
@@ -107,7 +107,7 @@ class ComputedMuscleControl:
     def excitations(self, data: mujoco.MjData, q_ref: np.ndarray, qvel_ref: np.ndarray) -> np.ndarray:
         """The 39 muscle excitations (controls in [0, 1]) for the next control step (needs ``mj_forward``)."""
         tau = self.desired_torque(data, q_ref, qvel_ref)
-        gain, bias = self._linear_forces(data)
+        gain, bias = self.linear_forces(data)
         moment = actuator_moments(self.model, data, self._moment)[self.muscles][:, HAND_DOFS].T  # (23, 39): joint torque per unit muscle force
         weight = 1.0 / self.kp
         rows = weight[:, None] * moment * gain[None, :]

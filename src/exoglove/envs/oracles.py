@@ -76,7 +76,7 @@ def run_oracle(reference: ReferenceMotion, model: mujoco.MjModel, substep: Subst
     state = np.empty(state_size)
     done, info, errors, wrist, joints = False, {}, [], [], []
     while not done:
-        k = min(env._step, schedule.steps - 2)  # the reference step this control step starts from
+        k = min(env.step_count, schedule.steps - 2)  # the reference step this control step starts from
         mujoco.mj_getState(model, env.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         mujoco.mj_setState(model, sim, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         velocity = (schedule.hand_qpos[k + 1] - schedule.hand_qpos[k]) / schedule.dt_s

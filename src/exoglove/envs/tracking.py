@@ -404,10 +404,10 @@ class TrackingEnv(gym.Env):
         for qpos, out in zip(hand_qpos, keypoints):
             data.qpos[:HAND_QPOS_DIM] = qpos
             mujoco.mj_kinematics(self.model, data)
-            self._read_keypoints_m(data, out)
+            self.read_keypoints_m(data, out)
         return keypoints
 
-    def _read_keypoints_m(self, data: mujoco.MjData, out: np.ndarray) -> np.ndarray:
+    def read_keypoints_m(self, data: mujoco.MjData, out: np.ndarray) -> np.ndarray:
         """Write the wrist and fingertip positions of ``data`` (R_demo's keypoints) into ``out`` (6, 3)."""
         out[0], out[1:] = data.xpos[self._index.wrist], data.site_xpos[self._index.tips]
         return out
@@ -431,6 +431,31 @@ class TrackingEnv(gym.Env):
     def lift_z_m(self) -> float:
         """Height the object's centre of mass must reach for the lift bonus (m)."""
         return self._lift_z_m
+
+    @property
+    def step_count(self) -> int:
+        """The reference step the episode has reached (its start step plus the steps taken)."""
+        return self._step
+
+    @property
+    def episode_step(self) -> int:
+        """Control steps taken in this episode."""
+        return self._episode_step
+
+    @property
+    def planned_steps(self) -> int:
+        """Control steps this episode has if it runs to its end."""
+        return self._planned_steps
+
+    @property
+    def needs_contacts(self) -> bool:
+        """Whether the reward reads the contacts (:meth:`contacts`) each step."""
+        return self._needs_contacts
+
+    @property
+    def keypoint_count(self) -> int:
+        """Keypoints R_demo compares (the wrist and the fingertips)."""
+        return len(self._keypoint_buffer)
 
     def step_targets(self) -> dict[str, np.ndarray]:
         """Per reference step, what the task compares the state with and what it observes (for a
@@ -505,7 +530,7 @@ class TrackingEnv(gym.Env):
         The arrays are views into ``data``, valid until the next step.
         """
         data, index, k = self.data, self._index, self._reference_step()
-        keypoints = self._read_keypoints_m(data, self._keypoint_buffer)
+        keypoints = self.read_keypoints_m(data, self._keypoint_buffer)
         keypoints -= self.schedule.tracked_m[k]
         object_com, wrist_com = data.xipos[index.object_com], data.xipos[index.wrist]
         target_com, target_quat = self._target_com_m[k], self.schedule.object_quat_wxyz[k]
@@ -634,8 +659,7 @@ class TrackingEnv(gym.Env):
             self.apply_action(action)
             self.advance_physics()
         diverged = self.take_physics_result()
-        self._step += 1
-        self._episode_step += 1
+        self.count_step()
         measurement = self.measure()
         terminated = not diverged and self.terminated(measurement)
         terms = self.reward_terms(measurement, terminated)
@@ -644,6 +668,22 @@ class TrackingEnv(gym.Env):
         reward = 0.0 if diverged else float(sum(terms.values()))
         truncated = diverged or bool(out_of_time(self.config, self._step, self._episode_step, self.schedule.steps))
         return self._observation(), reward, terminated, truncated, info
+
+    def count_step(self) -> int:
+        """Advance the step counters once a control step's physics has run (what :meth:`step` does
+        next); returns the reference step the new state is compared with."""
+        self._step += 1
+        self._episode_step += 1
+        return self._reference_step()
+
+    def record_success(self, error_m: float, lift_phase: bool) -> dict[str, Any]:
+        """Count one step's outcome (object error ``error_m`` at a lift-phase step or not): ``success``, and
+        the episode's ``accumulated_error_m``, ``success_rate`` and ``lift_success_rate`` so far."""
+        success = bool(error_m <= self.config.success_threshold_m)
+        self._successes += int(success)
+        self._lift_successes += int(success and lift_phase)
+        return {"success": success, "accumulated_error_m": self._accumulate_error(error_m),
+                "success_rate": self._successes / self._planned_steps, "lift_success_rate": self._lift_success_rate()}
 
     def _accumulate_error(self, error_m: float) -> float:
         """Add one step's object error (and the penalty beyond the threshold) to the accumulated error."""
@@ -657,17 +697,15 @@ class TrackingEnv(gym.Env):
 
     def _metrics(self, measurement: Measurement, terms: dict[str, float]) -> dict[str, Any]:
         error, k = measurement.object_error_m, self._reference_step()
-        success = error <= self.config.success_threshold_m
         lift_phase = bool(self.lift_phase[k])
-        self._successes += int(success)
-        self._lift_successes += int(success and lift_phase)
+        counted = self.record_success(error, lift_phase)
         return {
-            "success": bool(success), "object_error_m": error, "rotation_error_rad": measurement.rotation_error_rad,
-            "accumulated_error_m": self._accumulate_error(error), "pip_wrist_m": self.pip_wrist_m(),
+            "success": counted["success"], "object_error_m": error, "rotation_error_rad": measurement.rotation_error_rad,
+            "accumulated_error_m": counted["accumulated_error_m"], "pip_wrist_m": self.pip_wrist_m(),
             "mean_activation": float(self.data.act.sum()) / self.model.na,
             **{_INFO_KEYS[name]: value for name, value in terms.items()},
-            "success_rate": self._successes / self._planned_steps, "lift_phase": lift_phase,
-            "lift_success_rate": self._lift_success_rate(), "reference_step": k,
+            "success_rate": counted["success_rate"], "lift_phase": lift_phase,
+            "lift_success_rate": counted["lift_success_rate"], "reference_step": k,
         }
 
     def lost_steps(self, last_info: dict[str, Any]) -> list[dict[str, Any]]:

@@ -1,7 +1,8 @@
 """Named tasks: a task and its learner under one name, so that the method is a word, not fifteen flags.
 
 MuJoCo Playground's ``_envs``/``_cfgs`` and mjlab's ``register_mjlab_task`` are the model: each entry holds
-the task (:class:`~exoglove.envs.tracking.TrackingConfig`) and the learner settings it trains with.
+the task (:class:`~exoglove.envs.tracking.TrackingConfig`), the learner settings it trains with, and how the
+glove on a hand trained on it is designed and trained (:class:`GloveTask`).
 ``exoglove train manipulation --task residual --references FILE`` trains the method that lifts with no other
 flag; a flag given beside ``--task`` changes that one field (a flag given at the command's own default
 cannot be told from no flag: there the task's value stands).
@@ -14,7 +15,9 @@ from typing import Any, Literal
 
 from exoglove.envs.curriculum import CurriculumConfig
 from exoglove.envs.tracking import PRIOR_TASK, RESIDUAL_SCENE, TrackingConfig
+from exoglove.envs.rewards import RewardConfig
 from exoglove.references.grasp_config import GraspSearchConfig
+from exoglove.sim.glove import GloveConfig
 from exoglove.training.ppo import PPOConfig
 from exoglove.training.runs import TrainingSettings
 from exoglove.training.stages import STAGES
@@ -23,12 +26,29 @@ TaskName = Literal["paper", "residual", "residual-perturbed"]
 
 
 @dataclasses.dataclass(frozen=True)
+class GloveTask:
+    """The glove of a task's hand: its design, the reward per newton of cable force, and its learner."""
+
+    glove: GloveConfig = GloveConfig()
+    """The glove design (default: the paper's three cables)."""
+    effort_weight: float = RewardConfig().glove_effort_weight
+    """``RewardConfig.glove_effort_weight``: reward per newton of summed cable force (negative: a cost)."""
+    settings: TrainingSettings = STAGES["glove"].settings
+    """How the glove learns."""
+
+    def tracking(self, hand: TrackingConfig) -> TrackingConfig:
+        """The glove stage's task: the hand's, with this glove's effort term."""
+        return dataclasses.replace(hand, rewards=dataclasses.replace(hand.rewards, glove_effort_weight=self.effort_weight))
+
+
+@dataclasses.dataclass(frozen=True)
 class Task:
-    """One named manipulation task and how it learns."""
+    """One named manipulation task, how it learns, and how its glove is made."""
 
     description: str
     tracking: TrackingConfig
     settings: TrainingSettings
+    glove: GloveTask = GloveTask()
 
 
 #: The manipulation tasks by name.
@@ -43,7 +63,12 @@ TASKS: dict[str, Task] = {
                      TrackingConfig(**RESIDUAL_SCENE, feedforward="cmc", arm_offset_scale=0.02, demo_targets="reference_hand",
                                     curriculum=CurriculumConfig(object_assist=1.0, duration_steps=300_000)),
                      TrainingSettings(ppo=PPOConfig(learning_rate=1e-4, log_std_init=-2.0), eval_every=100_000,
-                                      eval_trials=3, checkpoint_every=50_000)),
+                                      eval_trials=3, checkpoint_every=50_000),
+                     # the committed gloves': the paper's cables plus thumb CMC extension (what the sarcopenic grasp
+                     # loses; the paper's design alone gives 59.3 / 15.1 on the sugar box), 0.003 per N of effort
+                     GloveTask(GloveConfig(extra_cables=("thumb_cmc_extension",), extra_cable_force_limit_n=50.0), -0.003,
+                               TrainingSettings(ppo=PPOConfig(learning_rate=3e-4), eval_every=60_000, eval_trials=3,
+                                                checkpoint_every=60_000))),
 }
 #: The method trained under the perturbations a real grasp meets, the ones the grasp search accepts a grasp under
 #: and ``evaluate --robustness`` checks (object mass and friction, each ±20%), and the prior's 3% observation noise.
@@ -51,7 +76,7 @@ TASKS["residual-perturbed"] = Task(
     "the residual task with each episode's object mass and friction drawn within ±20% and 3% observation noise",
     dataclasses.replace(TASKS["residual"].tracking, physics_perturbation=GraspSearchConfig().mass_change,  # = its friction change
                         obs_noise_std=PRIOR_TASK["obs_noise_std"]),
-    TASKS["residual"].settings)
+    TASKS["residual"].settings, TASKS["residual"].glove)
 
 
 def overlay(base: Any, given: Any, default: Any) -> Any:
@@ -78,3 +103,9 @@ def task_run_settings(name: str, tracking: TrackingConfig, settings: TrainingSet
     task = TASKS[name]
     stage = STAGES["manipulation"]
     return overlay(task.tracking, tracking, stage.tracking()), overlay(task.settings, settings, stage.settings)
+
+
+def glove_run_settings(hand_task: str | None, given: GloveTask) -> GloveTask:
+    """The glove of the hand's named task (the paper's glove when the hand run names none) with what
+    ``given`` sets apart from the glove command's defaults laid over it."""
+    return overlay(TASKS[hand_task].glove if hand_task else GloveTask(), given, GloveTask())
