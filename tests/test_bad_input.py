@@ -119,11 +119,12 @@ def test_bad_pipeline_config_fields_are_named_before_anything_is_written(tmp_pat
 
 
 @pytest.mark.parametrize("values, fragment", [
-    ({"grasp_settings": "checked"}, "grasp_settings checked: common solves grasps for mount_reach 'actuators' but "
-                                    "tracking.mount_reach is 'model'"),
+    ({"grasp_settings": "checked", "tracking": {"mount_reach": "model"}},
+     "grasp_settings checked: common solves grasps for mount_reach 'actuators' but tracking.mount_reach is 'model'"),
     ({"grasp_settings": "no-such-table"}, "--grasp-settings: 'no-such-table' is neither 'checked' nor a JSON file"),
     ({"grasp_settings": "checked", "executable_grasps": False}, "grasp_settings needs executable_grasps: true"),
-    ({"grasp_search": True}, "grasp_search solves grasps for mount_reach 'actuators' but tracking.mount_reach is 'model'"),
+    ({"task": "paper", "grasp_search": True},  # the paper's task keeps myodm's reach
+     "grasp_search solves grasps for mount_reach 'actuators' but tracking.mount_reach is 'model'"),
     ({"grasp_search": True, "grasp_settings": "checked", "tracking": {"mount_reach": "actuators"}},
      "grasp_search needs executable_grasps: true and no grasp_settings"),
 ])

@@ -128,7 +128,7 @@ def test_a_training_stage_key_covers_its_whole_config_and_its_upstream(tmp_path)
     """The stale-results bug: the scratch transfer stage's key once left out ppo and n_envs."""
     import dataclasses
 
-    from exoglove.pipeline import PRESETS, _run_config
+    from exoglove.pipeline import PRESETS, stage_run_config
     from exoglove.training.stages import STAGES
     from exoglove.references.synthetic import synthesize
     from exoglove.training.ppo import PPOConfig
@@ -136,9 +136,9 @@ def test_a_training_stage_key_covers_its_whole_config_and_its_upstream(tmp_path)
     reference = synthesize("005_tomato_soup_can").save(tmp_path / "tomato.npz")
     config = PRESETS["demo"]
     run_key = STAGES["manipulation"].key
-    scratch = _run_config(config, "manipulation", [reference], 512)
+    scratch = stage_run_config(config, "manipulation", [reference], 512)
     key = run_key(scratch, None)
-    assert run_key(_run_config(config, "manipulation", [reference], 512), None) == key
+    assert run_key(stage_run_config(config, "manipulation", [reference], 512), None) == key
     changes = {
         "ppo": dataclasses.replace(config, ppo=PPOConfig(learning_rate=1e-3, steps_per_update=2048)),
         "n_envs": dataclasses.replace(config, n_envs=4),
@@ -146,11 +146,11 @@ def test_a_training_stage_key_covers_its_whole_config_and_its_upstream(tmp_path)
         "eval_every": dataclasses.replace(config, eval_every=256),
     }
     for field, changed in changes.items():
-        assert run_key(_run_config(changed, "manipulation", [reference], 512), None) != key, field
+        assert run_key(stage_run_config(changed, "manipulation", [reference], 512), None) != key, field
     assert run_key(dataclasses.replace(scratch, seed=1), None) != key
     assert run_key(scratch, "another-prior") != key
     moved = synthesize("005_tomato_soup_can").save(tmp_path / "elsewhere.npz")
-    assert run_key(_run_config(config, "manipulation", [moved], 512), None) == key  # same file content, same key
+    assert run_key(stage_run_config(config, "manipulation", [moved], 512), None) == key  # same file content, same key
 
 
 def _plan(config: Path, out: Path) -> dict[str, dict]:

@@ -12,7 +12,7 @@ from exoglove import cli
 from exoglove.config import from_dict
 from exoglove.envs.tracking import PRIOR_TASK, TrackingConfig, prior_config
 from exoglove.errors import UserError
-from exoglove.pipeline import PRESETS, _run_config
+from exoglove.pipeline import PRESETS, stage_run_config
 from exoglove.references.synthetic import synthesize
 from exoglove.training.runs import RunConfig, TrainingSettings
 from exoglove.training.stages import STAGES
@@ -91,11 +91,11 @@ def _set(values, path, new_value):
 
 def test_the_pipeline_takes_each_stages_task_and_learner_from_the_registry(reference):
     config = PRESETS["demo"]
-    prior = _run_config(config, "prior", [reference], 512)
+    prior = stage_run_config(config, "prior", [reference], 512)
     assert prior.tracking == dataclasses.replace(config.tracking, **PRIOR_TASK)
     assert prior.settings() == TrainingSettings(ppo=config.ppo, n_envs=config.n_envs, seed=config.seed,
                                                 checkpoint_every=config.checkpoint_every, eval_every=config.eval_every)
-    assert _run_config(config, "manipulation", [reference], 512).tracking == config.tracking
+    assert stage_run_config(config, "manipulation", [reference], 512).tracking == config.tracking
 
 
 def test_the_train_commands_defaults_are_the_registrys(reference, tmp_path):
@@ -124,3 +124,27 @@ def test_train_glove_takes_the_hand_runs_task_with_its_own_effort_weight(tmp_pat
     assert glove.tracking.rewards.glove_effort_weight == -0.01 and hand_task.rewards.glove_effort_weight == 0.0
     assert dataclasses.replace(glove.tracking, rewards=hand_task.rewards) == hand_task
     assert glove.hand_run == str(hand.resolve()) and glove.impairment.name == "sarcopenia"
+
+
+def test_the_paper_preset_trains_every_sequence_and_the_demo_one_per_object():
+    """``paper`` runs manipulation, glove and evaluation on each of the subject-01 sequences (folders
+    ``<object>/<reference>``), ``demo`` on one reference per object (folders named by the object);
+    ``--from-models`` takes a model named by its object as that object's one sequence."""
+    import dataclasses
+    from pathlib import Path
+
+    from exoglove.pipeline import PRESETS
+    from exoglove.pipeline.models import _model_units
+
+    objects = PRESETS["paper"].objects
+    references = {name: [Path(f"refs/{name}-20200709_14{i}.npz") for i in (2, 1)][::-1] for name in objects}
+    units = PRESETS["paper"].units(references)
+    assert len(units) == 6 and units[f"{objects[0]}/{objects[0]}-20200709_142"] == Path(f"refs/{objects[0]}-20200709_142.npz")
+    assert dataclasses.replace(PRESETS["paper"], sequences_per_object=1).units(references) == \
+        {name: files[0] for name, files in references.items()}
+    tomato = {"005_tomato_soup_can": [Path("refs/005_tomato_soup_can-synthetic-power.npz")]}
+    assert PRESETS["demo"].units(tomato) == {"005_tomato_soup_can": tomato["005_tomato_soup_can"][0]}
+    root = Path(__file__).resolve().parents[1]
+    assert _model_units(PRESETS["paper"], root / "models") == ("004_sugar_box", "005_tomato_soup_can")  # no chef-can model yet
+    with pytest.raises(ValueError, match="sequences_per_object must be >= 1 or null"):
+        dataclasses.replace(PRESETS["paper"], sequences_per_object=0)

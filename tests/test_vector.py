@@ -126,14 +126,38 @@ def test_a_divergence_in_one_environment_is_flagged_as_sequentially(reference):
     vec.close()
 
 
-def test_wrapped_subclassed_or_mixed_environments_step_one_by_one_with_the_same_results(reference):
-    def hand_policy(observation):
-        return np.full(45, 0.2, dtype=np.float32)
+class _ElementwiseHand:
+    """A frozen hand whose batched and single answers are exactly equal (elementwise arithmetic only)."""
 
-    glove = [functools.partial(GloveEnv, reference, TrackingConfig(episode_steps=4), hand_policy, SARCOPENIA)] * 2
+    def __init__(self):
+        self.batches = 0
+
+    def __call__(self, observation):
+        return np.tanh(0.1 * observation[:45]).astype(np.float32)
+
+    def batch(self, observations):
+        self.batches += 1
+        return np.tanh(0.1 * observations[:, :45]).astype(np.float32)
+
+
+def test_glove_environments_step_batched_with_one_hand_policy_call_per_chunk(reference):
+    """The glove task on the batched path (one frozen-hand evaluation per chunk, the glove's forces and effort term
+    per environment) gives what each environment's own step gives; a hand policy without ``batch`` is called per
+    environment, still on the batched path."""
+    config = TrackingConfig(episode_steps=4, rewards=RewardConfig(glove_effort_weight=-0.01))
+    elementwise = _ElementwiseHand()
+    for hand in (elementwise, lambda observation: np.full(45, 0.2, dtype=np.float32)):
+        fns = [functools.partial(GloveEnv, reference, config, hand, SARCOPENIA)] * 5
+        batched, episode_ends, nonzero = run_side_by_side(fns, 9, 3)
+        assert batched.batched and episode_ends >= 5 and "reward_glove_effort" in nonzero
+        if hand is elementwise:
+            assert elementwise.batches == 9 * len(batched._chunks) < 9 * 5  # one call per chunk, chunks of 1-2 envs
+
+
+def test_wrapped_or_mixed_environments_step_one_by_one_with_the_same_results(reference):
     monitored = [lambda: Monitor(TrackingEnv(reference, TrackingConfig(episode_steps=4)))] * 2
     mixed = [functools.partial(TrackingEnv, reference, config) for config in (TrackingConfig(), prior_config())]
-    for fns, action_dim in ((glove, 3), (monitored, 45), (mixed, 45)):
+    for fns, action_dim in ((monitored, 45), (mixed, 45)):
         batched, *_ = run_side_by_side(fns, 5, action_dim)
         assert not batched.batched
 

@@ -465,7 +465,7 @@ class Run:
     """With --plan: print the plan as one JSON object."""
     from_models: Path | None = None
     """Train nothing: the report from the committed run folders in this folder (e.g. ``models``: prior,
-    transfer/, manipulation/<object>, glove/<object>), every number evaluated again."""
+    transfer/, manipulation/<object>[/<reference>], glove/<object>[/<reference>]), every number evaluated again."""
 
     def run(self) -> None:
         from exoglove.pipeline import load_config, run_from_models, run_pipeline

@@ -8,9 +8,10 @@ per-environment ones, shared: :func:`~exoglove.envs.tracking.weighted_reward_ter
 arrays, as do the terms of :mod:`exoglove.envs.rewards`. ``TrackingEnv.step`` stays the reference;
 ``tests/test_vector.py`` asserts that both give the same rewards, observations and metrics.
 
-Batched are environments of class ``TrackingEnv`` itself (not a subclass such as ``GloveEnv``, whose
-``step`` adds to the task) that share one :class:`TrackingConfig`; references, objects and scenes may
-differ. :func:`batchable` says whether a set of environments qualifies.
+Batched are unwrapped environments of one class whose step is the task's plus its
+:meth:`TrackingEnv.finish_step` (``TrackingEnv``, ``GloveEnv``: :attr:`TrackingEnv.batchable_step`) that share one
+:class:`TrackingConfig`; references, objects and scenes may differ. :func:`batchable` says whether a set of
+environments qualifies.
 """
 
 from __future__ import annotations
@@ -31,9 +32,9 @@ _KINEMATICS = 2 * HAND_QPOS_DIM + 9
 
 
 def batchable(envs: Sequence[Any]) -> bool:
-    """Whether :func:`finish_steps` computes the steps of ``envs``: all of class ``TrackingEnv`` itself,
-    unwrapped, with one task configuration."""
-    return (all(type(env) is TrackingEnv for env in envs)
+    """Whether :func:`finish_steps` computes the steps of ``envs``: all unwrapped, of one class whose step
+    is batchable (:attr:`TrackingEnv.batchable_step`), with one task configuration."""
+    return (all(isinstance(env, TrackingEnv) and type(env) is type(envs[0]) for env in envs) and envs[0].batchable_step
             and all(env.config == envs[0].config for env in envs))
 
 
@@ -113,7 +114,9 @@ def finish_steps(envs: Sequence[TrackingEnv]) -> tuple[np.ndarray, np.ndarray, n
     reward = np.where(batch.diverged, 0.0, sum(terms.values()))
     truncated = batch.diverged | out_of_time(config, batch.step, batch.episode_step, batch.reference_steps)
     infos = _infos(envs, batch, m, terms)
-    return _observations(envs, batch), reward, terminated, truncated, infos
+    observations = _observations(envs, batch)
+    reward = np.array([env.finish_step(o, r, info) for env, o, r, info in zip(envs, observations, reward.tolist(), infos)])
+    return observations, reward, terminated, truncated, infos
 
 
 def _reward_rotation(m: Measurement, weights: rewards.RewardConfig) -> np.ndarray:

@@ -62,13 +62,20 @@ class GloveEnv(TrackingEnv):
         self._last_observation = super()._observation()
         return self._last_observation
 
-    def apply_action(self, action: np.ndarray) -> None:
-        """Hand actions from the frozen policy, glove commands ``clip(action, 0, 1)`` (0: no pull)."""
-        super().apply_action(self.hand_policy(self._last_observation))
+    @property
+    def last_observation(self) -> np.ndarray:
+        """The observation the hand policy acts on next (the one the last step or reset returned)."""
+        return self._last_observation
+
+    def apply_action(self, action: np.ndarray, hand_action: np.ndarray | None = None) -> None:
+        """Hand actions from the frozen policy (``hand_action``: already computed for the last observation,
+        as a vec env does for all its environments at once), glove commands ``clip(action, 0, 1)`` (0: no pull)."""
+        super().apply_action(self.hand_policy(self._last_observation) if hand_action is None else hand_action)
         self.data.ctrl[self._index.glove] = np.clip(action, 0.0, 1.0)
 
-    def step(self, action):
-        observation, reward, terminated, truncated, info = super().step(action)
+    def finish_step(self, observation: np.ndarray, reward: float, info: dict) -> float:
+        """Keep the observation for the hand policy; the cables' forces and power, and the effort term."""
+        self._last_observation = observation
         forces = self.data.actuator_force[self._index.glove]
         info["glove_force_n"] = float(-forces.sum())
         info["glove_power_w"] = float(forces @ self.data.ten_velocity[self._tendons])
@@ -76,5 +83,4 @@ class GloveEnv(TrackingEnv):
             info[f"{name}_force_n"] = float(-force)
         effort = self._weights.glove_effort_weight * info["glove_force_n"]
         info["reward_glove_effort"] = effort
-        reward = reward + effort if not info["physics_diverged"] else reward
-        return observation, reward, terminated, truncated, info
+        return reward + effort if not info["physics_diverged"] else reward

@@ -667,7 +667,16 @@ class TrackingEnv(gym.Env):
         info["physics_diverged"] = diverged
         reward = 0.0 if diverged else float(sum(terms.values()))
         truncated = diverged or bool(out_of_time(self.config, self._step, self._episode_step, self.schedule.steps))
-        return self._observation(), reward, terminated, truncated, info
+        observation = self._observation()
+        return observation, self.finish_step(observation, reward, info), terminated, truncated, info
+
+    #: Whether a vec env may compute this class's steps batched (:func:`exoglove.envs.batched.finish_steps`,
+    #: then :meth:`finish_step` per environment); a subclass whose ``step`` adds more than ``finish_step`` says no.
+    batchable_step = True
+
+    def finish_step(self, observation: np.ndarray, reward: float, info: dict[str, Any]) -> float:
+        """What a subclass adds to a step once the task's part is done (``info`` in place); returns the reward."""
+        return reward
 
     def count_step(self) -> int:
         """Advance the step counters once a control step's physics has run (what :meth:`step` does

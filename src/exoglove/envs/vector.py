@@ -2,8 +2,9 @@
 
 ``BatchedTrackingVecEnv`` is Stable-Baselines3's ``DummyVecEnv`` (same seeding, auto-reset,
 ``terminal_observation`` and ``TimeLimit.truncated``) whose step runs as a pipeline over chunks of its
-environments, two chunks per thread: the main thread applies a chunk's actions and hands its physics
-(:meth:`TrackingEnv.advance_physics`: ``mj_step`` releases the GIL) to a worker thread, then, chunk by
+environments, two chunks per thread: the main thread hands a chunk's actions (:meth:`TrackingEnv.apply_action`,
+with the CMC feed-forward's solve) and physics (:meth:`TrackingEnv.advance_physics`: MuJoCo releases the GIL) to a
+worker thread (a glove chunk's frozen-hand actions are computed first, in one call), then, chunk by
 chunk as the physics completes, computes the task half of the step (observations, rewards, metrics,
 terminations) while the workers step the later chunks. The task half is batched over each chunk
 (:func:`exoglove.envs.batched.finish_steps`) when the environments are unwrapped ``TrackingEnv`` of one
@@ -39,9 +40,23 @@ def available_cores() -> int:
     return max(min(cores, int(cap)), 1) if cap.isdigit() else cores
 
 
-def _advance(envs: Sequence[TrackingEnv]) -> None:
-    for env in envs:
+def _act_and_advance(envs: Sequence[TrackingEnv], actions: np.ndarray, hands: np.ndarray | None) -> None:
+    """Each environment's actions (``hands``: glove environments' hand actions, computed already), then its physics."""
+    for i, (env, action) in enumerate(zip(envs, actions)):
+        if hands is None:
+            env.apply_action(action)
+        else:
+            env.apply_action(action, hands[i])
         env.advance_physics()
+
+
+def _hand_actions(envs: Sequence[TrackingEnv]) -> np.ndarray | None:
+    """The frozen hand's actions of glove environments that share one hand policy with a ``batch`` method,
+    in one call (one network evaluation for the chunk); ``None`` otherwise (each environment calls its own)."""
+    policy = getattr(envs[0], "hand_policy", None)
+    if policy is None or not hasattr(policy, "batch") or any(getattr(env, "hand_policy", None) is not policy for env in envs):
+        return None
+    return policy.batch(np.stack([env.last_observation for env in envs]))
 
 
 def _wait(physics: Future | None) -> None:
@@ -72,14 +87,15 @@ class BatchedTrackingVecEnv(DummyVecEnv):
         self._chunks = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
 
     def _start_physics(self, chunk: slice) -> Future | None:
-        """Apply the chunk's actions and start its physics (on a worker, or here with one thread)."""
+        """Start the chunk's step on a worker (or here with one thread): the glove environments' hand actions
+        in one call here, then, per environment there, its actions (with the CMC feed-forward's solve: MuJoCo
+        and daqp work beside the other chunks) and its physics."""
         envs = self.tracking_envs[chunk]
-        for env, action in zip(envs, self.actions[chunk]):
-            env.apply_action(action)
+        work = (envs, self.actions[chunk], _hand_actions(envs))
         if self._pool is None:
-            _advance(envs)
+            _act_and_advance(*work)
             return None
-        return self._pool.submit(_advance, envs)
+        return self._pool.submit(_act_and_advance, *work)
 
     def step_wait(self):
         running = [self._start_physics(chunk) for chunk in self._chunks]

@@ -112,7 +112,7 @@ def widen_mount_to_actuators(spec: mujoco.MjSpec) -> None:
 #: How contacts resolve friction: ``myodm``, MyoSuite's settings (pyramidal cone, impratio 1: soft
 #: friction, a held object creeps out of a grip); ``grip``, an elliptic cone with impratio 10, what
 #: MuJoCo's documentation advises for grasping (friction constraints harder than normal ones, so
-#: contacts do not slip under load). 1.01–1.09× an oracle run's cost (``benchmarks/bench_oracles.py``).
+#: contacts do not slip under load). 1.01–1.09× an oracle run's cost (``benchmarks/speed/bench_oracles.py``).
 Contact = Literal["myodm", "grip"]
 #: Friction-to-normal impedance ratio of the ``grip`` contact setting.
 GRIP_IMPRATIO = 10.0

@@ -10,7 +10,6 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
-from exoglove.envs.trials import Policy
 from exoglove.training.runs import RunFolder
 
 
@@ -22,15 +21,29 @@ def load_normalizer(path: str | Path) -> VecNormalize:
     return normalizer
 
 
-def policy_from(model: BaseAlgorithm, normalizer: VecNormalize) -> Policy:
+class RunPolicy:
+    """The deterministic action of a PPO model on its own normalised observations: call it on one
+    observation (what :data:`~exoglove.envs.trials.Policy` is), or :meth:`batch` on many at once (one
+    network evaluation for all environments of a vec env: the glove stage's frozen hand)."""
+
+    def __init__(self, model: BaseAlgorithm, normalizer: VecNormalize):
+        self.model, self.normalizer = model, normalizer
+
+    def batch(self, observations: np.ndarray) -> np.ndarray:
+        """(n, actions) for (n, observation) observations."""
+        normalized = self.normalizer.normalize_obs(observations.astype(np.float32))
+        return self.model.predict(normalized, deterministic=True)[0]
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        return self.batch(observation[None])[0]
+
+
+def policy_from(model: BaseAlgorithm, normalizer: VecNormalize) -> RunPolicy:
     """The deterministic action of ``model`` on normalised observations."""
-    def act(observation: np.ndarray) -> np.ndarray:
-        normalized = normalizer.normalize_obs(observation[None].astype(np.float32))
-        return model.predict(normalized, deterministic=True)[0][0]
-    return act
+    return RunPolicy(model, normalizer)
 
 
-def load_run_policy(run_dir: str | Path, which: str = "final") -> tuple[Policy, int, str]:
+def load_run_policy(run_dir: str | Path, which: str = "final") -> tuple[RunPolicy, int, str]:
     """The deterministic policy of a trained run with its normalisation, the environment steps it
     was trained for, and which policy it is (``which``: ``final``, ``latest`` or a checkpoint path)."""
     from stable_baselines3 import PPO

@@ -3,18 +3,22 @@ first update (compilation), and Brax's evaluation return at each point; the fina
 to ``--out`` as ``brax_params.npz`` (flattened tree) so they can be exported to SB3 where torch is.
 
 Needs no torch or Stable-Baselines3: it calls :func:`exoglove.training.mjx_ppo.run_brax_ppo` directly.
-    python benchmarks/bench_mjx_train.py --reference R.npz --steps 2000000 --out OUT
+
+    .venv/bin/python benchmarks/speed/bench_mjx_train.py --reference R.npz --steps 2000000 --out OUT
+
+(on a GPU machine without this venv, ``benchmarks/recipes/gpu_check.sh`` runs it with its own Python).
 """
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import time
 from pathlib import Path
 
 import jax
 import numpy as np
+import tyro
 
 from exoglove.envs.mjx_tracking import MjxTrackingEnv
 from exoglove.envs.tracking import TrackingConfig
@@ -23,14 +27,21 @@ from exoglove.training.mjx_ppo import BraxPPOConfig, run_brax_ppo
 from exoglove.training.stages import STAGES
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--reference", type=Path, required=True)
-    parser.add_argument("--steps", type=int, default=2_000_000)
-    parser.add_argument("--num-envs", type=int, default=4096)
-    parser.add_argument("--num-evals", type=int, default=4)
-    parser.add_argument("--out", type=Path, required=True)
-    args = parser.parse_args()
+@dataclasses.dataclass(frozen=True)
+class Args:
+    reference: Path
+    """Reference npz file."""
+    out: Path
+    """Folder for ``brax_params.npz``."""
+    steps: int = 2_000_000
+    """Env steps of training."""
+    num_envs: int = 4096
+    """Parallel MJX environments."""
+    num_evals: int = 4
+    """Brax evaluations (points) over the training."""
+
+
+def main(args: Args) -> None:
     reference = ReferenceMotion.load(args.reference)
     tracking = TrackingConfig(collision="mjx")
     config = STAGES["manipulation"].run_config([args.reference], args.steps, tracking=tracking)
@@ -56,4 +67,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

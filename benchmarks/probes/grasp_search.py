@@ -2,7 +2,7 @@
 each combination of a few ``GraspConfig`` settings and score it with the CMC oracle on the residual
 policies' scene (positioner mount, grip contacts) — the muscle-level oracle as the grasp's selector.
 
-    .venv/bin/python benchmarks/grasp_search.py PLAIN_REFERENCE.npz [--lift 0.02] [--out DIR]
+    .venv/bin/python benchmarks/probes/grasp_search.py PLAIN_REFERENCE.npz [--lift 0.02] [--out DIR]
         [--mount-reach actuators] [--pregrasp-blend-frames 8] [--human-contact-m 0.02 0.03]
         [--search '{"enclosure": ["centroid"], "enclosure_weight": [1, 3]}']
 
@@ -10,15 +10,24 @@ PLAIN_REFERENCE is a keypoint-IK reference (``exoglove reference import`` withou
 Prints one Markdown row per setting: the settings, keypoint error (median / p95), then success /
 lift-phase success (%) of each oracle asked for (``--oracles``, default the CMC oracle alone); with
 ``--out`` it saves each reference there, named by its row number.
+
+Found (session 6, docs/journal.md "No grasp setting the muscles carry"): over the 18 default settings no grasp
+the muscles carry — chef can 141754 CMC lift-phase 0.0% in all 18, sugar box 142553 0.0–1.8% — but
+``enclosure centroid`` with ``grasp_starts (0)`` gives far closer references (keypoint error median / p95
+1.30 / 4.84 cm on the chef can, default 3.62 / 5.43). Session 9 (docs/journal.md "A checked set"): with
+``--mount-reach``, ``--pregrasp-blend-frames`` and ``--search`` it found the per-sequence settings of
+``src/exoglove/data/checked-grasps.json``, with which all six subject-01 sequences of the paper's objects are
+executable.
 """
 
-import argparse
+import dataclasses
 import itertools
-import typing
 import json
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
+import tyro
 
 from exoglove.envs.oracles import cmc, replay, torque_pd
 from exoglove.envs.tracking import TrackingConfig
@@ -36,21 +45,31 @@ SEARCH = {"grasp_starts": [(0.0,), (0.35,), (0.7,)], "squeeze_m": [0.001, 0.002,
           "enclosure": ["normals", "centroid"]}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("reference")
-    parser.add_argument("--lift", type=float, default=0.02, help="approach_lift_clearance_m (m); 0: none")
-    parser.add_argument("--out", type=Path)
-    parser.add_argument("--oracles", nargs="+", choices=list(ORACLES), default=["cmc"])
-    parser.add_argument("--mount-reach", choices=typing.get_args(MountReach), default=TrackingConfig().mount_reach)
-    parser.add_argument("--pregrasp-blend-frames", type=int, default=GraspConfig().pregrasp_blend_frames, help="GraspConfig.pregrasp_blend_frames")
-    parser.add_argument("--human-contact-m", type=float, nargs="+", help="also search GraspConfig.human_contact_m")
-    parser.add_argument("--search", type=json.loads, default={},
-                        help="JSON object of GraspConfig fields and their values, laid over the default search")
-    args = parser.parse_args()
+@dataclasses.dataclass(frozen=True)
+class Args:
+    reference: tyro.conf.Positional[Path]
+    """Plain (keypoint-IK) reference npz file."""
+    lift: float = 0.02
+    """approach_lift_clearance_m (m); 0: none."""
+    out: Path | None = None
+    """Folder to save each row's reference in."""
+    oracles: tuple[Literal["replay", "torque_pd", "cmc"], ...] = ("cmc",)
+    """Oracles that score each grasp (keys of ``ORACLES``)."""
+    mount_reach: MountReach = TrackingConfig().mount_reach
+    """TrackingConfig.mount_reach and GraspConfig.mount_reach."""
+    pregrasp_blend_frames: int = GraspConfig().pregrasp_blend_frames
+    """GraspConfig.pregrasp_blend_frames."""
+    human_contact_m: tuple[float, ...] | None = None
+    """Also search GraspConfig.human_contact_m."""
+    search: str = "{}"
+    """JSON object of GraspConfig fields and their values, laid over the default search."""
+
+
+def main(args: Args) -> None:
     if args.human_contact_m:
-        SEARCH["human_contact_m"] = args.human_contact_m
-    SEARCH.update({field: [tuple(v) if isinstance(v, list) else v for v in values] for field, values in args.search.items()})
+        SEARCH["human_contact_m"] = list(args.human_contact_m)
+    search = json.loads(args.search)
+    SEARCH.update({field: [tuple(v) if isinstance(v, list) else v for v in values] for field, values in search.items()})
     plain = ReferenceMotion.load(args.reference)
     task = TrackingConfig(mount="positioner", contact="grip", mount_reach=args.mount_reach)
     print("| # | " + " | ".join(SEARCH) + " | keypoint error median / p95 (cm) | penetration max (mm) | "
@@ -76,4 +95,4 @@ def _score(result: dict) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

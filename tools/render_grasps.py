@@ -1,12 +1,12 @@
 """A contact sheet of references at their grasp frames (and a frame of the carry), from two angles,
 all geom groups shown — to look at what the executable-grasp stage built before believing its numbers.
 
-    MUJOCO_GL=osmesa .venv/bin/python benchmarks/render_grasps.py REF.npz ... --png sheet.png [--carry-frames 20]
+    MUJOCO_GL=osmesa .venv/bin/python tools/render_grasps.py REF.npz ... --png sheet.png [--carry-frames 20]
 """
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 from pathlib import Path
 
 import matplotlib
@@ -14,6 +14,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import mujoco  # noqa: E402
+import tyro  # noqa: E402
 
 from exoglove.references.motion import ReferenceMotion  # noqa: E402
 from exoglove.references.plot import scene_qpos  # noqa: E402
@@ -24,12 +25,17 @@ from exoglove.sim.scene import build_scene  # noqa: E402
 VIEWS = ((135.0, -25.0), (45.0, -20.0))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("references", nargs="+", type=Path)
-    parser.add_argument("--png", type=Path, required=True)
-    parser.add_argument("--carry-frames", type=int, default=20, help="frames after the grasp of the second column pair")
-    args = parser.parse_args()
+@dataclasses.dataclass(frozen=True)
+class Args:
+    references: tyro.conf.Positional[tuple[Path, ...]]
+    """Reference npz files, one row each."""
+    png: Path
+    """PNG file to write."""
+    carry_frames: int = 20
+    """Frames after the grasp of the second column pair."""
+
+
+def main(args: Args) -> None:
     figure, axes = plt.subplots(len(args.references), 4, figsize=(16, 3.1 * len(args.references)), squeeze=False)
     for row, path in enumerate(args.references):
         reference = ReferenceMotion.load(path)
@@ -54,4 +60,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -4,7 +4,7 @@ desired torque (CMC's PD toward the reference plus bias) beside the range of tor
 make there (every muscle that helps fully active, every one that hinders off, at the current state),
 and the joint's error toward the reference.
 
-    .venv/bin/python benchmarks/muscle_capacity.py REFERENCE.npz [--steps 40 60 80] [--joints cmc_abduction ...]
+    .venv/bin/python benchmarks/probes/muscle_capacity.py REFERENCE.npz [--steps 40 60 80] [--joints cmc_abduction ...]
 
 Found (session 12, BENCHMARKS.md "Why computed muscle control drops the synthetic can"): on the synthetic
 tomato-can grasp the thumb's IP joint is asked for +2.0 to +4.2 N·m of flexion while its muscles can make at
@@ -69,4 +69,4 @@ def main(args: Args) -> None:
 
 
 if __name__ == "__main__":
-    main(tyro.cli(Args))
+    main(tyro.cli(Args, description=__doc__))

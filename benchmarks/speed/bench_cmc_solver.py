@@ -1,6 +1,6 @@
 """CMC's per-step QP: daqp (what ``exoglove.envs.cmc`` uses) against scipy's BVLS on the same problems.
 
-    .venv/bin/python benchmarks/bench_cmc_solver.py REF.npz [--steps 100]
+    .venv/bin/python benchmarks/speed/bench_cmc_solver.py REF.npz [--steps 100]
 
 Runs the residual task's feed-forward (action 0, positioner mount, grip contacts) for ``--steps``
 control steps, records each step's box-constrained QP ``min ½ aᵀHa + fᵀa, low ≤ a ≤ high``, then
@@ -10,18 +10,28 @@ solves all of them with daqp and with ``scipy.optimize.lsq_linear(method="bvls")
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import time
+from pathlib import Path
 
 import daqp
 import numpy as np
 from scipy.linalg import cholesky, solve_triangular
+import tyro
 from scipy.optimize import lsq_linear
 
 from exoglove.envs import cmc
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv
 from exoglove.references.motion import ReferenceMotion
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    reference: tyro.conf.Positional[Path]
+    """Reference npz file."""
+    steps: int = 100
+    """Control steps whose QPs are recorded."""
 
 
 def _record_problems(reference: ReferenceMotion, steps: int) -> list[tuple]:
@@ -61,11 +71,7 @@ def _bvls(hessian, f, upper, lower):
                       method="bvls").x
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("reference")
-    parser.add_argument("--steps", type=int, default=100)
-    args = parser.parse_args()
+def main(args: Args) -> None:
     problems = _record_problems(ReferenceMotion.load(args.reference), args.steps)
     fast, daqp_ms = _timed(_daqp, problems)
     slow, bvls_ms = _timed(_bvls, problems)
@@ -74,4 +80,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Prepare what benchmarks/gpu_check.sh carries to the GPU machine (no internet there; Python 3.12 with
+# Prepare what benchmarks/recipes/gpu_check.sh carries to the GPU machine (no internet there; Python 3.12 with
 # JAX 0.11, flax, optax and orbax preinstalled): wheels for the rest of the MJX / Brax stack and the
 # MyoSuite asset files the tomato-can scene reads (the myosuite wheel itself is over the carry limit).
-# Run it here, from the repository root: bash benchmarks/gpu_bundle.sh   (writes gpu_bundle/, gitignored)
+# Run it here, from the repository root: bash benchmarks/recipes/gpu_bundle.sh   (writes gpu_bundle/, gitignored)
 set -euo pipefail
 BUNDLE=${BUNDLE:-gpu_bundle}
 PY=${PY:-.venv/bin/python}

@@ -3,20 +3,40 @@ the generalised forces on it (muscles, passive, constraint = contacts and limits
 Coriolis), with the hand's contacts against the table — on the residual policies' scene (positioner
 mount, grip contacts), optionally with ideal torque on some joint groups (as ``muscle_levels.py``).
 
-    .venv/bin/python benchmarks/joint_forces.py REFERENCE.npz [--joint pro_sup] [--ideal thumb index ...]
+    .venv/bin/python benchmarks/probes/joint_forces.py REFERENCE.npz [--joint pro_sup] [--ideal thumb index ...]
         [--every 3]
 
 Prints the oracle's success and lift-phase success, then one Markdown row per ``--every`` control steps.
+
+Found (session 6, docs/journal.md "The chef can's forearm runaway is the table"): on the chef can 141754
+(ideal fingers, muscle forearm and wrist) the index-to-little segments are in the table (up to 24 mm deep)
+from the first control steps, and the contact pushes the forearm into supination (constraint force +5 to
++12 N·m) against the pronators at their limit (muscles −3 to −11 N·m); pro_sup comes back to its reference
+only once the hand leaves the table (step ≈ 70), with the grasp lost.
 """
 
-import argparse
+import dataclasses
+from pathlib import Path
 
 import mujoco
+import tyro
 
 from exoglove.envs.oracles import cmc
 from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.table import table_top_geom
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    reference: tyro.conf.Positional[Path]
+    """Reference npz file."""
+    joint: str = "pro_sup"
+    """The joint whose forces are printed."""
+    ideal: tuple[str, ...] = ()
+    """Joint groups given ideal torque instead of their muscles."""
+    every: int = 3
+    """Print every this many control steps."""
 
 
 def table_contacts(model: mujoco.MjModel, data: mujoco.MjData, table: int) -> list[str]:
@@ -29,13 +49,7 @@ def table_contacts(model: mujoco.MjModel, data: mujoco.MjData, table: int) -> li
     return touching
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("reference")
-    parser.add_argument("--joint", default="pro_sup")
-    parser.add_argument("--ideal", nargs="*", default=[])
-    parser.add_argument("--every", type=int, default=3)
-    args = parser.parse_args()
+def main(args: Args) -> None:
     reference = ReferenceMotion.load(args.reference)
     rows = []
 
@@ -59,4 +73,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -1,6 +1,6 @@
 """Frames of a trained policy's episode from several angles, in one PNG (look before believing a number).
 
-    MUJOCO_GL=osmesa .venv/bin/python benchmarks/render_frames.py RUN_DIR --steps 30 45 60 90 \
+    MUJOCO_GL=osmesa .venv/bin/python tools/render_frames.py RUN_DIR --steps 30 45 60 90 \
         [--azimuths 135 45 250] [--seed 0] [--condition assisted] --out docs/figures/NAME.png
 
 A glove run is shown in one of its conditions (``--condition``: healthy, impaired or assisted; the
@@ -11,11 +11,13 @@ steps of the deterministic episode from ``--seed`` (the evaluation's trial seed)
 pose as a green ghost, all geom groups shown.
 """
 
-import argparse
+import dataclasses
 from pathlib import Path
+from typing import Literal
 
 import imageio.v2 as imageio
 import numpy as np
+import tyro
 
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import evaluation_config
@@ -27,15 +29,23 @@ from exoglove.training.policies import load_run_policy
 from exoglove.training.runs import RunFolder
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--steps", type=int, nargs="+", required=True)
-    parser.add_argument("--azimuths", type=float, nargs="+", default=[135.0, 45.0, 250.0])
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--condition", default="assisted", choices=["healthy", "impaired", "assisted"])
-    parser.add_argument("--out", type=Path, required=True)
-    args = parser.parse_args()
+@dataclasses.dataclass(frozen=True)
+class Args:
+    run_dir: tyro.conf.Positional[Path]
+    """Run folder (manipulation or glove)."""
+    steps: tuple[int, ...]
+    """Control steps shown, one column each."""
+    out: Path
+    """PNG file to write."""
+    azimuths: tuple[float, ...] = (135.0, 45.0, 250.0)
+    """Camera azimuths (degrees), one row each."""
+    seed: int = 0
+    """The episode's seed (the evaluation's trial seed)."""
+    condition: Literal["healthy", "impaired", "assisted"] = "assisted"
+    """A glove run's condition."""
+
+
+def main(args: Args) -> None:
     config = RunFolder(args.run_dir).load_config()
     if config.stage == "glove":
         env, policy = load_glove_run(args.run_dir).setups[args.condition]()
@@ -59,8 +69,8 @@ def main() -> None:
     image = np.concatenate(columns, axis=1)
     with atomic_path(args.out) as path:
         imageio.imwrite(path, image, format="png")
-    print(f"{args.out}: steps {args.steps[:len(columns)]}, azimuths {args.azimuths}")
+    print(f"{args.out}: steps {list(args.steps[:len(columns)])}, azimuths {list(args.azimuths)}")
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -1,11 +1,15 @@
 """Tables of searched grasps, one per subject: what `exoglove reference import` chose for each recording and how
 it scored (the search's own record in each reference's provenance), beside `reference check`'s oracles.
 
-    .venv/bin/python benchmarks/grasp_search_table.py REFERENCES_DIR [--check CHECK.jsonl] [--refused IMPORT.err]
+    .venv/bin/python benchmarks/probes/grasp_search_table.py REFERENCES_DIR [--check CHECK.jsonl] [--refused IMPORT.err]
 
 REFERENCES_DIR holds references written by `exoglove reference import` (searched); CHECK.jsonl is the output
 of `exoglove reference check REFERENCES_DIR/*.npz --json` (adds the sarcopenic CMC column); IMPORT.err the
 import's stderr (its refusal lines are listed under the tables). Prints Markdown.
+
+Found (session 11, BENCHMARKS.md "Why searched grasps fail, and the v3 search"): with the v3 search 8 of the 22
+development-set sequences are executable under every perturbation (v2: 6), 14 pass nominally, and none reaches a
+healthy CMC lift phase of 50% (largest 7%).
 """
 
 from __future__ import annotations
@@ -73,4 +77,4 @@ def main(args: Args) -> None:
 
 
 if __name__ == "__main__":
-    main(tyro.cli(Args))
+    main(tyro.cli(Args, description=__doc__))

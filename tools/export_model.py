@@ -4,16 +4,18 @@ normalisation, config, metadata and learning curve — not its checkpoints (``--
 licence notice. Paths in the config become relative to the repository root and name those copies, so the folder
 works on another machine with nothing imported (see models/README.md).
 
-    .venv/bin/python benchmarks/export_model.py RUN models/manipulation/004_sugar_box \\
+    .venv/bin/python tools/export_model.py RUN models/manipulation/004_sugar_box \\
         [--init-from models/prior] [--hand-run models/manipulation/004_sugar_box]
 """
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import os
 import shutil
 from pathlib import Path
+
+import tyro
 
 from exoglove.files import read_json, write_json
 
@@ -27,6 +29,18 @@ format (`exoglove reference show FILE`); its `provenance_json` names the source 
 settings it was built with. It is committed so that the model reproduces on any machine: the grasp solve
 that made it gives other grasps on other CPUs.
 """
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    run: tyro.conf.Positional[Path]
+    """Trained run folder."""
+    destination: tyro.conf.Positional[Path]
+    """Folder under ``models/`` to write (replaced)."""
+    init_from: str | None = None
+    """The config's ``init_from`` (default: the run's, made relative to the repository root)."""
+    hand_run: str | None = None
+    """The config's ``hand_run`` (default: the run's, made relative to the repository root)."""
 
 
 def _relative(path: str) -> str:
@@ -55,15 +69,9 @@ def export(run: Path, destination: Path, init_from: str | None, hand_run: str | 
     return destination
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run", type=Path)
-    parser.add_argument("destination", type=Path)
-    parser.add_argument("--init-from")
-    parser.add_argument("--hand-run")
-    args = parser.parse_args()
+def main(args: Args) -> None:
     print(export(args.run, args.destination, args.init_from, args.hand_run))
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

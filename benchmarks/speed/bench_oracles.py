@@ -1,6 +1,6 @@
 """Cost of the contact settings and of computed muscle control, side by side on one reference.
 
-    .venv/bin/python benchmarks/bench_oracles.py REF.npz [--rounds 3]
+    .venv/bin/python benchmarks/speed/bench_oracles.py REF.npz [--rounds 3]
 
 Prints, as medians over interleaved rounds: the wall-clock of one torque-PD oracle run with MyoSuite's
 contacts and with ``grip`` contacts (the same Python work around different physics) and their ratio,
@@ -9,17 +9,27 @@ and the time of one computed-muscle-control solve per control step (the static o
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
+import tyro
 
 from exoglove.envs.cmc import ComputedMuscleControl
 from exoglove.envs.oracles import torque_pd
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv, task_scene
 from exoglove.references.motion import ReferenceMotion
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    reference: tyro.conf.Positional[Path]
+    """Reference npz file."""
+    rounds: int = 3
+    """Interleaved rounds (medians over them)."""
 
 
 def _oracle_seconds(reference: ReferenceMotion, contact: str) -> float:
@@ -43,11 +53,7 @@ def _cmc_solve_ms(reference: ReferenceMotion) -> float:
     return 1000 * float(np.median(times))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("reference")
-    parser.add_argument("--rounds", type=int, default=3)
-    args = parser.parse_args()
+def main(args: Args) -> None:
     reference = ReferenceMotion.load(args.reference)
     seconds = {"myodm": [], "grip": []}
     for _ in range(args.rounds):
@@ -59,4 +65,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -1,6 +1,6 @@
 """What one ``mj_step`` costs inside the vec env, beside raw physics, on ``exoglove bench train``'s task.
 
-    PYTHONPATH=src python benchmarks/bench_vec_physics.py [--threads 1 2] [--steps 256]
+    .venv/bin/python benchmarks/speed/bench_vec_physics.py [--threads 1 2] [--steps 256]
 
 The bench's vec env (16 environments, behaviour prior, synthetic tomato can) steps random actions with
 ``n_threads`` physics threads while MuJoCo's step timer (a C clock, see ``profile_physics.py``) measures
@@ -15,7 +15,7 @@ the main thread and each other.
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import sys
 import tempfile
@@ -24,6 +24,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import tyro
 
 from exoglove.envs import speed
 from exoglove.envs.tracking import prior_config
@@ -33,6 +34,14 @@ from exoglove.training.speed import RAW_STEPS, _random_actions
 
 TIMERS = {"step": mujoco.mjtTimer.mjTIMER_STEP, "kinematics": mujoco.mjtTimer.mjTIMER_POS_KINEMATICS,
           "collision": mujoco.mjtTimer.mjTIMER_POS_COLLISION, "solver": mujoco.mjtTimer.mjTIMER_CONSTRAINT}
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    threads: tuple[int, ...] = (1, 2)
+    """Physics thread counts, one JSON line each."""
+    steps: int = 256
+    """Vec env steps (of 16 environments)."""
 
 
 def _take(data: mujoco.MjData, totals: dict) -> None:
@@ -84,14 +93,10 @@ def raw_physics(env) -> dict:
     return {"us_per_mj_step": _per_step_us(totals), "contacts_per_step": float(np.mean(contacts))}
 
 
-def main() -> None:
+def main(args: Args) -> None:
     sys.path.insert(0, str(Path(__file__).parent))
     from profile_physics import set_clock
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    parser.add_argument("--steps", type=int, default=256, help="vec env steps (of 16 environments)")
-    args = parser.parse_args()
     env_fns = tracking_env_fns([synthesize("005_tomato_soup_can")], prior_config(), 16)
     with tempfile.TemporaryDirectory() as folder:
         clock = set_clock(Path(folder))
@@ -102,4 +107,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -2,7 +2,7 @@
 # The long runs recorded in BENCHMARKS.md (scene v2). Resumable: run again to continue, raise the
 # budgets (PRIOR_STEPS, FIG5_STEPS, TOMATO_STEPS, GLOVE_STEPS) to extend. Writes runs/long/.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 B=.venv/bin/exoglove
 DATA=${DATA:-../shared/data/dexycb-subject01}
 R=runs/long/references

@@ -15,20 +15,26 @@ active force, so at any state the torque it took away equals the weakened muscle
   joints (bounded least squares, ``scipy.optimize.lsq_linear``, over the cables' moment arms): what
   the glove design could give back if it were commanded perfectly.
 
-    .venv/bin/python benchmarks/glove_oracle.py GLOVE_RUN [--restore wrist thumb] [--weaken OP]
+    .venv/bin/python benchmarks/probes/glove_oracle.py GLOVE_RUN [--restore wrist thumb] [--weaken OP]
         [--ideal pro_sup wrist thumb ...] [--ideal pro_sup+ cmc_flexion-]
         [--extra-cables thumb_cmc_extension forearm_pronation] [--extra-cable-force-limit-n 20]
         [--match pro_sup wrist thumb] [--trials 3]
 
 Prints Markdown rows: oracle, joints or glove design, success and lift-phase success (%), mean cable
 force (N).
+
+Found (session 8, docs/journal.md "The glove on the sugar box"): on ``models/glove-paper-design/004_sugar_box``
+the finger flexors are not what the grasp loses (at half strength alone they leave the lift at 100%); the
+wrist and thumb groups take it (restoring wrist + thumb: 100% / 100%); the lost torque on the thumb's CMC
+flexion joint alone, its extension sign only, gives it back; and a ``thumb_cmc_extension`` cable commanded by
+the cables oracle gives 100% / 100% (27 N mean summed pull) where the paper's three cables give 53.7% / 3.4%.
 """
 
-import argparse
 import dataclasses
 
 import mujoco
 import numpy as np
+import tyro
 from scipy.optimize import lsq_linear
 
 from exoglove.envs.glove import GloveEnv
@@ -39,6 +45,26 @@ from exoglove.sim.impairment import MUSCLE_GROUPS, Impairment
 from exoglove.sim.moments import actuator_moments
 from exoglove.sim.scene import HAND_JOINT_GROUPS
 from exoglove.training.policies import load_run_policy
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    glove_run: tyro.conf.Positional[str]
+    """Glove run folder (its task, impairment, design and hand policy)."""
+    restore: tyro.conf.UseAppendAction[tuple[tuple[str, ...], ...]] = ()
+    """Muscles or muscle groups at full strength, the rest impaired (repeat for rows)."""
+    weaken: tyro.conf.UseAppendAction[tuple[tuple[str, ...], ...]] = ()
+    """Muscles or muscle groups weakened by the impairment's factor, the rest healthy (repeat)."""
+    ideal: tyro.conf.UseAppendAction[tuple[tuple[str, ...], ...]] = ()
+    """Joints given their lost torque (repeat for several rows; empty: none)."""
+    extra_cables: tyro.conf.UseAppendAction[tuple[tuple[str, ...], ...]] = ()
+    """The cables oracle's designs: extra cables on top of the paper's three (repeat; empty: none)."""
+    extra_cable_force_limit_n: float | None = None
+    """``GloveConfig.extra_cable_force_limit_n`` of the cables oracle's designs (default: the run's)."""
+    match: tuple[str, ...] = tuple(HAND_JOINT_GROUPS)
+    """Joint groups whose lost torque the cables oracle reproduces (default: all)."""
+    trials: int = 3
+    """Trials per row."""
 
 
 def removed_torque(env: GloveEnv, factors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -109,22 +135,7 @@ def cable_policy(env: GloveEnv, factors: np.ndarray, dofs: np.ndarray):
     return policy
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("glove_run")
-    parser.add_argument("--restore", nargs="*", action="append", default=None,
-                        help="muscles or muscle groups at full strength, the rest impaired (repeat for rows)")
-    parser.add_argument("--weaken", nargs="*", action="append", default=None,
-                        help="muscles or muscle groups weakened by the impairment's factor, the rest healthy (repeat)")
-    parser.add_argument("--ideal", nargs="*", action="append", default=None,
-                        help="joints given their lost torque (repeat for several rows; empty: none)")
-    parser.add_argument("--extra-cables", nargs="*", action="append", default=None,
-                        help="the cables oracle's designs: extra cables on top of the paper's three (repeat; empty: none)")
-    parser.add_argument("--extra-cable-force-limit-n", type=float)
-    parser.add_argument("--match", nargs="+", default=list(HAND_JOINT_GROUPS),
-                        help="joint groups whose lost torque the cables oracle reproduces (default: all)")
-    parser.add_argument("--trials", type=int, default=3)
-    args = parser.parse_args()
+def main(args: Args) -> None:
     run = load_glove_run(args.glove_run)
     config, hand = run.config, load_run_policy(run.config.hand_run)[0]
     task = evaluation_config(config.tracking)
@@ -157,4 +168,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -1,6 +1,6 @@
 """The hardware ceiling of the vec env: raw physics on every core at once, and its cost per ``MjData``.
 
-    PYTHONPATH=src python benchmarks/bench_ceiling.py [--rounds 3] [--steps 600]
+    .venv/bin/python benchmarks/speed/bench_ceiling.py [--rounds 3] [--steps 600] [--datas 1 2 8]
 
 Raw physics is ``mj_step`` × frame_skip of the ``exoglove bench train`` task (behaviour prior, synthetic
 tomato can, 16 environments' worth of random actions; :func:`exoglove.envs.speed.parallel_raw_physics_rate`)
@@ -16,7 +16,7 @@ wall second, 2.0 = both cores; on a shared machine, below 2 means the other jobs
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
 import multiprocessing
 import resource
@@ -24,6 +24,7 @@ import statistics
 import time
 
 import numpy as np
+import tyro
 
 from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate, task_episodes
 from exoglove.envs.tracking import prior_config
@@ -31,6 +32,16 @@ from exoglove.references.synthetic import synthesize
 from exoglove.training.envs import tracking_env_fns
 
 OBJECT = "005_tomato_soup_can"
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    rounds: int = 3
+    """Rounds, each measuring every variant."""
+    steps: int = 600
+    """Control steps per thread with one MjData."""
+    datas: tuple[int, ...] = (1, 2, 8)
+    """MjData per thread."""
 
 
 def _env():
@@ -73,12 +84,7 @@ def _timed(measure) -> tuple[float, float]:
     return rate, (time.process_time() + _children_cpu_s() - cpu) / (time.perf_counter() - wall)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--steps", type=int, default=600, help="control steps per thread with one MjData")
-    parser.add_argument("--datas", type=int, nargs="+", default=[1, 2, 8], help="MjData per thread")
-    args = parser.parse_args()
+def main(args: Args) -> None:
     env = _env()
     actions = _actions(args.steps, env.action_space.shape[0])
     variants = {f"threads {t} x datas {d}": (t, d) for t in (1, 2) for d in args.datas}
@@ -107,4 +113,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -2,23 +2,38 @@
 
 Reports the scene compile time (once per object, cached), the retargeting time, and, side by side on
 the same demonstrations, warm-started IK (the default) against IK restarted from the rest pose every
-frame, as a ratio. Usage: python benchmarks/bench_import.py [DATA_DIR] > result.json
+frame, as a ratio.
+
+    .venv/bin/python benchmarks/speed/bench_import.py [DATA_DIR] > result.json
+
+DATA_DIR holds the ViViDex ``ycb-*.npz`` files (default: ``../shared/data/dexycb-subject01`` from the
+repository root).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import platform
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import tyro
 
 from exoglove.references.importers.vividex import load_vividex
 from exoglove.references.retarget import RetargetConfig, Retargeter
 from exoglove.sim.objects import PAPER_OBJECTS
 from exoglove.sim.scene import shared_scene
+
+#: The DexYCB subject-01 files beside the repository (``../shared/data``).
+DATA_DIR = Path(__file__).resolve().parents[3] / "shared/data/dexycb-subject01"
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    data_dir: tyro.conf.Positional[Path] = DATA_DIR
+    """Folder of ViViDex ``ycb-*.npz`` files."""
 
 
 def cold_retarget(retargeter: Retargeter, demo) -> np.ndarray:
@@ -66,5 +81,4 @@ def main(data_dir: Path) -> dict:
 
 
 if __name__ == "__main__":
-    data = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[2] / "shared/data/dexycb-subject01"
-    print(json.dumps(main(data), indent=1))
+    print(json.dumps(main(tyro.cli(Args, description=__doc__).data_dir), indent=1))

@@ -4,7 +4,7 @@
 # sarcopenic hand with that policy frozen, each evaluated over 30 trials. Resumable: run again to
 # continue; raise HAND_STEPS / GLOVE_STEPS to extend. Writes runs/long/.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 B=.venv/bin/exoglove
 DATA=${DATA:-../shared/data/dexycb-subject01}
 REFS=runs/long/exec-references

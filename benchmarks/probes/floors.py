@@ -1,17 +1,27 @@
 """The floors of references: what doing nothing scores on the paper's metric and in the lift phase.
 
-    .venv/bin/python benchmarks/floors.py REF.npz ... [--trials 30] [--json] [--mount positioner] [--contact grip]
+    .venv/bin/python benchmarks/probes/floors.py REF.npz ... [--trials 30] [--json] [--mount positioner] [--contact grip]
 
 For each reference, on the evaluation task (first frame, no observation noise, MyoDex terminations):
 the zero-action floor (success and lift-phase success over ``--trials`` seeded trials), the static
 floor (an object that never moves), and the reference's lift phase (steps where the reference object
 is more than 2.5 cm from its start).
+
+Found (session 3, docs/journal.md "Floors first: what doing nothing scores"): on the six subject-01 plain
+keypoint-IK references of the paper's objects the static floor is 46.6–57.3% on the paper's metric (the
+reference object rests on the table for about half of each sequence), zero action scores lower on five of
+six (the wrist-away termination ends those episodes), and the lift-phase metric is 0% for both floors by
+construction, so any lift-phase success is earned.
 """
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import json
+from pathlib import Path
+from typing import Literal
+
+import tyro
 
 from exoglove.envs.tracking import TrackingConfig, TrackingEnv
 from exoglove.evaluation.recovery import percent
@@ -19,7 +29,21 @@ from exoglove.envs.trials import evaluation_config, floors
 from exoglove.references.motion import ReferenceMotion
 
 
-def reference_floors(path: str, trials: int, task: TrackingConfig = TrackingConfig()) -> dict:
+@dataclasses.dataclass(frozen=True)
+class Args:
+    references: tyro.conf.Positional[tuple[Path, ...]]
+    """Reference npz files."""
+    trials: int = 30
+    """Seeded trials of the zero-action floor."""
+    json: tyro.conf.FlagCreatePairsOff[bool] = False
+    """Print JSON instead of a Markdown table."""
+    mount: Literal["actuated", "positioner"] = "actuated"
+    """Arm mount of the evaluation task."""
+    contact: Literal["myodm", "grip"] = "myodm"
+    """Contact settings of the evaluation task."""
+
+
+def reference_floors(path: str | Path, trials: int, task: TrackingConfig = TrackingConfig()) -> dict:
     """Floors and lift phase of one reference file on ``task`` (as evaluated)."""
     reference = ReferenceMotion.load(path)
     env = TrackingEnv(reference, evaluation_config(task))
@@ -30,14 +54,7 @@ def reference_floors(path: str, trials: int, task: TrackingConfig = TrackingConf
             **floors(env, trials)}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("references", nargs="+")
-    parser.add_argument("--trials", type=int, default=30)
-    parser.add_argument("--json", action="store_true")
-    parser.add_argument("--mount", default="actuated", choices=("actuated", "positioner"))
-    parser.add_argument("--contact", default="myodm", choices=("myodm", "grip"))
-    args = parser.parse_args()
+def main(args: Args) -> None:
     task = TrackingConfig(mount=args.mount, contact=args.contact)
     rows = [reference_floors(path, args.trials, task) for path in args.references]
     if args.json:
@@ -53,4 +70,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

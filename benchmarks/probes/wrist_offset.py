@@ -3,21 +3,36 @@ and the MyoHand's ``lunate`` origin: the offset, in the lunate's frame, fitted b
 reference and pooled over all given references (one subject), and the wrist and all-keypoint errors
 before and after it.
 
-    .venv/bin/python benchmarks/wrist_offset.py REF.npz ... [--json]
+    .venv/bin/python benchmarks/probes/wrist_offset.py REF.npz ... [--json]
 
 The offset is a measurement, not applied anywhere: it says how far the MyoHand's wrist point for this
 subject sits from the lunate origin (the MyoHand's palm is longer than the subject's), and so how much of
 the wrist error a per-subject fit of the tracked wrist point would remove.
+
+Found (session 7, docs/journal.md "The MANO wrist → lunate offset, fitted"): over the six plain keypoint-IK
+references of chef, sugar and tomato, subject 01's MANO wrist sits about 0.9 cm from the MyoHand's lunate
+origin along the lunate's +y (pooled offset 0.94 cm), and a per-subject fit would halve their wrist error;
+the executable references' wrist errors are not an offset (own fits scatter from −6.0 to +4.9 cm per axis).
 """
 
-import argparse
+import dataclasses
 import json
+from pathlib import Path
 
 import mujoco
 import numpy as np
+import tyro
 
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import WRIST_BODY, shared_scene
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    references: tyro.conf.Positional[tuple[Path, ...]]
+    """Reference npz files (one subject)."""
+    json: tyro.conf.FlagCreatePairsOff[bool] = False
+    """Print JSON instead of a Markdown table."""
 
 
 def lunate_frames(hand_qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -37,11 +52,7 @@ def fit_offset(positions: np.ndarray, rotations: np.ndarray, wrist_m: np.ndarray
     return np.linalg.lstsq(rotations.reshape(-1, 3), (wrist_m - positions).reshape(-1), rcond=None)[0]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("references", nargs="+")
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
+def main(args: Args) -> None:
     frames = []
     for path in args.references:
         reference = ReferenceMotion.load(path)
@@ -73,4 +84,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -1,6 +1,6 @@
 """Physics cost of each ``PhysicsConfig`` option beside the default, interleaved in one process.
 
-    PYTHONPATH=src python benchmarks/bench_physics_options.py models/manipulation/004_sugar_box \
+    .venv/bin/python benchmarks/speed/bench_physics_options.py models/manipulation/004_sugar_box \
         --reference runs/refs-exec/005_tomato_soup_can-20200709_142853.npz [--rounds 5] [--trials 3] \
         [--exclude-pairs profile.json]
 
@@ -17,7 +17,6 @@ Rounds alternate the variants (machines are noisy); medians, and each variant's 
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import statistics
@@ -26,6 +25,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import tyro
 
 from exoglove.envs.speed import machine, raw_physics_rate, task_episodes
 from exoglove.envs.tracking import TrackingEnv, prior_config
@@ -40,6 +40,22 @@ VARIANTS = {"default": PhysicsConfig(), "solver_tolerance_1e-6": PhysicsConfig(s
             "solver_tolerance_1e-5": PhysicsConfig(solver_tolerance=1e-5)}
 
 
+@dataclasses.dataclass(frozen=True)
+class Args:
+    run_dir: tyro.conf.Positional[Path]
+    """Run folder whose policy and task the grasp task uses."""
+    reference: Path
+    """Reference npz file of the grasp task."""
+    rounds: int = 5
+    """Rounds alternating the variants (medians over them)."""
+    trials: int = 3
+    """Grasp-task episodes per policy per round."""
+    raw_steps: int = 600
+    """Control steps of the bench task's raw physics."""
+    exclude_pairs: Path | None = None
+    """profile_physics.py output (its last line)."""
+
+
 def grasp_step_us(env: TrackingEnv, policies: list, trials: int) -> float:
     """Mean µs per ``mj_step`` over ``trials`` episodes of each policy (MuJoCo's step timer)."""
     timer = env.data.timer[mujoco.mjtTimer.mjTIMER_STEP]
@@ -52,20 +68,12 @@ def grasp_step_us(env: TrackingEnv, policies: list, trials: int) -> float:
     return 1e6 * duration / number
 
 
-def main() -> None:
+def main(args: Args) -> None:
     import sys
 
     sys.path.insert(0, str(Path(__file__).parent))
     from profile_physics import set_clock
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--reference", type=Path, required=True)
-    parser.add_argument("--rounds", type=int, default=5)
-    parser.add_argument("--trials", type=int, default=3)
-    parser.add_argument("--raw-steps", type=int, default=600)
-    parser.add_argument("--exclude-pairs", type=Path, help="profile_physics.py output (its last line)")
-    args = parser.parse_args()
     tracking = RunFolder(args.run_dir).load_config().tracking
     reference, synthetic = ReferenceMotion.load(args.reference), synthesize("005_tomato_soup_can")
     policy = load_run_policy(args.run_dir)[0]
@@ -101,4 +109,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -1,7 +1,7 @@
 """Can the glove give the lift back at all? Fixed cable commands on a glove run's assisted setup (the
 sarcopenic hand, its frozen hand policy), before any learning: feasibility before learning, for the glove.
 
-    .venv/bin/python benchmarks/glove_commands.py GLOVE_RUN [--commands 1,0,0 0,0,1 ...] [--from-steps 0 40]
+    .venv/bin/python benchmarks/probes/glove_commands.py GLOVE_RUN [--commands 1,0,0 0,0,1 ...] [--from-steps 0 40]
         [--fingers index middle ring little] [--thumb-force-limit-n 20] [--contraction-force-limit-n 80]
         [--extra-cables thumb_flexion thumb_extension] [--extra-cable-force-limit-n 20] [--trials 3]
 
@@ -10,12 +10,17 @@ step k on (0 before it);
 the glove design is the run's with the given fields replaced. Prints one Markdown row per design,
 step and command: success and lift-phase success (%) and the mean summed cable force; then the healthy
 hand's and the idle glove's rows as the bounds.
+
+Found (sessions 7–8, docs/journal.md "The glove on the sugar box"): on ``models/glove/004_sugar_box``'s
+grasp no fixed command gives the lift back — the paper's glove at any constant command ≤ 58.1% / 12.6% lift
+(thumb only), the thumb cable at 20 or 40 N or the contraction cable at 80 N ≤ 58.1% / 12.6%, commands from
+step 40, 50 or 60 ≤ 57.0% / 10.3%, a four-finger glove ≤ 58.4% / 13.2%.
 """
 
-import argparse
 import dataclasses
 
 import numpy as np
+import tyro
 
 from exoglove.envs.glove import GloveEnv
 from exoglove.envs.trials import evaluation_config, run_trials, summarize
@@ -24,18 +29,29 @@ from exoglove.sim.glove import glove_actuators
 from exoglove.training.policies import load_run_policy
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("glove_run")
-    parser.add_argument("--commands", nargs="+", default=["1,0,0", "0,0,1", "1,0,1", "0.5,0,0.5", "0.25,0,0.5"])
-    parser.add_argument("--from-steps", type=int, nargs="+", default=[0])
-    parser.add_argument("--fingers", nargs="+")
-    parser.add_argument("--thumb-force-limit-n", type=float)
-    parser.add_argument("--contraction-force-limit-n", type=float)
-    parser.add_argument("--extra-cables", nargs="+")
-    parser.add_argument("--extra-cable-force-limit-n", type=float)
-    parser.add_argument("--trials", type=int, default=3)
-    args = parser.parse_args()
+@dataclasses.dataclass(frozen=True)
+class Args:
+    glove_run: tyro.conf.Positional[str]
+    """Glove run folder (its task, design and hand; its glove policy is not used)."""
+    commands: tuple[str, ...] = ("1,0,0", "0,0,1", "1,0,1", "0.5,0,0.5", "0.25,0,0.5")
+    """Commands, each comma-separated values in [0, 1], one per cable."""
+    from_steps: tuple[int, ...] = (0,)
+    """Reference steps from which each command is held."""
+    fingers: tuple[str, ...] | None = None
+    """``GloveConfig.fingers`` (default: the run's)."""
+    thumb_force_limit_n: float | None = None
+    """``GloveConfig.thumb_force_limit_n`` (default: the run's)."""
+    contraction_force_limit_n: float | None = None
+    """``GloveConfig.contraction_force_limit_n`` (default: the run's)."""
+    extra_cables: tuple[str, ...] | None = None
+    """``GloveConfig.extra_cables`` (default: the run's)."""
+    extra_cable_force_limit_n: float | None = None
+    """``GloveConfig.extra_cable_force_limit_n`` (default: the run's)."""
+    trials: int = 3
+    """Trials per row."""
+
+
+def main(args: Args) -> None:
     run = load_glove_run(args.glove_run)  # its glove policy is not used: only its task, design and hand
     config, hand = run.config, load_run_policy(run.config.hand_run)[0]
     changes = {k: v for k, v in (("fingers", tuple(args.fingers) if args.fingers else None),
@@ -61,4 +77,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))

@@ -1,6 +1,6 @@
 """Where ``mj_step`` spends its time on a run's task, and which hand geom pairs ever touch.
 
-    PYTHONPATH=src python benchmarks/profile_physics.py models/manipulation/004_sugar_box \
+    .venv/bin/python benchmarks/speed/profile_physics.py models/manipulation/004_sugar_box \
         --reference runs/refs-exec/005_tomato_soup_can-20200709_142853.npz [more references] [--trials 3] \
         [--solver-tolerance 1e-6] [--no-contacts]
 
@@ -23,7 +23,6 @@ ever came within the margin are ``hand_self_pairs_never_in_contact_bodies`` (wha
 
 from __future__ import annotations
 
-import argparse
 import ctypes
 import dataclasses
 import json
@@ -36,6 +35,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import tyro
 
 from exoglove.envs.schedule import reference_contact_steps
 from exoglove.envs.speed import machine
@@ -55,6 +55,22 @@ STAGES = {"step": mujoco.mjtTimer.mjTIMER_STEP, "position_kinematics": mujoco.mj
           "constraint_solver": mujoco.mjtTimer.mjTIMER_CONSTRAINT, "advance": mujoco.mjtTimer.mjTIMER_ADVANCE}
 C_CLOCK = ("#include <time.h>\ndouble exoglove_now(void) { struct timespec t; "
            "clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }\n")
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    run_dir: tyro.conf.Positional[Path]
+    """Run folder whose policy and task are played."""
+    reference: tuple[Path, ...]
+    """Reference npz files (the timers use the first)."""
+    trials: int = 3
+    """Seeded episodes per policy."""
+    no_policy: tyro.conf.FlagCreatePairsOff[bool] = False
+    """Only action 0 (the feed-forward)."""
+    no_contacts: tyro.conf.FlagCreatePairsOff[bool] = False
+    """Only the timers (1.)."""
+    solver_tolerance: float | None = None
+    """``PhysicsConfig.solver_tolerance`` laid over the run's physics."""
 
 
 def set_clock(folder: Path) -> str:
@@ -164,15 +180,7 @@ def hand_self_pairs(model: mujoco.MjModel) -> list[tuple[int, int]]:
     return pairs
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run_dir", type=Path)
-    parser.add_argument("--reference", type=Path, nargs="+", required=True)
-    parser.add_argument("--trials", type=int, default=3)
-    parser.add_argument("--no-policy", action="store_true", help="only action 0 (the feed-forward)")
-    parser.add_argument("--no-contacts", action="store_true", help="only the timers (1.)")
-    parser.add_argument("--solver-tolerance", type=float, default=None)
-    args = parser.parse_args()
+def main(args: Args) -> None:
     tracking = RunFolder(args.run_dir).load_config().tracking
     physics = tracking.physics if args.solver_tolerance is None else \
         dataclasses.replace(tracking.physics, solver_tolerance=args.solver_tolerance)
@@ -211,4 +219,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tyro.cli(Args, description=__doc__))
