@@ -117,3 +117,12 @@ def test_the_perturbed_residual_task_draws_each_episodes_mass_and_friction_and_e
     # the shared scene every other environment builds from is never changed
     assert np.array_equal(shared.body_mass, nominal_mass) and np.array_equal(shared.geom_friction, nominal_friction)
     assert evaluation_config(task).physics_perturbation == 0.0 and TrackingEnv(reference, evaluation_config(task)).model is shared
+
+
+def test_the_bench_train_command_offers_every_benchmark_task():
+    import typing
+
+    from exoglove import cli
+    from exoglove.training.speed import BENCH_TASKS
+
+    assert typing.get_args(typing.get_type_hints(cli.BenchTrain)["task"]) == BENCH_TASKS

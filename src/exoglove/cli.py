@@ -701,11 +701,14 @@ class BenchTrain:
     """Print the result as one JSON object."""
     physics: PhysicsConfig = PhysicsConfig()
     """Solver options of the benchmark's scene (default: myodm's physics as it is)."""
+    task: Literal["prior", "residual", "glove"] = "prior"
+    """``prior`` (plain muscles, synthetic tomato can), ``residual`` (the method's task, same reference) or ``glove``
+    (the committed tomato-can hand frozen, sarcopenia; run from the repository root)."""
 
     def run(self) -> None:
         from exoglove.training.speed import benchmark_training
 
-        result = benchmark_training(self.steps, self.n_envs, self.rounds, physics=self.physics)
+        result = benchmark_training(self.steps, self.n_envs, self.rounds, physics=self.physics, task=self.task)
         print(json.dumps(result) if self.json else "\n".join(f"{k}: {v}" for k, v in result.items()))
 
 

@@ -1,6 +1,11 @@
 """Training throughput: PPO env steps/s including its updates, beside the vec env alone and raw physics
 on one core, same task; the ratios are to ``cores`` × raw physics (what perfect scaling would give) and to
-raw physics on every core at once (what this machine's cores give: the ceiling)."""
+raw physics on every core at once (what this machine's cores give: the ceiling).
+
+Tasks (:data:`BENCH_TASKS`): ``prior`` (the behaviour-prior task on the synthetic tomato can: the plain muscles),
+``residual`` (the method: CMC feed-forward, positioner mount, grip contacts, on the same reference) and ``glove``
+(the glove on the sarcopenic hand, ``models/manipulation/005_tomato_soup_can`` frozen, on its shipped reference),
+each with its own learner."""
 
 from __future__ import annotations
 
@@ -12,15 +17,46 @@ import numpy as np
 
 from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate, task_episodes
 from exoglove.envs.tracking import prior_config
+from exoglove.errors import UserError
 from exoglove.envs.vector import available_cores
 from exoglove.references.synthetic import synthesize
 from exoglove.sim.scene import PhysicsConfig
 from exoglove.training.envs import make_vec_env, normalized, tracking_env_fns
 from exoglove.training.ppo import PPOConfig, make_ppo
+from exoglove.training.tasks import TASKS, GloveTask, glove_run_settings
 
 OBJECT = "005_tomato_soup_can"
 RAW_STEPS = 600
 """Control steps of the raw-physics measurement per round."""
+#: What ``exoglove bench train --task`` measures.
+BENCH_TASKS = ("prior", "residual", "glove")
+#: The frozen hand of the ``glove`` task (a committed model, run from the repository root).
+GLOVE_HAND = "models/manipulation/005_tomato_soup_can"
+
+
+def _task_setup(task: str, n_envs: int, physics: PhysicsConfig) -> tuple[list, PPOConfig]:
+    """The environment builders and learner of a benchmark task."""
+    import functools
+
+    if task == "prior":
+        return tracking_env_fns([synthesize(OBJECT)], prior_config(physics=physics), n_envs), PPOConfig()
+    if task == "residual":
+        tracking = dataclasses.replace(TASKS["residual"].tracking, physics=physics)
+        return tracking_env_fns([synthesize(OBJECT)], tracking, n_envs), TASKS["residual"].settings.ppo
+    if task != "glove":
+        raise UserError(f"unknown benchmark task {task!r}; give one of {', '.join(BENCH_TASKS)}")
+    from exoglove.envs.glove import GloveEnv
+    from exoglove.references.motion import ReferenceMotion
+    from exoglove.sim.impairment import SARCOPENIA
+    from exoglove.training.policies import load_run_policy
+    from exoglove.training.runs import RunFolder
+
+    hand = RunFolder(GLOVE_HAND).load_config()
+    policy, _, _ = load_run_policy(GLOVE_HAND)
+    glove = glove_run_settings(hand.task, GloveTask())
+    tracking = dataclasses.replace(glove.tracking(hand.tracking), physics=physics)
+    reference = ReferenceMotion.load(hand.references[0])
+    return [functools.partial(GloveEnv, reference, tracking, policy, SARCOPENIA, glove.glove)] * n_envs, glove.settings.ppo
 
 
 def _random_actions(shape: tuple[int, ...], seed: int) -> np.ndarray:
@@ -81,12 +117,12 @@ def _training_rate(env_fns, steps: int, seed: int, config: PPOConfig) -> tuple[f
 
 
 def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, seed: int = 0,
-                       physics: PhysicsConfig = PhysicsConfig()) -> dict:
-    """Raw physics on one core, the bare vec env and PPO (default hyperparameters) on the
-    behaviour-prior task with ``physics``'s options, interleaved in ``rounds``; medians. Returns the
+                       physics: PhysicsConfig = PhysicsConfig(), task: str = "prior") -> dict:
+    """Raw physics on one core, the bare vec env and PPO (the task's learner) on ``task``
+    (:data:`BENCH_TASKS`) with ``physics``'s options, interleaved in ``rounds``; medians. Returns the
     ``exoglove bench train --json`` object."""
-    env_fns = tracking_env_fns([synthesize(OBJECT)], prior_config(physics=physics), n_envs)
-    config, cores = PPOConfig(), available_cores()
+    env_fns, config = _task_setup(task, n_envs, physics)
+    cores = available_cores()
     samples: dict[str, list] = {"raw": [], "vec": [], "training": []}
     for _ in range(rounds):
         samples["raw"].append(_raw_rates(env_fns, seed, cores))
@@ -108,6 +144,6 @@ def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, se
             "vec_env_main_thread_cpu_ms_per_env_step": vec_main_ms,
             "vec_env_cpu_ms_per_env_step": vec_cpu_ms, "training_main_thread_cpu_ms_per_env_step": training_main_ms,
             "training_cpu_ms_per_env_step": training_cpu_ms,
-            "n_envs": n_envs, "steps": steps, "rounds": rounds, "batch_size": config.batch_size,
+            "task": task, "n_envs": n_envs, "steps": steps, "rounds": rounds, "batch_size": config.batch_size,
             "n_epochs": config.n_epochs, "steps_per_update": config.steps_per_update,
             "physics": dataclasses.asdict(physics), **machine()}
