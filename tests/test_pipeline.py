@@ -13,7 +13,8 @@ import yaml
 pytestmark = pytest.mark.slow  # runs the whole pipeline (tiny budgets) and a headless browser
 
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
-TINY = {"name": "tiny", "prior_steps": 512, "manipulation_steps": 512, "glove_steps": 512, "transfer_steps": 512,
+TINY = {"name": "tiny", "manipulation_from_prior": False,  # from scratch here; the sweep test takes the prior path
+        "prior_steps": 512, "manipulation_steps": 512, "glove_steps": 512, "transfer_steps": 512,
         "trials": 2, "n_envs": 4, "checkpoint_every": 512, "video_seconds": 0.5,
         "ppo": {"learning_rate": 3e-4, "steps_per_update": 256, "batch_size": 128},
         "glove_ppo": {"learning_rate": 3e-4, "steps_per_update": 256, "batch_size": 128}}
@@ -69,6 +70,7 @@ def test_every_artifact_is_written(tiny_run):
     assert "glove: contraction and extension on index + middle (40 / 40 N), thumb opposition (10 N) + thumb cmc extension (50 N)" in report
     config = json.loads((tiny_run / "manipulation/005_tomato_soup_can/config.json").read_text())
     assert config["tracking"]["feedforward"] == "cmc" and config["tracking"]["mount"] == "positioner"
+    assert config["init_from"] is None  # manipulation_from_prior: false (its own ppo: no task name)
     assert json.loads((tiny_run / "glove/005_tomato_soup_can/config.json").read_text())["tracking"]["rewards"]["glove_effort_weight"] == -0.003
 
 

@@ -58,6 +58,9 @@ class PipelineConfig:
     """Behaviour-prior budget (environment steps)."""
     manipulation_steps: int = 16_384
     """Per-object manipulation budget."""
+    manipulation_from_prior: bool = True
+    """Start each manipulation stage from the prior (the paper's fine-tuning); ``False``: from scratch (what the
+    residual runs that lifted did: BENCHMARKS.md)."""
     glove_steps: int = 8_192
     """Per-object glove budget."""
     transfer_steps: int = 8_192
@@ -137,7 +140,8 @@ def with_task(config: PipelineConfig, task: str) -> PipelineConfig:
 
 
 _PAPER_OBJECTS = ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
-#: ``demo``: the method (the residual task) on the synthetic tomato-can grasp, small budgets (minutes, offline).
+#: ``demo``: the method (the residual task) on the synthetic tomato-can grasp, offline, small budgets (5 minutes; it
+#: does not lift: the residual needs ~300k env steps there, BENCHMARKS.md).
 #: ``paper``: the method trained under the perturbations a real grasp meets, on the paper's objects of the
 #: subject-01 recordings, with budgets sized for a 2-core machine (BENCHMARKS.md: 0.3–0.7M env steps lifted
 #: the committed sequences). ``paper-faithful``: the paper's own set-up (its task, TCDM's learner, 26M env steps
@@ -158,7 +162,8 @@ PRESETS = {
 
 
 def load_config(name_or_file: str) -> PipelineConfig:
-    """A preset (``demo``, ``paper``) or a YAML file of :class:`PipelineConfig` fields (on top of demo)."""
+    """A preset (:data:`PRESETS`) or a YAML file of :class:`PipelineConfig` fields, laid over ``demo`` (over the
+    named task's settings instead when its ``task:`` is not the demo's)."""
     if name_or_file in PRESETS:
         return PRESETS[name_or_file]
     path = Path(name_or_file)
@@ -168,7 +173,8 @@ def load_config(name_or_file: str) -> PipelineConfig:
     task = fields.get("task", PRESETS["demo"].task) if isinstance(fields, dict) else PRESETS["demo"].task
     if task not in TASKS:
         raise UserError(f"{path}: task: unknown task {task!r}; give one of {', '.join(TASKS)}")
-    return from_dict(PipelineConfig, fields, base=with_task(PRESETS["demo"], task), source=str(path))
+    base = PRESETS["demo"] if task == PRESETS["demo"].task else with_task(PRESETS["demo"], task)
+    return from_dict(PipelineConfig, fields, base=base, source=str(path))
 
 
 def reference_files(config: PipelineConfig) -> list[Path]:

@@ -156,9 +156,10 @@ def _stage_impairment(out: Path, impairment: Impairment, glove: GloveConfig) -> 
 def _object_stages(stages: Stages, config: PipelineConfig, out: Path, name: str, reference: Path,
                    prior_key: str, impairment: Impairment) -> dict:
     manipulation_dir, glove_dir = out / "manipulation" / name, out / "glove" / name
+    from_prior = config.manipulation_from_prior
     manip_key = train(stages, f"manipulation/{name}", manipulation_dir, stage_run_config(
-        config, "manipulation", [reference], config.manipulation_steps, init_from=str(out / "prior")), prior_key,
-        ("references", "prior"))
+        config, "manipulation", [reference], config.manipulation_steps, init_from=str(out / "prior") if from_prior else None),
+        prior_key if from_prior else None, ("references", "prior") if from_prior else ("references",))
     glove_key = train(stages, f"glove/{name}", glove_dir, stage_run_config(
         config, "glove", [reference], config.glove_steps, hand_run=str(manipulation_dir), impairment=impairment,
         glove=config.glove), manip_key, (f"manipulation/{name}",))
