@@ -120,7 +120,9 @@ def test_train_glove_takes_the_hand_runs_task_with_its_own_effort_weight(tmp_pat
     args = ["train", "glove", "--hand", str(hand), "--steps", "512", "--out", str(tmp_path / "g"),
             "--glove-effort-weight", "-0.01"]
     glove = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
-    hand_task = cli.RunFolder(hand).load_config().tracking
+    from exoglove.training.runs import RunFolder
+
+    hand_task = RunFolder(hand).load_config().tracking
     assert glove.tracking.rewards.glove_effort_weight == -0.01 and hand_task.rewards.glove_effort_weight == 0.0
     assert dataclasses.replace(glove.tracking, rewards=hand_task.rewards) == hand_task
     assert glove.hand_run == str(hand.resolve()) and glove.impairment.name == "sarcopenia"

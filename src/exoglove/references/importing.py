@@ -189,6 +189,23 @@ def settings_stage(base: GraspConfig, settings: GraspSettings | None = None) -> 
     return lambda reference: make_executable(reference, settings.config(reference.name, base) if settings else base)
 
 
+def reference_files(sources: tuple[str | Path, ...], import_to: Path | None = None) -> tuple[str, ...]:
+    """The reference files of ``sources``. With ``import_to``, recordings in any importable format
+    (DexYCB, ViViDex, MyoDex) are accepted too: they are imported there first, as ``reference import``
+    does (everything is read and checked before anything is written)."""
+    paths = expand_sources(list(sources))
+    if not paths:
+        raise UserError(f"no reference files in {', '.join(map(str, sources))}")
+    recordings = [p for p in paths if not is_reference_file(p)]
+    if recordings and import_to is None:
+        raise UserError(f"{recordings[0]}: not an exoglove reference; import it first (exoglove reference import)")
+    imported = {}
+    if recordings:
+        results, _ = import_references(recordings, import_to, progress=False, strict=True)
+        imported = dict(zip(recordings, (r.path for r in results)))
+    return tuple(str(Path(imported.get(p, p)).resolve()) for p in paths)
+
+
 def import_summary(results: list[ImportResult], skipped: list[Skipped]) -> str:
     """``N imported, M executable, K refused: ...`` (executable: the grasp search accepted the grasp)."""
     executable = sum(result.executable is True for result in results)

@@ -1,0 +1,5 @@
+"""``python -m exoglove.cli``: the ``exoglove`` command."""
+
+from exoglove.cli import main
+
+main()
