@@ -17,8 +17,8 @@ import numpy as np
 
 from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate, task_episodes
 from exoglove.envs.tracking import prior_config
-from exoglove.errors import UserError
 from exoglove.envs.vector import available_cores
+from exoglove.errors import UserError
 from exoglove.references.synthetic import synthesize
 from exoglove.sim.scene import PhysicsConfig
 from exoglove.training.envs import make_vec_env, normalized, tracking_env_fns
@@ -36,8 +36,6 @@ GLOVE_HAND = "models/manipulation/005_tomato_soup_can"
 
 def _task_setup(task: str, n_envs: int, physics: PhysicsConfig) -> tuple[list, PPOConfig]:
     """The environment builders and learner of a benchmark task."""
-    import functools
-
     if task == "prior":
         return tracking_env_fns([synthesize(OBJECT)], prior_config(physics=physics), n_envs), PPOConfig()
     if task == "residual":
@@ -45,18 +43,17 @@ def _task_setup(task: str, n_envs: int, physics: PhysicsConfig) -> tuple[list, P
         return tracking_env_fns([synthesize(OBJECT)], tracking, n_envs), TASKS["residual"].settings.ppo
     if task != "glove":
         raise UserError(f"unknown benchmark task {task!r}; give one of {', '.join(BENCH_TASKS)}")
-    from exoglove.envs.glove import GloveEnv
-    from exoglove.references.motion import ReferenceMotion
     from exoglove.sim.impairment import SARCOPENIA
-    from exoglove.training.policies import load_run_policy
     from exoglove.training.runs import RunFolder
+    from exoglove.training.stages import STAGES
 
     hand = RunFolder(GLOVE_HAND).load_config()
-    policy, _, _ = load_run_policy(GLOVE_HAND)
     glove = glove_run_settings(hand.task, GloveTask())
-    tracking = dataclasses.replace(glove.tracking(hand.tracking), physics=physics)
-    reference = ReferenceMotion.load(hand.references[0])
-    return [functools.partial(GloveEnv, reference, tracking, policy, SARCOPENIA, glove.glove)] * n_envs, glove.settings.ppo
+    config = STAGES["glove"].run_config(hand.references, 1, dataclasses.replace(glove.settings, n_envs=n_envs),
+                                        dataclasses.replace(glove.tracking(hand.tracking), physics=physics),
+                                        hand_run=GLOVE_HAND, impairment=SARCOPENIA, glove=glove.glove)
+    env_fns, _ = STAGES["glove"].setup(config)  # the glove stage's own environments
+    return env_fns, glove.settings.ppo
 
 
 def _random_actions(shape: tuple[int, ...], seed: int) -> np.ndarray:
