@@ -30,7 +30,7 @@ from exoglove.envs import speed
 from exoglove.envs.tracking import prior_config
 from exoglove.references.synthetic import synthesize
 from exoglove.training.envs import make_vec_env, tracking_env_fns
-from exoglove.training.speed import RAW_STEPS, _random_actions
+from exoglove.training.speed import RAW_STEPS, random_actions
 
 TIMERS = {"step": mujoco.mjtTimer.mjTIMER_STEP, "kinematics": mujoco.mjtTimer.mjTIMER_POS_KINEMATICS,
           "collision": mujoco.mjtTimer.mjTIMER_POS_COLLISION, "solver": mujoco.mjtTimer.mjTIMER_CONSTRAINT}
@@ -61,7 +61,7 @@ def vec_physics(env_fns, n_threads: int, steps: int) -> dict:
     vec = make_vec_env(env_fns, 0, n_threads=n_threads)
     vec.reset()
     envs = vec.venv.tracking_envs
-    actions = _random_actions((steps, len(envs), 45), 0)
+    actions = random_actions((steps, len(envs), 45), 0)
     totals, contacts = dict.fromkeys(["steps", *TIMERS], 0.0), []
     for env in envs:
         _take(env.data, dict(totals))
@@ -79,7 +79,7 @@ def vec_physics(env_fns, n_threads: int, steps: int) -> dict:
 
 
 def raw_physics(env) -> dict:
-    episodes = speed.task_episodes(env, _random_actions((RAW_STEPS, 45), 0))
+    episodes = speed.task_episodes(env, random_actions((RAW_STEPS, 45), 0))
     data = mujoco.MjData(env.model)
     totals, contacts = dict.fromkeys(["steps", *TIMERS], 0.0), []
     for state, controls in episodes:  # raw_physics_rate's loop (speed._step_raw), timers read each step

@@ -56,7 +56,8 @@ def _task_setup(task: str, n_envs: int, physics: PhysicsConfig) -> tuple[list, P
     return env_fns, glove.settings.ppo
 
 
-def _random_actions(shape: tuple[int, ...], seed: int) -> np.ndarray:
+def random_actions(shape: tuple[int, ...], seed: int) -> np.ndarray:
+    """Uniform actions in [-1, 1] of ``shape`` (float32), drawn from ``seed``."""
     return np.random.default_rng(seed).uniform(-1, 1, shape).astype(np.float32)
 
 
@@ -65,7 +66,7 @@ def _raw_rates(env_fns, seed: int, cores: int) -> tuple[float, float, float, flo
     vec env's layout (``len(env_fns) / cores`` ``MjData`` per core) on every core at once; and the
     process CPU ms per env step of the second."""
     env = env_fns[0]()
-    actions = _random_actions((RAW_STEPS, env.action_space.shape[0]), seed)
+    actions = random_actions((RAW_STEPS, env.action_space.shape[0]), seed)
     per_thread = max(len(env_fns) // cores, 1)
     episodes = task_episodes(env, actions)
     one = raw_physics_rate(env, episodes)
@@ -96,7 +97,7 @@ class _Clock:
 def _vec_env_rate(env_fns, steps: int, seed: int) -> tuple[float, float, float]:
     vec = make_vec_env(env_fns, seed)
     vec.reset()
-    actions = _random_actions((steps // vec.num_envs, vec.num_envs, vec.action_space.shape[0]), seed)
+    actions = random_actions((steps // vec.num_envs, vec.num_envs, vec.action_space.shape[0]), seed)
     with _Clock() as clock:
         for action in actions:
             vec.step(action)
