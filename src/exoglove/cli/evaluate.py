@@ -101,25 +101,15 @@ class Run:
     transfer/, manipulation/<object>[/<reference>], glove/<object>[/<reference>]), every number evaluated again."""
 
     def run(self) -> None:
-        from exoglove.pipeline import load_config, run_from_models, run_pipeline
-
-        config = load_config(self.config).scaled(self.budget_scale)
-        if self.objects:
-            config = dataclasses.replace(config, objects=self.objects)
-        if self.references is not None:
-            config = dataclasses.replace(config, references=str(self.references))
         from exoglove.evaluation.recovery import describe_recovery
+        from exoglove.pipeline import describe_plan, load_run_config, run_job
 
-        if self.from_models is not None and self.plan:
-            raise UserError("--plan and --from-models do not go together (--from-models trains nothing)")
+        config = load_run_config(self.config, self.budget_scale, self.objects, self.references)
+        result = run_job(config, self.out, plan=self.plan, from_models=self.from_models)
         if self.plan:
-            plan = run_pipeline(config, self.out, plan=True)
-            print(json.dumps(plan) if self.json else
-                  "\n".join(f"{s['action']:4}  {s['name']}: {s['reason']}" for s in plan["stages"]))
-            return
-        results = run_from_models(config, self.out, self.from_models) if self.from_models is not None \
-            else run_pipeline(config, self.out)
-        print(f"{self.out / 'report.html'}: {describe_recovery(results['recovery'])}")
+            print(json.dumps(result) if self.json else describe_plan(result))
+        else:
+            print(f"{self.out / 'report.html'}: {describe_recovery(result['recovery'])}")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -8,10 +8,10 @@ written when they are wrong. :mod:`~exoglove.pipeline.config` holds what a run d
 :mod:`~exoglove.pipeline.models` the report of committed models.
 """
 
-from exoglove.pipeline.config import PRESETS, PipelineConfig, load_config, validate, with_task
-from exoglove.pipeline.models import run_from_models
-from exoglove.pipeline.run import run_pipeline
+from exoglove.pipeline.config import PRESETS, PipelineConfig, load_config, load_run_config, validate, with_task
+from exoglove.pipeline.models import run_from_models, run_job
+from exoglove.pipeline.run import describe_plan, run_pipeline
 from exoglove.pipeline.stages import stage_run_config
 
-__all__ = ["PRESETS", "PipelineConfig", "load_config", "run_from_models", "run_pipeline", "stage_run_config", "validate",
-           "with_task"]
+__all__ = ["PRESETS", "PipelineConfig", "describe_plan", "load_config", "load_run_config", "run_from_models", "run_job",
+           "run_pipeline", "stage_run_config", "validate", "with_task"]

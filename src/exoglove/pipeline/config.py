@@ -177,6 +177,19 @@ def load_config(name_or_file: str) -> PipelineConfig:
     return from_dict(PipelineConfig, fields, base=base, source=str(path))
 
 
+def load_run_config(name_or_file: str, budget_scale: float = 1.0, objects: tuple[str, ...] = (),
+                    references: str | Path | None = None) -> PipelineConfig:
+    """``exoglove run``'s config: :func:`load_config` of ``name_or_file`` with every training budget and the trial
+    count multiplied by ``budget_scale``, its objects replaced by ``objects`` (when any) and its reference source
+    by the folder ``references`` (when given)."""
+    config = load_config(name_or_file).scaled(budget_scale)
+    if objects:
+        config = dataclasses.replace(config, objects=tuple(objects))
+    if references is not None:
+        config = dataclasses.replace(config, references=str(references))
+    return config
+
+
 def reference_files(config: PipelineConfig) -> list[Path]:
     folder = Path(config.references)
     wanted = set(config.objects) | set(config.prior_objects)

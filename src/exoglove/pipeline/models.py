@@ -1,4 +1,5 @@
-"""``exoglove run --from-models``: the report of committed run folders, without training."""
+"""``exoglove run --from-models``: the report of committed run folders, without training; :func:`run_job`, which
+of the run, its plan or this report ``exoglove run`` does."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 from exoglove.errors import UserError
 from exoglove.files import check_writable_folder, file_digest
 from exoglove.pipeline.config import PipelineConfig
-from exoglove.pipeline.run import evaluation_stage, finish, results_of
+from exoglove.pipeline.run import evaluation_stage, finish, results_of, run_pipeline
 from exoglove.pipeline.stages import Stages
 from exoglove.training.runs import RunFolder
 
@@ -50,6 +51,16 @@ def run_from_models(config: PipelineConfig, out: str | Path, models: str | Path 
     evaluations = {name: evaluation_stage(stages, config, out, name, keys[f"glove/{name}"]) for name in available}
     results = results_of(config, stages.record, evaluations, impairment, out)
     return finish(stages, config, out, {**results, "objects_without_models": missing, "from_models": str(models)})
+
+
+def run_job(config: PipelineConfig, out: str | Path, plan: bool = False, from_models: str | Path | None = None) -> dict:
+    """``exoglove run``: with ``plan``, :func:`run_pipeline`'s plan (nothing run or written); with ``from_models``,
+    :func:`run_from_models` of that folder; else :func:`run_pipeline`. Both at once is an error."""
+    if from_models is not None and plan:
+        raise UserError("--plan and --from-models do not go together (--from-models trains nothing)")
+    if plan:
+        return run_pipeline(config, out, plan=True)
+    return run_from_models(config, out, from_models) if from_models is not None else run_pipeline(config, out)
 
 
 def _model_units(config: PipelineConfig, models: Path) -> tuple[str, ...]:

@@ -65,6 +65,11 @@ def run_pipeline(config: PipelineConfig, out: str | Path, plan: bool = False, ca
     return finish(stages, config, out, results_of(config, stages.record, evaluations, impairment, out))
 
 
+def describe_plan(plan: dict) -> str:
+    """A plan of :func:`run_pipeline` as text, one line a stage: its action (``run`` or ``skip``), name and reason."""
+    return "\n".join(f"{s['action']:4}  {s['name']}: {s['reason']}" for s in plan["stages"])
+
+
 def finish(stages: Stages, config: PipelineConfig, out: Path, results: dict) -> dict:
     """Write ``results.json``, run the report stage, and write it again with the stage records."""
     write_json(out / "results.json", results)
