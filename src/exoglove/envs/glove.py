@@ -73,6 +73,17 @@ class GloveEnv(TrackingEnv):
         super().apply_action(self.hand_policy(self._last_observation) if hand_action is None else hand_action)
         self.data.ctrl[self._index.glove] = np.clip(action, 0.0, 1.0)
 
+    @classmethod
+    def prepare_chunk_actions(cls, envs: list[GloveEnv], actions: np.ndarray) -> list[tuple]:
+        """Each environment's glove action with its frozen hand's action, computed for all ``envs`` in one call (one
+        network evaluation for the chunk) when they share one hand policy with a ``batch`` method; otherwise each
+        environment calls its own policy."""
+        policy = envs[0].hand_policy
+        if not hasattr(policy, "batch") or any(env.hand_policy is not policy for env in envs):
+            return super().prepare_chunk_actions(envs, actions)
+        hands = policy.batch(np.stack([env.last_observation for env in envs]))
+        return list(zip(actions, hands))
+
     def finish_step(self, observation: np.ndarray, reward: float, info: dict) -> float:
         """Keep the observation for the hand policy; the cables' forces and power, and the effort term."""
         self._last_observation = observation

@@ -674,6 +674,13 @@ class TrackingEnv(gym.Env):
     #: then :meth:`finish_step` per environment); a subclass whose ``step`` adds more than ``finish_step`` says no.
     batchable_step = True
 
+    @classmethod
+    def prepare_chunk_actions(cls, envs: list[TrackingEnv], actions: np.ndarray) -> list[tuple]:
+        """:meth:`apply_action`'s arguments for each of ``envs`` (a vec env's chunk of environments of this class)
+        given their ``actions``, worked out once for them all before their physics; here nothing to prepare: each
+        environment's own action."""
+        return [(action,) for action in actions]
+
     def finish_step(self, observation: np.ndarray, reward: float, info: dict[str, Any]) -> float:
         """What a subclass adds to a step once the task's part is done (``info`` in place); returns the reward."""
         return reward

@@ -4,7 +4,8 @@
 ``terminal_observation`` and ``TimeLimit.truncated``) whose step runs as a pipeline over chunks of its
 environments, two chunks per thread: the main thread hands a chunk's actions (:meth:`TrackingEnv.apply_action`,
 with the CMC feed-forward's solve) and physics (:meth:`TrackingEnv.advance_physics`: MuJoCo releases the GIL) to a
-worker thread (a glove chunk's frozen-hand actions are computed first, in one call), then, chunk by
+worker thread (what the chunk's class prepares for them all comes first: :meth:`TrackingEnv.prepare_chunk_actions`,
+a glove chunk's frozen-hand actions in one call), then, chunk by
 chunk as the physics completes, computes the task half of the step (observations, rewards, metrics,
 terminations) while the workers step the later chunks. The task half is batched over each chunk
 (:func:`exoglove.envs.batched.finish_steps`) when the environments are unwrapped ``TrackingEnv`` of one
@@ -40,23 +41,19 @@ def available_cores() -> int:
     return max(min(cores, int(cap)), 1) if cap.isdigit() else cores
 
 
-def _act_and_advance(envs: Sequence[TrackingEnv], actions: np.ndarray, hands: np.ndarray | None) -> None:
-    """Each environment's actions (``hands``: glove environments' hand actions, computed already), then its physics."""
-    for i, (env, action) in enumerate(zip(envs, actions)):
-        if hands is None:
-            env.apply_action(action)
-        else:
-            env.apply_action(action, hands[i])
+def _act_and_advance(envs: Sequence[TrackingEnv], arguments: Sequence[tuple]) -> None:
+    """Each environment's actions (``arguments``: its :meth:`TrackingEnv.apply_action` arguments), then its physics."""
+    for env, argument in zip(envs, arguments):
+        env.apply_action(*argument)
         env.advance_physics()
 
 
-def _hand_actions(envs: Sequence[TrackingEnv]) -> np.ndarray | None:
-    """The frozen hand's actions of glove environments that share one hand policy with a ``batch`` method,
-    in one call (one network evaluation for the chunk); ``None`` otherwise (each environment calls its own)."""
-    policy = getattr(envs[0], "hand_policy", None)
-    if policy is None or not hasattr(policy, "batch") or any(getattr(env, "hand_policy", None) is not policy for env in envs):
-        return None
-    return policy.batch(np.stack([env.last_observation for env in envs]))
+def _action_arguments(envs: list[TrackingEnv], actions: np.ndarray) -> list[tuple]:
+    """The chunk's :meth:`TrackingEnv.apply_action` arguments, prepared by its class
+    (:meth:`TrackingEnv.prepare_chunk_actions`) when all its environments are of one class, else each
+    environment's own action."""
+    kind = type(envs[0]) if all(type(env) is type(envs[0]) for env in envs) else TrackingEnv
+    return kind.prepare_chunk_actions(envs, actions)
 
 
 def _wait(physics: Future | None) -> None:
@@ -87,11 +84,11 @@ class BatchedTrackingVecEnv(DummyVecEnv):
         self._chunks = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
 
     def _start_physics(self, chunk: slice) -> Future | None:
-        """Start the chunk's step on a worker (or here with one thread): the glove environments' hand actions
-        in one call here, then, per environment there, its actions (with the CMC feed-forward's solve: MuJoCo
-        and daqp work beside the other chunks) and its physics."""
+        """Start the chunk's step on a worker (or here with one thread): what its class prepares for the chunk
+        here (a glove chunk's hand actions in one call), then, per environment there, its actions (with the CMC
+        feed-forward's solve: MuJoCo and daqp work beside the other chunks) and its physics."""
         envs = self.tracking_envs[chunk]
-        work = (envs, self.actions[chunk], _hand_actions(envs))
+        work = (envs, _action_arguments(envs, self.actions[chunk]))
         if self._pool is None:
             _act_and_advance(*work)
             return None
