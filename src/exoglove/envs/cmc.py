@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 import daqp
 
-from exoglove.sim.moments import actuator_moments
+from exoglove.sim.moments import actuator_moments, muscle_linear_forces
 from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM
 
 #: The hand's degrees of freedom (after the arm mount), which the muscles move.
@@ -79,16 +79,7 @@ class ComputedMuscleControl:
 
     def linear_forces(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(G, b): muscle force = G · activation + b at the current state (N; MuJoCo's sign: pulling is negative)."""
-        saved = data.act.copy()
-        data.act[self.act_index] = 0.0
-        mujoco.mj_fwdActuation(self.model, data)
-        bias = data.actuator_force[self.muscles].copy()
-        data.act[self.act_index] = 1.0
-        mujoco.mj_fwdActuation(self.model, data)
-        gain = data.actuator_force[self.muscles] - bias
-        data.act[:] = saved
-        mujoco.mj_fwdActuation(self.model, data)
-        return gain, bias
+        return muscle_linear_forces(self.model, data, self.muscles, self.act_index)
 
     def _reachable(self, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Activation bounds one control step ahead (full excitation / none, MuJoCo's time constants)."""
