@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from exoglove.envs.curriculum import CurriculumConfig
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import evaluation_config
 from exoglove.envs.vector import BatchedTrackingVecEnv
 from exoglove.errors import UserError
 from exoglove.references.synthetic import synthesize
+from exoglove.tasks.config import TrackingConfig
+from exoglove.tasks.curriculum import CurriculumConfig
 
 OBJECT = "005_tomato_soup_can"
 ASSIST = CurriculumConfig(object_assist=1.0, duration_steps=1000, final_terminate_object_error_m=0.05)

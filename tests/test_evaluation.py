@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from exoglove.envs.glove import GloveEnv
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.envs.tracking import TrackingEnv
+from exoglove.tasks.config import TrackingConfig
 from exoglove.evaluation.recovery import MIN_MARGIN, clearly_above, describe_recovery, mean_recovery, recovery
 from exoglove.envs.trials import evaluation_config, floors, run_trials, summarize, zero_action
 from exoglove.references.motion import ReferenceMotion
@@ -194,7 +195,7 @@ def test_video_frames_show_the_hand_and_the_object(evaluated, step):
 
 
 def test_paper_config_rewards_r_demo_plus_r_obj_only(reference):
-    from exoglove.envs.tracking import paper_config
+    from exoglove.tasks.config import paper_config
 
     env = TrackingEnv(reference, paper_config(terminate_object_error_m=0.001))
     observation, _ = env.reset(seed=0)

@@ -60,7 +60,7 @@ def test_replay_oracle_carries_a_checked_reference_and_drops_a_penetrating_one(r
     plain, executable = retargeted
     carried, dropped = replay(executable.reference, TASK), replay(plain.reference, TASK)
     assert carried["lift_success_rate"] >= 0.9 and carried["object_error_max_m"] < 0.025
-    from exoglove.envs.tracking import TrackingConfig
+    from exoglove.tasks.config import TrackingConfig
 
     # on the actuated mount too (the positioner's damper once made the kinematic hand jump between poses)
     assert replay(executable.reference, TrackingConfig(mount_reach="actuators"))["lift_success_rate"] >= 0.9
@@ -107,7 +107,7 @@ def test_ideal_torque_on_every_joint_group_carries_even_the_sarcopenic_hand(reta
 
 def test_joint_groups_cover_the_hand_once_and_unknown_names_are_refused():
     from exoglove.envs.oracles import hand_joint_dofs
-    from exoglove.envs.tracking import TrackingConfig, task_scene
+    from exoglove.tasks.config import TrackingConfig, task_scene
     from exoglove.errors import UserError
     from exoglove.sim.scene import ARM_JOINTS, HAND_JOINT_GROUPS, HAND_QPOS_DIM
 
@@ -119,7 +119,8 @@ def test_joint_groups_cover_the_hand_once_and_unknown_names_are_refused():
 
 
 def test_residual_control_adds_the_policys_muscle_actions_to_the_cmc_feed_forward(retargeted):
-    from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+    from exoglove.envs.tracking import TrackingEnv
+    from exoglove.tasks.config import TrackingConfig
 
     _, executable = retargeted
     env = TrackingEnv(executable.reference, dataclasses.replace(TASK, feedforward="cmc"))
@@ -195,8 +196,8 @@ def test_cmc_tracks_a_free_hand_closing_far_better_than_no_excitation():
     from exoglove.envs.oracles import run_oracle
     from exoglove.sim.scene import shared_scene
 
-    from exoglove.envs.cmc import CMCConfig
-    from exoglove.envs.tracking import TrackingConfig
+    from exoglove.tasks.cmc import CMCConfig
+    from exoglove.tasks.config import TrackingConfig
 
     reference = _free_hand_flexion()
     tracked = cmc(reference, task=TrackingConfig(feedforward_cmc=CMCConfig()))["hand_joint_error_rad"]  # kp 5
@@ -216,7 +217,7 @@ def test_cmc_excitations_supply_the_torque_they_promise():
     solution, the muscles' joint torques equal desired − unmet."""
     import mujoco
 
-    from exoglove.envs.cmc import HAND_DOFS, ComputedMuscleControl
+    from exoglove.tasks.cmc import HAND_DOFS, ComputedMuscleControl
     from exoglove.references.synthetic import synthesize
     from exoglove.sim.scene import shared_scene
 
@@ -253,7 +254,7 @@ def test_with_grip_contacts_the_chef_can_grasp_no_longer_slips(paper_sequences, 
     for grasping — re-solved from 10 µm-jittered keypoints too (9–16% vs 100% on three solves)."""
     from exoglove.config import from_dict
     from exoglove.envs.perturbations import jittered
-    from exoglove.envs.tracking import TrackingConfig
+    from exoglove.tasks.config import TrackingConfig
 
     [source] = [p for p in paper_sequences if "141754" in p.name]
     [plain], _ = import_references([source], tmp_path, progress=False)
@@ -287,7 +288,7 @@ def test_an_approach_lifted_clear_of_the_table_keeps_the_forearm_on_its_referenc
     Lifted by the arm mount to 2 cm clearance, the approach keeps it, and with ideal fingers the
     muscle-driven forearm and wrist follow the reference (measured p95 joint error 1.01 -> 0.07 rad)."""
     from exoglove.envs.oracles import cmc
-    from exoglove.envs.tracking import TrackingConfig
+    from exoglove.tasks.config import TrackingConfig
     from exoglove.references.grasp import ExecutableGrasp
 
     [source] = [p for p in paper_sequences if "141754" in p.name]
@@ -317,7 +318,7 @@ def test_a_closing_from_the_pregrasp_posture_does_not_knock_the_can_away(paper_s
     before the grasp. Blended onto the pre-grasp posture (the clear posture nearest the touch) and
     anchored to the interpolation, the hand moves at most ~4 cm a frame near the grasp and the can stays
     on its reference until the lift."""
-    from exoglove.envs.tracking import TrackingConfig
+    from exoglove.tasks.config import TrackingConfig
 
     [source] = [p for p in paper_sequences if "141841" in p.name]
     [plain], _ = import_references([source], tmp_path, progress=False)

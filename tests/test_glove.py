@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from exoglove.envs.glove import GloveEnv
-from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.synthetic import synthesize
 from exoglove.sim.glove import EXTRA_CABLES, GLOVE_ACTUATORS, GloveConfig, GloveError, glove_actuators, glove_design
 from exoglove.sim.glove_probe import probe_glove
 from exoglove.sim.impairment import MUSCLES, SARCOPENIA, Impairment, ImpairmentError
 from exoglove.sim.moments import actuator_moments
 from exoglove.sim.scene import build_scene, shared_scene
+from exoglove.tasks.config import TrackingConfig
 
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 
@@ -212,7 +212,7 @@ def test_glove_env_drives_the_hand_with_the_frozen_policy_and_the_glove_with_its
 def test_the_effort_term_charges_the_summed_cable_force_and_each_cable_is_reported():
     import dataclasses
 
-    from exoglove.envs.rewards import RewardConfig
+    from exoglove.tasks.rewards import RewardConfig
 
     reference = synthesize("005_tomato_soup_can")
     hand_policy = lambda observation: np.full(45, 0.3, dtype=np.float32)  # noqa: E731
@@ -246,7 +246,7 @@ def test_glove_cables_are_visible_in_renders():
 
 @pytest.mark.slow
 def test_train_glove_and_evaluate_conditions_through_the_cli(tmp_path):
-    from exoglove.envs.tracking import TrackingConfig as Task
+    from exoglove.tasks.config import TrackingConfig as Task
     from exoglove.training.ppo import PPOConfig
     from exoglove.training.runs import RunConfig
     from exoglove.training.train import train

@@ -14,12 +14,12 @@ import pytest
 from exoglove.envs.grasp_search import (CANDIDATES, CandidateScore, GraspSearchConfig, Perturbation,
                                         method_task, perturbations, search_grasp)
 from exoglove.envs.perturbations import jittered, perturbed_model
-from exoglove.envs.schedule import schedule_reference
 from exoglove.references.grasp import GraspRefused, grasp_frame
 from exoglove.references.grasp_config import METHOD_GRASP
 from exoglove.references.importing import import_references, import_summary, settings_stage
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import MAX_PENETRATION_M
+from exoglove.tasks.schedule import schedule_reference
 
 pytestmark = pytest.mark.slow  # searches grasps (many builds and oracle runs)
 
@@ -32,7 +32,7 @@ def plain_tomato(searched_tomato):
 
 
 def test_perturbed_model_scales_the_objects_mass_and_every_friction(plain_tomato):
-    from exoglove.envs.tracking import task_scene
+    from exoglove.tasks.config import task_scene
 
     task = method_task()
     shared = task_scene(plain_tomato.object_name, task)

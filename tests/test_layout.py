@@ -6,7 +6,8 @@ from pathlib import Path
 import exoglove
 
 #: The layers, lowest first; the package root and ``__main__``-like entry points stand outside.
-LAYERS = ("errors", "files", "config", "sim", "references", "envs", "training", "evaluation", "pipeline", "sweep", "cli")
+LAYERS = ("errors", "files", "config", "sim", "references", "tasks", "envs", "training", "evaluation", "pipeline", "sweep",
+          "cli")
 PACKAGE = Path(exoglove.__file__).parent
 
 

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from exoglove.envs.mjx_tracking import MjxTrackingEnv, cpu_rollout, max_differences, rollout
-from exoglove.envs.tracking import TrackingConfig
 from exoglove.errors import UserError
 from exoglove.references.synthetic import synthesize
+from exoglove.tasks.config import TrackingConfig
 
 pytestmark = pytest.mark.slow  # compiles the MJX task
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from exoglove.cli import main
-from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.synthetic import synthesize
+from exoglove.tasks.config import TrackingConfig
 from exoglove.training.mjx_ppo import BraxPPOConfig, train_mjx
 from exoglove.training.ppo import PPOConfig
 from exoglove.training.runs import TrainingSettings

@@ -8,9 +8,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from exoglove.envs.tracking import TrackingEnv, myodex_config
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.references.importers.myodex import load_myodex
 from exoglove.sim.assets import myodex_motions_dir
+from exoglove.tasks.config import myodex_config
 
 
 @pytest.fixture(scope="module")

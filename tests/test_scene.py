@@ -71,9 +71,10 @@ def test_arm_mount_is_a_stiff_gravity_compensated_positioner():
 
 
 def test_zero_action_follows_a_recorded_reach_with_the_wrist(paper_sequences):
-    from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+    from exoglove.envs.tracking import TrackingEnv
     from exoglove.references.importers.vividex import load_vividex
     from exoglove.references.retarget import retarget
+    from exoglove.tasks.config import TrackingConfig
 
     tomato = next(p for p in paper_sequences if "005_tomato" in p.name)
     env = TrackingEnv(retarget(load_vividex(tomato)), TrackingConfig(terminate_object_error_m=None,
@@ -89,8 +90,9 @@ def test_zero_action_follows_a_recorded_reach_with_the_wrist(paper_sequences):
 def _mount_lag_m(mount: str) -> float:
     """Largest distance of the mount's slides from the reference arm pose, zero action, synthetic grasp."""
     from exoglove.envs.oracles import oracle_task
-    from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+    from exoglove.envs.tracking import TrackingEnv
     from exoglove.references.synthetic import synthesize
+    from exoglove.tasks.config import TrackingConfig
 
     env = TrackingEnv(synthesize("005_tomato_soup_can"), oracle_task(TrackingConfig(mount=mount)))
     env.reset(seed=0)
@@ -156,8 +158,8 @@ def _rollout(task, reference, steps: int = 91) -> tuple[np.ndarray, dict, int]:
 def grip_task():
     """The committed tomato-can policy's task (positioner mount, grip contacts, CMC feed-forward),
     terminations off."""
-    from exoglove.envs.cmc import CMCConfig
-    from exoglove.envs.tracking import TrackingConfig
+    from exoglove.tasks.cmc import CMCConfig
+    from exoglove.tasks.config import TrackingConfig
 
     return TrackingConfig(mount="positioner", contact="grip", arm_offset_scale=0.02, feedforward="cmc",
                           feedforward_cmc=CMCConfig(finger_kp=10.0, finger_kd=0.04), demo_targets="reference_hand",
@@ -165,8 +167,8 @@ def grip_task():
 
 
 def test_the_solver_tolerance_option_changes_the_compiled_model_and_the_default_does_not():
-    from exoglove.envs.tracking import TrackingConfig, task_scene
     from exoglove.sim.scene import PhysicsConfig
+    from exoglove.tasks.config import TrackingConfig, task_scene
 
     plain = build_scene("005_tomato_soup_can")
     assert plain.opt.tolerance == build_scene("005_tomato_soup_can", physics=PhysicsConfig()).opt.tolerance == 1e-8

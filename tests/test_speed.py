@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from exoglove.envs.speed import _step_raw, parallel_raw_physics_rate, task_episodes
-from exoglove.envs.tracking import prior_config
 from exoglove.references.synthetic import synthesize
+from exoglove.tasks.config import prior_config
 from exoglove.training.envs import tracking_env_fns
 from exoglove.training.speed import benchmark_training
 

@@ -10,10 +10,10 @@ import tyro
 
 from exoglove import cli
 from exoglove.config import from_dict
-from exoglove.envs.tracking import PRIOR_TASK, TrackingConfig, prior_config
 from exoglove.errors import UserError
 from exoglove.pipeline import PRESETS, stage_run_config
 from exoglove.references.synthetic import synthesize
+from exoglove.tasks.config import PRIOR_TASK, TrackingConfig, prior_config
 from exoglove.training.runs import RunConfig, TrainingSettings
 from exoglove.training.stages import STAGES
 

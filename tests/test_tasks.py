@@ -5,7 +5,7 @@ import typing
 
 import pytest
 
-from exoglove.envs.tracking import TrackingConfig
+from exoglove.tasks.config import TrackingConfig
 from exoglove.training.runs import TrainingSettings
 from exoglove.training.stages import STAGES
 from exoglove.training.tasks import TASKS, TaskName, overlay, task_run_settings
@@ -90,9 +90,10 @@ def test_the_hand_runs_task_alone_reproduces_the_committed_tomato_gloves_config(
 def test_the_perturbed_residual_task_draws_each_episodes_mass_and_friction_and_evaluation_runs_the_nominal_scene():
     import numpy as np
 
-    from exoglove.envs.tracking import TrackingEnv, task_scene
+    from exoglove.envs.tracking import TrackingEnv
     from exoglove.envs.trials import evaluation_config
     from exoglove.references.synthetic import synthesize
+    from exoglove.tasks.config import task_scene
 
     task = TASKS["residual-perturbed"].tracking
     assert task.physics_perturbation == 0.2 and task.obs_noise_std == 0.03

@@ -11,12 +11,14 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-from exoglove.envs import env_id, rewards
-from exoglove.envs.rewards import RewardConfig
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv, prior_config
+from exoglove.envs import env_id
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.errors import UserError
 from exoglove.references.keypoints import DEXYCB_JOINTS, TRACKED_KEYPOINTS
 from exoglove.references.synthetic import synthesize
+from exoglove.tasks import rewards
+from exoglove.tasks.config import TrackingConfig, prior_config
+from exoglove.tasks.rewards import RewardConfig
 
 OBJECT = "005_tomato_soup_can"
 

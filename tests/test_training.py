@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 from stable_baselines3 import PPO
 
-from exoglove.envs.tracking import TrackingEnv, prior_config
+from exoglove.envs.tracking import TrackingEnv
+from exoglove.tasks.config import prior_config
 from exoglove.envs.trials import evaluation_config
 from exoglove.training.policies import load_normalizer, policy_from
 from exoglove.references.motion import ReferenceMotion

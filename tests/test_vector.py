@@ -10,13 +10,14 @@ import torch
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from exoglove.envs.curriculum import CurriculumConfig
 from exoglove.envs.glove import GloveEnv
-from exoglove.envs.rewards import RewardConfig
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv, prior_config
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.vector import BatchedTrackingVecEnv
 from exoglove.references.synthetic import synthesize
 from exoglove.sim.impairment import SARCOPENIA
+from exoglove.tasks.config import TrackingConfig, prior_config
+from exoglove.tasks.curriculum import CurriculumConfig
+from exoglove.tasks.rewards import RewardConfig
 
 OBJECT = "005_tomato_soup_can"
 TOLERANCE = 1e-9

@@ -23,7 +23,8 @@ from typing import Literal
 
 import tyro
 
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.envs.tracking import TrackingEnv
+from exoglove.tasks.config import TrackingConfig
 from exoglove.evaluation.recovery import percent
 from exoglove.envs.trials import evaluation_config, floors
 from exoglove.references.motion import ReferenceMotion

@@ -30,7 +30,7 @@ import numpy as np
 import tyro
 
 from exoglove.envs.oracles import cmc, replay, torque_pd
-from exoglove.envs.tracking import TrackingConfig
+from exoglove.tasks.config import TrackingConfig
 from exoglove.references.grasp import GraspConfig, make_executable
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import MountReach

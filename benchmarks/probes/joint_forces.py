@@ -22,9 +22,9 @@ import mujoco
 import tyro
 
 from exoglove.envs.oracles import cmc
-from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.table import table_top_geom
+from exoglove.tasks.config import TrackingConfig
 
 
 @dataclasses.dataclass(frozen=True)

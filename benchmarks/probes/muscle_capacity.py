@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 import tyro
 
-from exoglove.envs.cmc import HAND_DOFS, ComputedMuscleControl
 from exoglove.envs.oracles import cmc
-from exoglove.envs.tracking import task_scene
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.moments import actuator_moments
+from exoglove.tasks.cmc import HAND_DOFS, ComputedMuscleControl
+from exoglove.tasks.config import task_scene
 from exoglove.training.tasks import TASKS
 
 

@@ -23,9 +23,9 @@ from pathlib import Path
 import tyro
 
 from exoglove.envs.oracles import cmc
-from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import MountReach
+from exoglove.tasks.config import TrackingConfig
 
 #: The residual policies' scene, whose feed-forward gives the defaults.
 BASE = TrackingConfig(mount="positioner", contact="grip")

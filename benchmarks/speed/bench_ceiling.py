@@ -27,8 +27,8 @@ import numpy as np
 import tyro
 
 from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate, task_episodes
-from exoglove.envs.tracking import prior_config
 from exoglove.references.synthetic import synthesize
+from exoglove.tasks.config import prior_config
 from exoglove.training.envs import tracking_env_fns
 
 OBJECT = "005_tomato_soup_can"

@@ -1,4 +1,4 @@
-"""CMC's per-step QP: daqp (what ``exoglove.envs.cmc`` uses) against scipy's BVLS on the same problems.
+"""CMC's per-step QP: daqp (what ``exoglove.tasks.cmc`` uses) against scipy's BVLS on the same problems.
 
     .venv/bin/python benchmarks/speed/bench_cmc_solver.py REF.npz [--steps 100]
 
@@ -21,9 +21,10 @@ from scipy.linalg import cholesky, solve_triangular
 import tyro
 from scipy.optimize import lsq_linear
 
-from exoglove.envs import cmc
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.references.motion import ReferenceMotion
+from exoglove.tasks import cmc
+from exoglove.tasks.config import TrackingConfig
 
 
 @dataclasses.dataclass(frozen=True)

@@ -21,8 +21,8 @@ import numpy as np
 import tyro
 
 from exoglove.envs.mjx_tracking import MjxTrackingEnv
-from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.motion import ReferenceMotion
+from exoglove.tasks.config import TrackingConfig
 from exoglove.training.mjx_ppo import BraxPPOConfig, run_brax_ppo
 from exoglove.training.stages import STAGES
 

@@ -18,10 +18,11 @@ import mujoco
 import numpy as np
 import tyro
 
-from exoglove.envs.cmc import ComputedMuscleControl
 from exoglove.envs.oracles import torque_pd
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv, task_scene
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.references.motion import ReferenceMotion
+from exoglove.tasks.cmc import ComputedMuscleControl
+from exoglove.tasks.config import TrackingConfig, task_scene
 
 
 @dataclasses.dataclass(frozen=True)

@@ -28,11 +28,12 @@ import numpy as np
 import tyro
 
 from exoglove.envs.speed import machine, raw_physics_rate, task_episodes
-from exoglove.envs.tracking import TrackingEnv, prior_config
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import evaluation_config, run_trial, zero_action
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.synthetic import synthesize
 from exoglove.sim.scene import PhysicsConfig, build_scene_spec
+from exoglove.tasks.config import prior_config
 from exoglove.training.policies import load_run_policy
 from exoglove.training.runs import RunFolder
 

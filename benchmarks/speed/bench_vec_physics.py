@@ -27,8 +27,8 @@ import numpy as np
 import tyro
 
 from exoglove.envs import speed
-from exoglove.envs.tracking import prior_config
 from exoglove.references.synthetic import synthesize
+from exoglove.tasks.config import prior_config
 from exoglove.training.envs import make_vec_env, tracking_env_fns
 from exoglove.training.speed import RAW_STEPS, random_actions
 

@@ -37,12 +37,12 @@ import mujoco
 import numpy as np
 import tyro
 
-from exoglove.envs.schedule import reference_contact_steps
 from exoglove.envs.speed import machine
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import evaluation_config, zero_action
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import hand_geoms
+from exoglove.tasks.schedule import reference_contact_steps
 from exoglove.training.policies import load_run_policy
 from exoglove.training.runs import RunFolder
 

@@ -11,7 +11,7 @@ from typing import Annotated, Literal, Union
 import tyro
 
 from exoglove.errors import UserError
-from exoglove.envs.tracking import RESIDUAL_SCENE, TrackingConfig
+from exoglove.tasks.config import RESIDUAL_SCENE, TrackingConfig
 from exoglove.files import check_writable_folder
 from exoglove.references.grasp_config import METHOD_GRASP, GraspConfig, GraspSearchConfig, load_grasp_settings
 
@@ -116,7 +116,7 @@ class ReferenceImport:
 class ReferenceCheck:
     """Check that references are executable: hand–object penetration, and the success and lift-phase
     success of the kinematic-replay, joint-torque PD and computed-muscle-control oracles (healthy and
-    sarcopenic hand; see ``exoglove.envs.oracles``, ``exoglove.envs.cmc``)."""
+    sarcopenic hand; see ``exoglove.envs.oracles``, ``exoglove.tasks.cmc``)."""
 
     files: tyro.conf.Positional[tuple[Path, ...]]
     """Reference npz files or folders of them."""

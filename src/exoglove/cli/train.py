@@ -9,7 +9,7 @@ from typing import Annotated, Literal, Union
 import tyro
 
 from exoglove.errors import UserError
-from exoglove.envs.tracking import TrackingConfig
+from exoglove.tasks.config import TrackingConfig
 from exoglove.files import check_writable_folder
 
 from exoglove.sim.glove import GloveConfig

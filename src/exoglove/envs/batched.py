@@ -3,9 +3,9 @@
 Once each environment's physics has advanced (:meth:`TrackingEnv.advance_physics`, on worker threads),
 :func:`finish_steps` reads their ``MjData`` into (n_envs, …) arrays and computes observations, reward
 terms, metrics, terminations and truncations with numpy in one pass. The task's formulas are the
-per-environment ones, shared: :func:`~exoglove.envs.tracking.weighted_reward_terms`,
-:func:`~exoglove.envs.tracking.myodex_failure` and :func:`~exoglove.envs.tracking.out_of_time` take
-arrays, as do the terms of :mod:`exoglove.envs.rewards`. ``TrackingEnv.step`` stays the reference;
+per-environment ones, shared: :func:`~exoglove.tasks.terms.weighted_reward_terms`,
+:func:`~exoglove.tasks.terms.myodex_failure` and :func:`~exoglove.tasks.terms.out_of_time` take
+arrays, as do the terms of :mod:`exoglove.tasks.rewards`. ``TrackingEnv.step`` stays the reference;
 ``tests/test_vector.py`` asserts that both give the same rewards, observations and metrics.
 
 Batched are unwrapped environments of one class whose step is the task's plus its
@@ -21,10 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from exoglove.envs import rewards
-from exoglove.envs.tracking import (_INFO_KEYS, Measurement, TrackingEnv, inertia_quat_wxyz, myodex_failure,
-                                    out_of_time, weighted_reward_terms)
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.sim.scene import HAND_QPOS_DIM
+from exoglove.tasks import rewards
+from exoglove.tasks.terms import (REWARD_INFO_KEYS, Measurement, inertia_quat_wxyz, myodex_failure, out_of_time,
+                                  weighted_reward_terms)
 
 #: Rows of the gathered kinematics: hand qpos, hand qvel, object centre of mass, object hinge angles,
 #: object linear velocity (the observation's first part, as ``TrackingEnv._observation``).
@@ -131,7 +132,7 @@ def _infos(envs: Sequence[TrackingEnv], batch: _Gathered, m: Measurement,
     """The per-environment ``info`` dicts (and the success counters), as ``TrackingEnv._metrics``."""
     errors = m.object_error_m.tolist()
     rotations, pip = m.rotation_error_rad.tolist(), _norm(batch.pip_wrist_m).tolist()
-    term_lists = {_INFO_KEYS[name]: value.tolist() for name, value in terms.items()}
+    term_lists = {REWARD_INFO_KEYS[name]: value.tolist() for name, value in terms.items()}
     infos = []
     for i, (env, k, lift_phase, diverged) in enumerate(zip(envs, batch.reference_step.tolist(),
                                                             batch.lift_phase.tolist(), batch.diverged.tolist())):

@@ -7,10 +7,10 @@ import json
 import numpy as np
 
 from exoglove.envs.oracles import cmc, replay, torque_pd
-from exoglove.envs.tracking import TrackingConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import measure_penetration
 from exoglove.sim.impairment import SARCOPENIA
+from exoglove.tasks.config import TrackingConfig
 
 
 def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squeeze_rad: float = 0.1,

@@ -16,11 +16,12 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from exoglove.envs.curriculum import CurriculumConfig
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv, task_scene
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.glove import GloveConfig, glove_actuators
 from exoglove.sim.impairment import Impairment
+from exoglove.tasks.config import TrackingConfig, task_scene
+from exoglove.tasks.curriculum import CurriculumConfig
 
 HandPolicy = Callable[[np.ndarray], np.ndarray]
 

@@ -41,12 +41,12 @@ import numpy as np
 from exoglove.config import from_dict
 from exoglove.envs.oracles import cmc, replay, torque_pd
 from exoglove.envs.perturbations import jittered, perturbed_model
-from exoglove.envs.tracking import RESIDUAL_SCENE, TrackingConfig, task_scene
 from exoglove.files import atomic_path, digest
 from exoglove.references.grasp import GraspConfig, grasp_frame, make_executable
 from exoglove.references.grasp_config import GRASP_SEARCH_VERSION, METHOD_GRASP, GraspSearchConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import measure_penetration
+from exoglove.tasks.config import RESIDUAL_SCENE, TrackingConfig, task_scene
 
 #: The candidates (GraspConfig fields over the base), in the order they are listed: the default wrap; a power
 #: wrap (contacts' centroid on the centre of mass, fingers started straight: the sugar boxes); a deeper squeeze

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from exoglove.envs.tracking import TrackingConfig
+from exoglove.tasks.config import TrackingConfig
 
 OBJECT = "005_tomato_soup_can"
 #: Largest action magnitude of the parity rollout (random actions of full range clench the fingers

@@ -3,7 +3,7 @@
 The CPU env is the reference and the source of every constant: this task is built from one
 (:meth:`MjxTrackingEnv.__init__` makes a ``TrackingEnv`` of the same reference and config) and takes its
 scene, its per-step targets (:meth:`TrackingEnv.step_targets`), its scene index and its reward weights;
-the reward terms are the functions of :mod:`exoglove.envs.rewards`, applied to JAX arrays. What differs:
+the reward terms are the functions of :mod:`exoglove.tasks.rewards`, applied to JAX arrays. What differs:
 state is ``mjx.Data`` plus the episode counters (:class:`TaskState`), both in Brax's
 ``State.pipeline_state`` so that Brax's auto-reset restores them together; the physics guard is
 "non-finite or beyond MuJoCo's ``mjMAXVAL``" (MJX has no warnings), after which the state is reset to
@@ -30,11 +30,12 @@ with contextlib.redirect_stdout(sys.stderr):  # MJX prints "Failed to import war
     from mujoco import mjx
 from flax import struct
 
-from exoglove.envs import rewards
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.errors import UserError
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import HAND_QPOS_DIM, MIDDLE_PIP_JOINT
+from exoglove.tasks import rewards
+from exoglove.tasks.config import TrackingConfig
 
 #: MuJoCo's bound on a sane state value (``mjMAXVAL``): beyond it, or non-finite, the physics diverged.
 MAX_STATE_VALUE = 1e10

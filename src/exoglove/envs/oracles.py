@@ -14,7 +14,7 @@ success), so an oracle's number means what a policy's does:
   ``qfrc_applied = kp (q_ref + squeeze − q) − kd q̇ + qfrc_bias`` with a small flexion offset
   ``squeeze`` on the flexion joints while the reference hand touches the object (a grip needs its
   targets slightly inside the object; before the contact the offset would push the object away).
-- ``cmc``: computed muscle control (``exoglove.envs.cmc``) drives the 39 muscles; the arm mount is the
+- ``cmc``: computed muscle control (``exoglove.tasks.cmc``) drives the 39 muscles; the arm mount is the
   task's own, on its position actuators.
 
 If a hand moved exactly along a reference cannot lift the object, no policy on that reference can.
@@ -29,14 +29,15 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
-from exoglove.envs.cmc import ComputedMuscleControl
-from exoglove.envs.schedule import reference_contact_steps
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv, task_scene
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import evaluation_config
 from exoglove.errors import UserError
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.impairment import Impairment
 from exoglove.sim.scene import ARM_JOINTS, HAND_JOINT_GROUPS, HAND_QPOS_DIM, squeeze_offsets
+from exoglove.tasks.cmc import ComputedMuscleControl
+from exoglove.tasks.config import TrackingConfig, task_scene
+from exoglove.tasks.schedule import reference_contact_steps
 
 #: Armature (kg·m² or kg) that makes a degree of freedom follow its set trajectory regardless of contacts.
 KINEMATIC_ARMATURE = 100.0

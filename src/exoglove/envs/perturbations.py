@@ -10,9 +10,9 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from exoglove.envs.tracking import TrackingConfig, task_scene
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.objects import ObjectPhysics
+from exoglove.tasks.config import TrackingConfig, task_scene
 
 
 def perturbed_model(object_name: str, task: TrackingConfig, mass_scale: float = 1.0, friction_scale: float = 1.0) -> mujoco.MjModel:

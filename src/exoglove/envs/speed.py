@@ -20,10 +20,11 @@ import time
 import mujoco
 import numpy as np
 
-from exoglove.envs.tracking import TrackingEnv, myodex_config
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.vector import BatchedTrackingVecEnv, available_cores
 from exoglove.references.importers.myodex import load_myodex
 from exoglove.sim.assets import myodex_motions_dir
+from exoglove.tasks.config import myodex_config
 
 MYOSUITE_TASK = "MyoHandCylindermediumLift-v0"
 MYODEX_MOTION = "MyoHand_cylindermedium_lift.npz"

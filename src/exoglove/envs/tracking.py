@@ -20,305 +20,33 @@ import copy
 import dataclasses
 import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import gymnasium as gym
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from exoglove.envs import rewards
-from exoglove.envs.curriculum import CurriculumConfig
 from exoglove.errors import UserError
 from exoglove.envs.guard import PhysicsGuard
+from exoglove.envs.scene_index import SceneIndex
 from exoglove.envs.synergies import blend_muscle_actions, synergy_map
-from exoglove.envs.rewards import RewardConfig
-from exoglove.envs.cmc import CMCConfig, ComputedMuscleControl
-from exoglove.envs.schedule import ReferenceSchedule, positional_encoding, reference_contact_steps, schedule_reference
 from exoglove.references.motion import ReferenceMotion
-from exoglove.sim.objects import OBJECT_JOINTS, ObjectPhysics, object_collision_geoms, object_qpos
-from exoglove.sim.table import TABLE_BODY
-from exoglove.sim.glove import ALL_GLOVE_ACTUATORS
-from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGERTIP_SITES, HAND_QPOS_DIM, MIDDLE_PIP_JOINT, WRIST_BODY,
-                                 Collision, Contact, Mount, MountReach, PhysicsConfig, shared_scene, squeeze_offsets)
-
-_INFO_KEYS = {name: f"reward_{name}" for name in ("demo", "object", "wrist_object", "contact", "lift_bonus",
-                                                   "termination")}
-
-StartMode = Literal["first_frame", "pregrasp", "random_phase"]
-
-
-@dataclasses.dataclass(frozen=True)
-class TrackingConfig:
-    """Settings of the tracking task; the defaults are the paper's manipulation task."""
-
-    mode: Literal["prior", "manipulation"] = "manipulation"
-    """``prior``: reward R_demo only, no object termination; ``manipulation``: R_demo + R_obj (+ MyoDex terms)."""
-    rewards: RewardConfig = RewardConfig()
-    """Constants of the reward terms."""
-    frame_skip: int = 10
-    """Physics steps per control step (2 ms each in the myodm model: 20 ms control)."""
-    start: StartMode = "first_frame"
-    """Where an episode starts: the reference's first frame, its pregrasp frame, or a random phase
-    (reference state initialisation: the retargeted hand and the reference object pose at that step)."""
-    min_episode_steps: int = 10
-    """With ``random_phase``, the latest start leaves at least this many steps of reference."""
-    mount: Mount = "actuated"
-    """The arm mount of the default scene: ``actuated`` (stiffened myodm position actuators) or
-    ``positioner`` (follows its targets within millimetres; see ``exoglove.sim.scene.Mount``)."""
-    mount_reach: MountReach = "model"
-    """How far the default scene's arm mount reaches: ``model`` (myodm's joint ranges) or ``actuators``
-    (widened to the mount actuators' control ranges; see ``exoglove.sim.scene.MountReach``): a reference
-    imported with ``--mount-reach actuators`` needs it."""
-    contact: Contact = "myodm"
-    """Friction of the default scene's contacts: ``myodm`` (MyoSuite's) or ``grip`` (elliptic cone,
-    impratio 10; see ``exoglove.sim.scene.Contact``)."""
-    collision: Collision = "mujoco"
-    """Collision geometry of the default scene: ``mujoco`` (myodm's) or ``mjx`` (fingertip spheres, a
-    table plane: what MJX can collide; see ``exoglove.sim.scene.Collision``). The MJX backend needs
-    ``mjx``; the CPU env runs either, so the two backends compare on ``mjx``."""
-    physics: PhysicsConfig = PhysicsConfig()
-    """Solver options of the default scene that make the physics cheaper (default: none; see
-    ``exoglove.sim.scene.PhysicsConfig`` for what each was validated to keep)."""
-    arm_action: Literal["reference_offset", "absolute"] = "reference_offset"
-    """Arm-mount actions as offsets from the reference arm pose (faster learning) or absolute targets
-    (MyoSuite)."""
-    arm_offset_scale: float = 1.0
-    """With ``reference_offset``: metres / radians of arm-mount offset per unit of action (1: the
-    actuators' own units; a residual policy on a stiff mount wants centimetres, e.g. 0.02)."""
-    episode_steps: int | None = None
-    """Steps per episode; ``None``: until the reference ends."""
-    hold_last_frame: bool = True
-    """After the reference ends, keep its last frame as the target (else the episode is truncated)."""
-    obs_noise_std: float = 0.0
-    """Relative Gaussian noise on the hand joints and object kinematics of the observation
-    (each value × (1 + N(0, std))); the paper's prior used 0.03."""
-    reset_noise_std: float = 0.0
-    """Gaussian noise (rad) on the 23 hand joint angles of the initial state; evaluation trials use it
-    so that seeds give distinct trials."""
-    physics_perturbation: float = 0.0
-    """Training under the perturbations a real grasp meets: at each reset the object's mass (and inertia) and every
-    contact's friction are scaled by factors drawn uniformly from [1 − p, 1 + p] (the grasp search and ``evaluate
-    --robustness`` check ±0.2), on the environment's private copy of the scene. Evaluation runs the nominal scene (0)."""
-    time_encoding_dim: int = 8
-    """Size of the sinusoidal encoding of the reference step (even)."""
-    success_threshold_m: float = 0.025
-    """A step succeeds when the object's centre of mass is this close to its reference."""
-    accumulated_error_threshold_m: float = 0.2
-    """Above this object error, the accumulated error of the paper's Fig. 7 adds a penalty."""
-    accumulated_error_penalty_m: float = 1.0
-    """The penalty added per step above the threshold."""
-    terminate_object_error_m: float | None = 0.25
-    """Terminate (manipulation mode) when the object is this far from its reference (MyoDex)."""
-    terminate_wrist_object_m: float | None = 0.25
-    """Terminate (manipulation mode) when the wrist is this far from the object (MyoDex)."""
-    feedforward: Literal["none", "cmc"] = "none"
-    """What the policy's muscle actions act on: ``none`` (the paper: they are the excitations, through
-    MyoSuite's sigmoid), or ``cmc``: residual control on computed muscle control toward the reference
-    (:mod:`exoglove.envs.cmc`, with ``feedforward_squeeze_rad`` while the reference touches the
-    object): excitation = clip(CMC + ``residual_scale`` × action, 0, 1), so action 0 is the
-    feed-forward alone."""
-    feedforward_cmc: CMCConfig = CMCConfig(finger_kp=10.0, finger_kd=0.04)
-    """Gains of the CMC feed-forward (with the positioner mount and grip contacts these carry the
-    executable tomato-can grasp through its whole lift; see BENCHMARKS.md)."""
-    feedforward_squeeze_rad: float = 0.05
-    """Flexion offset of the feed-forward's targets while the reference touches the object (rad)."""
-    residual_scale: float = 0.5
-    """Excitation per unit of muscle action on top of the feed-forward."""
-    muscle_action: Literal["raw", "synergy"] = "raw"
-    """The muscles' part of the action: 39 raw muscle actions, or SAR's blend of 20 pretrained
-    manipulation synergies (appended to the action) with the raw actions
-    (:mod:`exoglove.envs.synergies`; the action then has 65 values)."""
-    synergy_phi: float = 0.66
-    """SAR's φ: the synergies' share of the blended muscle action."""
-    demo_targets: Literal["human", "reference_hand"] = "human"
-    """R_demo's keypoint targets: the human's (the paper), or those of the reference's own hand pose
-    (forward kinematics of its ``hand_qpos``: wrist and fingertip sites), which differ from the human's
-    where the reference was made executable (fingers on the object, not inside it)."""
-    curriculum: CurriculumConfig = CurriculumConfig()
-    """Help withdrawn over training: object assist, tightening termination (default: none)."""
-    object_target: Literal["centre_of_mass", "reference_position"] = "centre_of_mass"
-    """What the reference's object pose is compared with: the centre of mass the reference body pose
-    implies, or (as MyoSuite's TrackEnv does) the reference position compared directly with the
-    centre of mass."""
-
-    def __post_init__(self):
-        if self.time_encoding_dim % 2 or self.time_encoding_dim < 0:
-            raise UserError(f"time_encoding_dim must be even and >= 0, got {self.time_encoding_dim}")
-        if self.frame_skip < 1:
-            raise UserError(f"frame_skip must be >= 1, got {self.frame_skip}")
-        if not 0.0 <= self.synergy_phi <= 1.0:
-            raise UserError(f"synergy_phi must be in [0, 1], got {self.synergy_phi}")
-        if not 0.0 <= self.physics_perturbation < 1.0:
-            raise UserError(f"physics_perturbation must be in [0, 1), got {self.physics_perturbation}")
-
-
-#: What makes a task the paper's behaviour-prior task: R_demo only, random phases, 3% observation noise.
-PRIOR_TASK = {"mode": "prior", "start": "random_phase", "obs_noise_std": 0.03}
-#: The scene the residual policies that lift train on: the positioner arm mount with its actuators' reach,
-#: grip contacts (what ``reference check`` and the grasp search score a reference on).
-RESIDUAL_SCENE = {"mount": "positioner", "contact": "grip", "mount_reach": "actuators"}
-
-
-def task_scene(object_name: str, config: TrackingConfig, impairment: Any = None, glove: Any = None) -> mujoco.MjModel:
-    """The shared scene of ``object_name`` with the task's mount, contacts, collision geometry and physics
-    options (and ``impairment``, ``glove``)."""
-    return shared_scene(object_name, impairment, glove, config.mount, config.contact, config.collision, config.physics,
-                        config.mount_reach)
-
-
-def check_mount_reach(reference: ReferenceMotion, config: TrackingConfig) -> None:
-    """Refuse a reference whose grasp was solved for a wider-reaching arm mount than the task's (its
-    carry would run into the task's joint limits), one line naming the flag."""
-    solved_for = reference.provenance.get("executable_grasp", {}).get("mount_reach", "model")
-    if solved_for == "actuators" and config.mount_reach != "actuators":
-        raise UserError(f"{reference.name}: its grasp was solved for the arm mount's actuator reach (reference import "
-                        f"--mount-reach actuators); this task's mount reach is {config.mount_reach!r}: pass --mount-reach actuators")
-
-
-def prior_config(**overrides: Any) -> TrackingConfig:
-    """The paper's behaviour-prior task (:data:`PRIOR_TASK`)."""
-    return TrackingConfig(**{**PRIOR_TASK, **overrides})
-
-
-def paper_config(**overrides: Any) -> TrackingConfig:
-    """The paper's manipulation reward exactly: R_demo + R_obj, without MyoDex's lift bonus and without
-    the termination penalty or charge (the 25 cm terminations stay: the paper takes MyoDex's set-up)."""
-    paper_rewards = RewardConfig(lift_bonus_weight=0.0, termination_weight=0.0, charge_remaining_on_termination=False)
-    return TrackingConfig(**{"rewards": paper_rewards, **overrides})
-
-
-def myodex_config(**overrides: Any) -> TrackingConfig:
-    """Settings that reproduce MyoSuite 2.12.2's TrackEnv reward and termination."""
-    myodex_rewards = RewardConfig(rotation_error="myosuite", wrist_object_weight=1.0, demo_weight=0.0)
-    return TrackingConfig(**{"rewards": myodex_rewards, "object_target": "reference_position",
-                             "arm_action": "absolute", **overrides})
-
-
-@dataclasses.dataclass(slots=True)
-class Measurement:
-    """What the rewards and metrics read from one state (metres, radians); in the batched vec env,
-    each field is an array over its environments (one more leading axis)."""
-
-    object_com_m: np.ndarray
-    object_quat_wxyz: np.ndarray
-    object_inertia_frame: np.ndarray
-    """(9,) rotation matrix of the object's principal axes of inertia (what MyoSuite's TrackEnv compares)."""
-    target_com_m: np.ndarray
-    target_quat_wxyz: np.ndarray
-    wrist_com_m: np.ndarray
-    keypoint_errors_m: np.ndarray
-    object_error_m: float
-    wrist_object_m: float
-    rotation_error_rad: float
-    """Geodesic angle between object and reference orientation."""
-    touching_digits: int = 0
-    """Digits (of five) with a contact on the object (measured only when a reward term needs it)."""
-    object_on_table: bool = False
-    """Whether the object touches the table (measured only when a reward term needs it)."""
-
-
-def weighted_reward_terms(weights: RewardConfig, m: Measurement, rotation_error: Any, lift_z_m: Any,
-                          terminated: Any, remaining_steps: Any) -> dict[str, Any]:
-    """Each weighted reward term at ``m`` (the reward is their sum), for one environment or, with
-    arrays over environments, for a batch; ``rotation_error`` is measured by ``weights.rotation_error``."""
-    demo = rewards.demo_reward(m.keypoint_errors_m, weights)
-    contact_gate = np.asarray(m.touching_digits) > 0 if weights.object_reward_needs_contact else 1.0
-    lift_off_gate = np.logical_not(m.object_on_table) if weights.lift_bonus_needs_lift_off else 1.0
-    return {
-        "demo": demo,
-        "object": rewards.object_reward(m.object_error_m, rotation_error, weights) * contact_gate,
-        "wrist_object": rewards.wrist_object_reward(m.wrist_object_m, weights),
-        "contact": weights.contact_bonus_weight * m.touching_digits,
-        "lift_bonus": rewards.lift_bonus(m.object_com_m[..., 2], m.target_com_m[..., 2], lift_z_m, weights) * lift_off_gate,
-        "termination": rewards.termination_penalty(terminated, demo, remaining_steps, weights),
-    }
-
-
-def myodex_failure(m: Measurement, reference_wrist_object_m: Any, far_object_m: float | None,
-                   far_wrist_m: float | None) -> Any:
-    """MyoDex's failure conditions at ``m`` (one environment, or arrays over a batch); a threshold of
-    ``None`` is off. The wrist-to-object condition applies only while the reference's own wrist
-    (``reference_wrist_object_m`` from the object) is within its threshold."""
-    object_lost = np.asarray(m.object_error_m) >= far_object_m if far_object_m is not None else False
-    wrist_away = False
-    if far_wrist_m is not None:
-        wrist_away = (np.asarray(m.wrist_object_m) >= far_wrist_m) & (np.asarray(reference_wrist_object_m) < far_wrist_m)
-    return object_lost | wrist_away
-
-
-def out_of_time(config: TrackingConfig, step: Any, episode_step: Any, reference_steps: Any) -> Any:
-    """Whether an episode at reference ``step`` after ``episode_step`` steps is truncated (one
-    environment, or arrays over a batch)."""
-    reference_over = np.asarray(step) >= np.asarray(reference_steps) - 1
-    if config.episode_steps is None:
-        return reference_over
-    return (np.asarray(episode_step) >= config.episode_steps) | (reference_over & (not config.hold_last_frame))
-
-
-def inertia_quat_wxyz(frame: np.ndarray) -> np.ndarray:
-    """The quaternion of a (9,) rotation matrix (the object's principal axes, MyoSuite's convention)."""
-    quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, frame)
-    return quat
+from exoglove.sim.objects import ObjectPhysics, object_qpos
+from exoglove.sim.scene import FINGERTIP_SITES, HAND_QPOS_DIM, squeeze_offsets
+from exoglove.tasks import rewards
+from exoglove.tasks.cmc import ComputedMuscleControl
+from exoglove.tasks.config import TrackingConfig, check_mount_reach, task_rewards, task_scene
+from exoglove.tasks.rewards import RewardConfig
+from exoglove.tasks.score import EpisodeScore
+from exoglove.tasks.schedule import (ReferenceSchedule, positional_encoding, reference_contact_steps, schedule_reference,
+                                     target_coms)
+from exoglove.tasks.terms import (REWARD_INFO_KEYS, Measurement, inertia_quat_wxyz, myodex_failure, out_of_time,
+                                  weighted_reward_terms)
 
 
 def _distance(a: np.ndarray, b: np.ndarray) -> float:
     delta = a - b
     return math.sqrt(delta @ delta)
-
-
-def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
-    """Consecutive indices as a slice (a view, faster than fancy indexing), else unchanged."""
-    if len(indices) and np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):
-        return slice(int(indices[0]), int(indices[0]) + len(indices))
-    return indices
-
-
-class _SceneIndex:
-    """Ids and offsets of the scene elements the environment reads, looked up once."""
-
-    @staticmethod
-    def _glove_ids(model: mujoco.MjModel) -> np.ndarray:
-        names = {model.actuator(i).name: i for i in range(model.nu)}
-        return np.array([names[n] for n in ALL_GLOVE_ACTUATORS if n in names], dtype=int)
-
-    def __init__(self, model: mujoco.MjModel, object_name: str):
-        try:
-            self.object_root = model.body(object_name).id
-        except KeyError:
-            raise ValueError(f"the model has no object body {object_name!r}") from None
-        in_object = np.flatnonzero(model.body_rootid == model.body_rootid[self.object_root])
-        self.object_com = int(in_object[np.argmax(model.body_mass[in_object])])
-        self.object_qpos = np.array([model.jnt_qposadr[model.joint(j).id] for j in OBJECT_JOINTS])
-        self.object_dof = np.array([model.jnt_dofadr[model.joint(j).id] for j in OBJECT_JOINTS])
-        self.wrist = model.body(WRIST_BODY).id
-        self.middle_pip = model.joint(MIDDLE_PIP_JOINT).id
-        self.tips = np.array([model.site(s).id for s in FINGERTIP_SITES])
-        muscle = model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
-        arm_joints = {model.joint(j).id for j in ARM_JOINTS}
-        arm = np.array([model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[i, 0] in arm_joints
-                        for i in range(model.nu)], dtype=bool)
-        if arm.sum() + muscle.sum() + len(self._glove_ids(model)) != model.nu:
-            raise ValueError("the model has actuators that are neither arm mount, muscle nor glove")
-        self.muscles, self.position_actuators = _as_slice(np.flatnonzero(muscle)), _as_slice(np.flatnonzero(arm))
-        self.position_count = int(arm.sum())
-        self.hand_actuators = int(arm.sum() + muscle.sum())
-        self.glove = self._glove_ids(model)
-        self.is_object_geom = np.zeros(model.ngeom, dtype=bool)
-        self.is_object_geom[object_collision_geoms(model, object_name)] = True
-        self.is_table_geom = model.geom_bodyid == model.body(TABLE_BODY).id
-        self.digit_of_geom = np.full(model.ngeom, -1)
-        for digit, bodies in enumerate(DIGIT_BODIES.values()):
-            for body in bodies:
-                self.digit_of_geom[model.geom_bodyid == model.body(body).id] = digit
-        self.object_rotation_qpos, self.object_translation_dof = _as_slice(self.object_qpos[3:]), _as_slice(self.object_dof[:3])
-        self.position_low, self.position_high = model.actuator_ctrlrange[self.position_actuators].T
-        data = mujoco.MjData(model)
-        mujoco.mj_kinematics(model, data)
-        root_rotation = data.xmat[self.object_root].reshape(3, 3)
-        self.com_offset_m = root_rotation.T @ (data.xipos[self.object_com] - data.xpos[self.object_root])
-        self.resting_com_z_m = float(data.xipos[self.object_com][2])
 
 
 class TrackingEnv(gym.Env):
@@ -353,17 +81,17 @@ class TrackingEnv(gym.Env):
             self.model = copy.copy(self.model)  # drawn each episode: never the shared scene
             self._physics = ObjectPhysics(self.model, reference.object_name)
         self.data = mujoco.MjData(self.model)
-        self._index = _SceneIndex(self.model, reference.object_name)
+        self._index = SceneIndex(self.model, reference.object_name)
         self.schedule: ReferenceSchedule = schedule_reference(reference, self.model.opt.timestep * config.frame_skip)
         if config.demo_targets == "reference_hand":
             self.schedule = dataclasses.replace(self.schedule, tracked_m=self._hand_keypoints_m(self.schedule.hand_qpos))
-        self._target_com_m = self._target_coms(self.schedule)
+        self._target_com_m = target_coms(self.schedule, config.object_target, self._index.com_offset_m)
         self._object_qpos = object_qpos(self.schedule.object_pos_m, self.schedule.object_quat_wxyz)
         self._reference_wrist_object_m = np.linalg.norm(self.schedule.tracked_m[:, 0] - self._target_com_m, axis=1)
         self.lift_phase = np.linalg.norm(self._target_com_m - self._target_com_m[0], axis=1) > config.success_threshold_m
         """Per reference step: the reference object is more than the success threshold from its start."""
         self._time_encoding = positional_encoding(self.schedule.steps, config.time_encoding_dim)
-        self._weights = self._mode_weights()
+        self._weights = task_rewards(config)
         self._lift_z_m = self._index.resting_com_z_m + config.rewards.lift_height_m
         self._guard = PhysicsGuard(self.model, self.data)
         weights = self._weights
@@ -373,9 +101,8 @@ class TrackingEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
         synergies = len(synergy_map()[0]) if config.muscle_action == "synergy" else 0
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self._index.hand_actuators + synergies,), np.float32)
-        self._step = self._episode_step = self._successes = self._lift_successes = 0
-        self._accumulated_error_m = 0.0
-        self._planned_steps = self._planned_lift_steps = 1
+        self._step = self._episode_step = 0
+        self._score = EpisodeScore(config)
         self.planned_reference_steps = np.zeros(1, dtype=int)
         """The reference step of every step the current episode would have (lost steps included)."""
         self._pending_divergence: bool | None = None
@@ -390,7 +117,7 @@ class TrackingEnv(gym.Env):
 
     def set_training_steps(self, env_steps: int) -> None:
         """Where training stands (environment steps over all environments): sets the curriculum's
-        object-assist strength and termination threshold (:mod:`exoglove.envs.curriculum`)."""
+        object-assist strength and termination threshold (:mod:`exoglove.tasks.curriculum`)."""
         curriculum = self.config.curriculum
         self.assist_strength = curriculum.assist_strength(env_steps)
         """Current strength of the object-assist controller (0: off)."""
@@ -418,7 +145,7 @@ class TrackingEnv(gym.Env):
         return self.schedule.dt_s
 
     @property
-    def scene_index(self) -> _SceneIndex:
+    def scene_index(self) -> SceneIndex:
         """Ids and offsets of the scene elements the task reads (object, wrist, fingertips, actuators)."""
         return self._index
 
@@ -445,7 +172,7 @@ class TrackingEnv(gym.Env):
     @property
     def planned_steps(self) -> int:
         """Control steps this episode has if it runs to its end."""
-        return self._planned_steps
+        return self._score.planned_steps
 
     @property
     def needs_contacts(self) -> bool:
@@ -467,19 +194,6 @@ class TrackingEnv(gym.Env):
                 "reference_wrist_object_m": self._reference_wrist_object_m, "lift_phase": self.lift_phase,
                 "time_encoding": self._time_encoding, "keypoints_m": schedule.keypoints_m,
                 "tracked_m": schedule.tracked_m, "hand_qpos": schedule.hand_qpos}
-
-    def _mode_weights(self) -> RewardConfig:
-        weights = self.config.rewards
-        if self.config.mode == "prior":
-            return dataclasses.replace(weights, object_weight=0.0, wrist_object_weight=0.0, contact_bonus_weight=0.0,
-                                       lift_bonus_weight=0.0, termination_weight=0.0)
-        return weights
-
-    def _target_coms(self, schedule: ReferenceSchedule) -> np.ndarray:
-        if self.config.object_target == "reference_position":
-            return schedule.object_pos_m
-        rotations = Rotation.from_quat(schedule.object_quat_wxyz[:, [1, 2, 3, 0]])
-        return schedule.object_pos_m + rotations.apply(self._index.com_offset_m)
 
     def _reference_step(self) -> int:
         return min(self._step, self.schedule.steps - 1)
@@ -517,11 +231,10 @@ class TrackingEnv(gym.Env):
             hand = slice(self._index.position_count, HAND_QPOS_DIM)
             self.data.qpos[hand] += self.config.reset_noise_std * self.np_random.standard_normal(HAND_QPOS_DIM - self._index.position_count)
             mujoco.mj_forward(self.model, self.data)
-        self._episode_step = self._successes = self._lift_successes = 0
-        self._accumulated_error_m = 0.0
-        self._planned_steps = self.config.episode_steps or max(self.schedule.steps - 1 - self._step, 1)
-        self.planned_reference_steps = np.minimum(self._step + np.arange(1, self._planned_steps + 1), self.schedule.steps - 1)
-        self._planned_lift_steps = int(self.lift_phase[self.planned_reference_steps].sum())
+        self._episode_step = 0
+        planned = self.config.episode_steps or max(self.schedule.steps - 1 - self._step, 1)
+        self.planned_reference_steps = np.minimum(self._step + np.arange(1, planned + 1), self.schedule.steps - 1)
+        self._score = EpisodeScore(self.config, planned, int(self.lift_phase[self.planned_reference_steps].sum()))
         return self._observation(), {"reference_step": self._step}
 
     def measure(self) -> Measurement:
@@ -548,18 +261,7 @@ class TrackingEnv(gym.Env):
 
     def contacts(self) -> tuple[int, bool]:
         """(digits touching the object, whether the object touches the table) in the current contacts."""
-        index, digits, on_table = self._index, set(), False
-        for contact in self.data.contact[:self.data.ncon]:
-            first, second = int(contact.geom1), int(contact.geom2)
-            if index.is_object_geom[second]:
-                first, second = second, first
-            if not index.is_object_geom[first] or contact.dist > 0:
-                continue
-            digit = index.digit_of_geom[second]
-            if digit >= 0:
-                digits.add(digit)
-            on_table |= bool(index.is_table_geom[second])
-        return len(digits), on_table
+        return self._index.contacts(self.data)
 
     def terminated(self, measurement: Measurement) -> bool:
         """MyoDex's failure conditions (manipulation mode only, see :func:`myodex_failure`)."""
@@ -574,7 +276,7 @@ class TrackingEnv(gym.Env):
         if self._weights.rotation_error != "geodesic":
             rotation = rewards.rotation_error_rad(inertia_quat_wxyz(measurement.object_inertia_frame),
                                                   measurement.target_quat_wxyz, self._weights.rotation_error)
-        remaining = max(self._planned_steps - self._episode_step, 0)
+        remaining = max(self._score.planned_steps - self._episode_step, 0)
         return weighted_reward_terms(self._weights, measurement, rotation, self._lift_z_m, terminated, remaining)
 
     # -- stepping ---------------------------------------------------------------------------------
@@ -693,23 +395,8 @@ class TrackingEnv(gym.Env):
         return self._reference_step()
 
     def record_success(self, error_m: float, lift_phase: bool) -> dict[str, Any]:
-        """Count one step's outcome (object error ``error_m`` at a lift-phase step or not): ``success``, and
-        the episode's ``accumulated_error_m``, ``success_rate`` and ``lift_success_rate`` so far."""
-        success = bool(error_m <= self.config.success_threshold_m)
-        self._successes += int(success)
-        self._lift_successes += int(success and lift_phase)
-        return {"success": success, "accumulated_error_m": self._accumulate_error(error_m),
-                "success_rate": self._successes / self._planned_steps, "lift_success_rate": self._lift_success_rate()}
-
-    def _accumulate_error(self, error_m: float) -> float:
-        """Add one step's object error (and the penalty beyond the threshold) to the accumulated error."""
-        self._accumulated_error_m += error_m
-        if error_m > self.config.accumulated_error_threshold_m:
-            self._accumulated_error_m += self.config.accumulated_error_penalty_m
-        return self._accumulated_error_m
-
-    def _lift_success_rate(self) -> float:
-        return self._lift_successes / self._planned_lift_steps if self._planned_lift_steps else math.nan
+        """Count one step's outcome in the episode's score (:meth:`EpisodeScore.record_success`)."""
+        return self._score.record_success(error_m, lift_phase)
 
     def _metrics(self, measurement: Measurement, terms: dict[str, float]) -> dict[str, Any]:
         error, k = measurement.object_error_m, self._reference_step()
@@ -719,7 +406,7 @@ class TrackingEnv(gym.Env):
             "success": counted["success"], "object_error_m": error, "rotation_error_rad": measurement.rotation_error_rad,
             "accumulated_error_m": counted["accumulated_error_m"], "pip_wrist_m": self.pip_wrist_m(),
             "mean_activation": float(self.data.act.sum()) / self.model.na,
-            **{_INFO_KEYS[name]: value for name, value in terms.items()},
+            **{REWARD_INFO_KEYS[name]: value for name, value in terms.items()},
             "success_rate": counted["success_rate"], "lift_phase": lift_phase,
             "lift_success_rate": counted["lift_success_rate"], "reference_step": k,
         }
@@ -736,9 +423,9 @@ class TrackingEnv(gym.Env):
         for k in self.planned_reference_steps[self._episode_step:]:
             self._episode_step += 1
             lost.append({**last_info, "success": False, "reference_step": int(k), "lift_phase": bool(self.lift_phase[k]),
-                         "accumulated_error_m": self._accumulate_error(last_info["object_error_m"]),
-                         "success_rate": self._successes / self._planned_steps,
-                         "lift_success_rate": self._lift_success_rate()})
+                         "accumulated_error_m": self._score.accumulate_error(last_info["object_error_m"]),
+                         "success_rate": self._score.successes / self._score.planned_steps,
+                         "lift_success_rate": self._score.lift_success_rate()})
         return lost
 
     def at_rest(self) -> TrackingEnv | None:

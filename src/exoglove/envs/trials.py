@@ -19,9 +19,9 @@ from collections.abc import Callable
 import gymnasium as gym
 import numpy as np
 
-from exoglove.envs.curriculum import CurriculumConfig
-from exoglove.envs.tracking import TrackingConfig
 from exoglove.sim.glove import ALL_GLOVE_ACTUATORS
+from exoglove.tasks.config import TrackingConfig
+from exoglove.tasks.curriculum import CurriculumConfig
 
 #: Per-step ``info`` values recorded for every trial.
 SERIES = ("object_error_m", "accumulated_error_m", "pip_wrist_m", "mean_activation", "reward_demo", "success",

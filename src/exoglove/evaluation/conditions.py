@@ -17,7 +17,8 @@ import numpy as np
 
 from exoglove.errors import UserError
 from exoglove.envs.glove import GloveEnv
-from exoglove.envs.tracking import TrackingEnv, task_scene
+from exoglove.envs.tracking import TrackingEnv
+from exoglove.tasks.config import task_scene
 from exoglove.evaluation.recovery import recovery
 from exoglove.files import atomic_path, write_json
 from exoglove.envs.trials import Policy, TrialResult, evaluation_config, floors, run_trials, summarize

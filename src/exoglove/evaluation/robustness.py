@@ -24,11 +24,12 @@ from pathlib import Path
 from exoglove.config import from_dict
 from exoglove.envs.grasp_search import perturbations
 from exoglove.envs.perturbations import jittered, perturbed_model
-from exoglove.envs.tracking import PRIOR_TASK, TrackingEnv
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import RATES, evaluation_config, run_trials, summarize
 from exoglove.files import write_json
 from exoglove.references.grasp_config import GraspSearchConfig
 from exoglove.references.motion import ReferenceMotion
+from exoglove.tasks.config import PRIOR_TASK
 from exoglove.training.policies import load_run_policy
 from exoglove.training.runs import RunFolder
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from exoglove.config import from_dict
 from exoglove.errors import UserError
 from exoglove.files import check_writable_folder, read_yaml
-from exoglove.envs.tracking import TrackingConfig
+from exoglove.tasks.config import TrackingConfig
 from exoglove.references.grasp_config import METHOD_GRASP, load_grasp_settings
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import Impairment, load_impairment

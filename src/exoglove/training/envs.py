@@ -10,7 +10,8 @@ import gymnasium as gym
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 
 from exoglove.errors import UserError
-from exoglove.envs.tracking import TrackingConfig, TrackingEnv
+from exoglove.envs.tracking import TrackingEnv
+from exoglove.tasks.config import TrackingConfig
 from exoglove.envs.vector import BatchedTrackingVecEnv
 from exoglove.references.motion import ReferenceMotion
 

@@ -24,11 +24,11 @@ from pathlib import Path
 from typing import Literal
 
 from exoglove.config import from_dict
-from exoglove.envs.tracking import TrackingConfig
 from exoglove.errors import UserError
 from exoglove.files import read_json, write_json
 from exoglove.sim.glove import GloveConfig
 from exoglove.sim.impairment import Impairment
+from exoglove.tasks.config import TrackingConfig
 from exoglove.training.ppo import PPOConfig
 
 log = logging.getLogger(__name__)

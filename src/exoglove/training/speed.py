@@ -16,11 +16,11 @@ import time
 import numpy as np
 
 from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate, task_episodes
-from exoglove.envs.tracking import prior_config
 from exoglove.envs.vector import available_cores
 from exoglove.errors import UserError
 from exoglove.references.synthetic import synthesize
 from exoglove.sim.scene import PhysicsConfig
+from exoglove.tasks.config import prior_config
 from exoglove.training.envs import make_vec_env, normalized, tracking_env_fns
 from exoglove.training.ppo import PPOConfig, make_ppo
 from exoglove.training.tasks import TASKS, GloveTask, glove_run_settings

@@ -18,10 +18,11 @@ from typing import Any
 
 import gymnasium as gym
 
-from exoglove.envs.tracking import PRIOR_TASK, TrackingConfig, TrackingEnv
+from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import evaluation_config
 from exoglove.files import digest, file_digest
 from exoglove.references.motion import ReferenceMotion
+from exoglove.tasks.config import PRIOR_TASK, TrackingConfig
 from exoglove.training.runs import RunConfig, Stage, TrainingSettings
 
 #: A stage's environments: builders of the training environments, and one evaluation env per reference.

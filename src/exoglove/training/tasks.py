@@ -1,7 +1,7 @@
 """Named tasks: a task and its learner under one name, so that the method is a word, not fifteen flags.
 
 MuJoCo Playground's ``_envs``/``_cfgs`` and mjlab's ``register_mjlab_task`` are the model: each entry holds
-the task (:class:`~exoglove.envs.tracking.TrackingConfig`), the learner settings it trains with, and how the
+the task (:class:`~exoglove.tasks.config.TrackingConfig`), the learner settings it trains with, and how the
 glove on a hand trained on it is designed and trained (:class:`GloveTask`).
 ``exoglove train manipulation --task residual --references FILE`` trains the method that lifts with no other
 flag; a flag given beside ``--task`` changes that one field (a flag given at the command's own default
@@ -13,9 +13,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Literal
 
-from exoglove.envs.curriculum import CurriculumConfig
-from exoglove.envs.tracking import PRIOR_TASK, RESIDUAL_SCENE, TrackingConfig
-from exoglove.envs.rewards import RewardConfig
+from exoglove.tasks.curriculum import CurriculumConfig
+from exoglove.tasks.config import PRIOR_TASK, RESIDUAL_SCENE, TrackingConfig
+from exoglove.tasks.rewards import RewardConfig
 from exoglove.references.grasp_config import GraspSearchConfig
 from exoglove.sim.glove import GloveConfig
 from exoglove.training.ppo import PPOConfig

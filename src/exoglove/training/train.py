@@ -130,7 +130,7 @@ class CheckpointEveryCallback(BaseCallback):
 
 class CurriculumCallback(BaseCallback):
     """Tells every training environment, before each rollout, how many steps training has taken, so
-    that the task's curriculum (:mod:`exoglove.envs.curriculum`) withdraws its help on schedule."""
+    that the task's curriculum (:mod:`exoglove.tasks.curriculum`) withdraws its help on schedule."""
 
     def _on_rollout_start(self) -> None:
         self.training_env.env_method("set_training_steps", self.num_timesteps)

@@ -88,6 +88,16 @@ def positional_encoding(steps: int, dim: int) -> np.ndarray:
     return encoding
 
 
+def target_coms(schedule: ReferenceSchedule, object_target: str, com_offset_m: np.ndarray) -> np.ndarray:
+    """(steps, 3) what the object's centre of mass is compared with per step (``TrackingConfig.object_target``): the
+    centre of mass the reference body pose implies (``com_offset_m`` from the body origin, in its frame), or the
+    reference position itself (``reference_position``)."""
+    if object_target == "reference_position":
+        return schedule.object_pos_m
+    rotations = Rotation.from_quat(schedule.object_quat_wxyz[:, [1, 2, 3, 0]])
+    return schedule.object_pos_m + rotations.apply(com_offset_m)
+
+
 def reference_contact_steps(reference: ReferenceMotion, dt_s: float) -> np.ndarray:
     """Per control step of ``dt_s``, whether the reference hand touches the object (the nearest
     reference frame's contacts, hand and object at their reference poses)."""
