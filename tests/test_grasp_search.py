@@ -136,7 +136,10 @@ def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_eve
     plain, executable, search = searched_tomato
     start = time.perf_counter()
     result = search_grasp(plain.reference, METHOD_GRASP, search, CANDIDATES[:2])
-    assert time.perf_counter() - start < 10  # from the cache the session's first search filled
+    elapsed = time.perf_counter() - start
+    assert elapsed < 10  # from the cache the session's first search filled
+    # the search's own time (provenance, `reference import`'s table): the call's, not the process's age
+    assert 0 <= result.seconds <= elapsed and result.reference.provenance["grasp_search"]["seconds"] <= elapsed + 0.1
     np.testing.assert_array_equal(result.reference.hand_qpos, executable.reference.hand_qpos)
     assert result.executable and result.chosen.accepted(search) and result.chosen.margin(search) >= 0
     record = result.reference.provenance["grasp_search"]

@@ -46,7 +46,7 @@ from exoglove.references.grasp import GraspConfig, grasp_frame, make_executable
 from exoglove.references.grasp_config import GRASP_SEARCH_VERSION, METHOD_GRASP, GraspSearchConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import measure_penetration
-from exoglove.tasks.config import RESIDUAL_SCENE, TrackingConfig, task_scene
+from exoglove.tasks.config import RESIDUAL_SCENE, TrackingConfig
 
 #: The candidates (GraspConfig fields over the base), in the order they are listed: the default wrap; a power
 #: wrap (contacts' centroid on the centre of mass, fingers started straight: the sugar boxes); a deeper squeeze
@@ -75,7 +75,7 @@ CANDIDATES: tuple[dict, ...] = (
 
 
 def method_task(mount_reach: str = METHOD_GRASP.mount_reach) -> TrackingConfig:
-    """The scene the residual policies train on (:data:`~exoglove.envs.tracking.RESIDUAL_SCENE`) with the
+    """The scene the residual policies train on (:data:`~exoglove.tasks.config.RESIDUAL_SCENE`) with the
     grasp's mount reach: what the search scores a grasp on."""
     return TrackingConfig(**{**RESIDUAL_SCENE, "mount_reach": mount_reach})
 
@@ -270,8 +270,8 @@ def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, searc
     scores = [CandidateScore(i, s, r) for i, (s, r) in enumerate(zip(settings, nominal))]
     passing = sorted((c for c in scores if c.passes(c.nominal, search)), key=lambda c: -c.margin(search))
     checks = perturbations(search)
-    for start in range(0, len(passing), search.max_checked):  # the best first, the next ones only if none holds
-        batch = passing[start:start + search.max_checked]
+    for first in range(0, len(passing), search.max_checked):  # the best first, the next ones only if none holds
+        batch = passing[first:first + search.max_checked]
         pairs = [(c, check) for c in batch for check in checks]
         jobs = [(plain, c.settings, base, search, check, c.nominal["reference"]) for c, check in pairs]
         for (candidate, check), result in zip(pairs, _run_all(jobs, cache, search.workers)):

@@ -86,6 +86,10 @@ class MuscleHolding:
         ``contacts`` squeezed (see the class), followed by the object's force imbalance (3, N, times
         :attr:`HoldingConfig.balance_m`). ``data`` needs its kinematics; the posture's tendon and transmission
         quantities are computed here (velocities taken as zero)."""
+        return self.solve(data, contacts)[1]
+
+    def solve(self, data: mujoco.MjData, contacts: list[tuple[int, np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+        """(activations, unmet): the muscles' activations that hold ``data``'s posture best, and :meth:`unmet`."""
         model, config = self.model, self.config
         data.qvel[:] = 0.0
         torques = self.contact_torques(data, contacts)
@@ -107,4 +111,4 @@ class MuscleHolding:
         solution, _, status, _ = daqp.solve(hessian, -rows.T @ target, grip, high, low)
         if status < 1:
             raise RuntimeError(f"the holding torque's bounded least squares failed (daqp exit flag {status})")
-        return rows @ solution - target
+        return solution[:m], rows @ solution - target
