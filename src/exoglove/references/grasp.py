@@ -48,7 +48,6 @@ from exoglove.references.align import motion_onset_frame
 from exoglove.references.grasp_config import APPROACH_LIFT_STEP_M, TABLE_DISTANCE_RANGE_M, GraspConfig
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
-from exoglove.sim.holding import MuscleHolding
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
 from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGER_FLEXION_JOINTS, HAND_QPOS_DIM, WRIST_BODY, MountReach,
                                  hand_geoms, shared_scene)
@@ -68,8 +67,6 @@ NO_CONTACT_M = 0.1
 ARRIVED_M = 0.01
 #: Bodies whose surfaces make a grasp's contacts (every digit's, :data:`exoglove.sim.scene.DIGIT_BODIES`).
 CONTACT_BODIES = tuple(body for bodies in DIGIT_BODIES.values() for body in bodies)
-#: Bodies whose surfaces make the palm's one contact with :attr:`GraspConfig.palm_contact` (the finger metacarpals).
-PALM_BODIES = ("secondmc", "thirdmc", "fourthmc", "fifthmc")
 
 
 class GraspRefused(UserError):
@@ -126,19 +123,15 @@ class _Scene:
     def distance(self, geom: int, others: np.ndarray | list[int], distmax: float = 0.05) -> float:
         return min(mujoco.mj_geomDistance(self.model, self.data, int(geom), int(o), distmax, None) for o in others)
 
-    def nearest(self, geoms: list[int], others: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, int]:
-        """The smallest signed distance between ``geoms`` and ``others``, the point of ``others`` it is at, the
-        unit normal there pointing out of ``others`` toward the geom, and the geom's body."""
-        best, point, normal, body, fromto = np.inf, np.zeros(3), np.zeros(3), -1, np.zeros(6)
+    def nearest(self, geoms: list[int], others: np.ndarray) -> tuple[float, np.ndarray]:
+        """The smallest signed distance between ``geoms`` and ``others`` and the point of ``others`` it is at."""
+        best, point, fromto = np.inf, np.zeros(3), np.zeros(6)
         for geom in geoms:
             for other in others:
                 distance = mujoco.mj_geomDistance(self.model, self.data, int(geom), int(other), 0.05, fromto)
                 if distance < best:
-                    best, point, body = distance, fromto[3:].copy(), int(self.model.geom_bodyid[geom])
-                    # fromto runs from the geom to ``other``; inside it, the other way
-                    gap = (fromto[:3] - fromto[3:]) * (1.0 if distance >= 0 else -1.0)
-                    normal = gap / max(np.linalg.norm(gap), 1e-12)
-        return best, point, normal, body
+                    best, point = distance, fromto[3:].copy()
+        return best, point
 
 
 def _cosine_ramp(steps, total: int):
@@ -164,7 +157,6 @@ class ExecutableGrasp:
         self.targets = reference.tracked_keypoints_m()
         self.weights = np.array([config.wrist_weight, config.thumb_weight, *[config.fingertip_weight] * 4])[:, None]
         self.contact_groups, self.other_geoms = self.scene.contact_groups, self.scene.other
-        self.holding = MuscleHolding(self.scene.model, self.scene.object_body)
 
     def hand_arrival_frame(self, earliest: int) -> int:
         """The grasp frame that waits for the recorded hand (:attr:`GraspConfig.grasp_waits_for_hand`): the first
@@ -221,10 +213,6 @@ class ExecutableGrasp:
         used = [distance <= reach for distance in distances]
         self.contact_groups = [group for group, use in zip(scene.contact_groups, used) if use]
         self.other_geoms = scene.other + [g for group, use in zip(scene.contact_groups, used) if not use for g in group]
-        if self.config.palm_contact:
-            palm = {scene.model.body(name).id for name in PALM_BODIES}
-            self.contact_groups.append([g for g in scene.other if scene.model.geom_bodyid[g] in palm])
-            self.other_geoms = [g for g in self.other_geoms if g not in self.contact_groups[-1]]
 
     def _body(self, group: list[int]) -> int:
         return int(self.scene.model.geom_bodyid[group[0]])
@@ -244,14 +232,11 @@ class ExecutableGrasp:
         weight = self.config.clearance_weight
         return [weight * max(0.0, clearance - self.scene.distance(g, others)) for g in geoms]
 
-    def posture(self, frame: int, start: np.ndarray, contact_m: float | None, anchored: bool = False,
-                holding: bool = False):
+    def posture(self, frame: int, start: np.ndarray, contact_m: float | None, anchored: bool = False):
         """Hand qpos at ``frame``: with ``contact_m``, the phalanges at that signed distance from the
         object (a grasp); without, every part at the approach clearance (an approach). The posture is
         pulled toward the human keypoints and the IK posture, or, ``anchored``, toward ``start`` alone
-        (:attr:`GraspConfig.continuity_weight`: a local correction of an interpolated posture); ``holding``
-        (with a contact target) adds the holding torque the muscles leave unmet (:attr:`GraspConfig.holding_weight`,
-        :mod:`exoglove.sim.holding`). Returns
+        (:attr:`GraspConfig.continuity_weight`: a local correction of an interpolated posture). Returns
         scipy's least-squares result (``x``: the posture, ``cost``: its residual)."""
         scene, config, ik = self.scene, self.config, self.reference.hand_qpos[frame]
         anchor = np.clip(start, scene.low, scene.high)
@@ -268,11 +253,8 @@ class ExecutableGrasp:
                 parts.append(self._clearance(scene.hand, scene.object_geoms, config.approach_clearance_m))
             else:
                 nearest = [scene.nearest(group, scene.object_geoms) for group in self.contact_groups]
-                parts.append([config.contact_weight * (distance - contact_m) for distance, *_ in nearest])
-                parts.append(self._enclosure([point for _, point, *_ in nearest]))
-                if holding:
-                    contacts = [(body, point, normal) for _, point, normal, body in nearest]
-                    parts.append(config.holding_weight * self.holding.unmet(scene.data, contacts))
+                parts.append([config.contact_weight * (distance - contact_m) for distance, _ in nearest])
+                parts.append(self._enclosure([point for _, point in nearest]))
                 parts.append(self._clearance(self.other_geoms, scene.object_geoms, -config.max_other_depth_m))
             parts.append(self._clearance(scene.hand, [scene.table], config.table_clearance_m))
             return np.concatenate([np.ravel(p) for p in parts])
@@ -287,9 +269,7 @@ class ExecutableGrasp:
 
     def grasp(self, frame: int, start: np.ndarray, contact_m: float) -> np.ndarray:
         """The best grasp posture from :attr:`GraspConfig.grasp_starts` × :attr:`GraspConfig.grasp_start_lifts_m`."""
-        holding = self.config.holding_weight > 0
-        fits = [self.posture(frame, self.reached(self.raised(self.flexed(start, share), lift), frame, reach), contact_m,
-                             holding=holding)
+        fits = [self.posture(frame, self.reached(self.raised(self.flexed(start, share), lift), frame, reach), contact_m)
                 for share in self.config.grasp_starts for lift in self.config.grasp_start_lifts_m
                 for reach in self.config.grasp_start_reach]
         return min(fits, key=lambda fit: fit.cost).x

@@ -97,18 +97,6 @@ class GraspConfig:
     """Weight of a contact residual (per metre)."""
     clearance_weight: float = 20.0
     """Weight of a clearance residual (per metre)."""
-    palm_contact: bool = False
-    """If set, the palm (the nearest of the four finger metacarpals' surfaces) is a contact too: a power grasp whose
-    fingers press the object into the palm. The MyoHand's thumb has five muscles (EPL, EPB, FPL, APL, OP; no
-    adductor, no short flexor or abductor) and cannot hold the pressing thumb tip a grasp opposing thumb and
-    fingertips needs (computed muscle control asks its IP joint for 2–4 N·m where its muscles make at most
-    0.44: BENCHMARKS.md); pressed against the palm the object needs the finger flexors instead. ``False``: the
-    digits' phalanges only."""
-    holding_weight: float = 0.0
-    """Weight (per N·m) of the holding torque the muscles leave unmet in the grasp posture's solve: what holding
-    the object squeezed (its contacts' normal forces at least twice its weight), asks of the hand's joints that the 39
-    muscles cannot make (:mod:`exoglove.sim.holding`). A grasp the MyoHand's thumb cannot hold (its five muscles
-    make no MP flexion with IP extension) is one computed muscle control drops. 0: the solve does not ask."""
     enclosure: Literal["normals", "centroid"] = "normals"
     """What makes the contacts surround the object (a wrap or pinch with the thumb opposed, not a flat
     hand on one side): ``normals``, the mean of the unit vectors from the object's centre of mass to

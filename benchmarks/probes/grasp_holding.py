@@ -1,29 +1,42 @@
-"""Can the muscles hold a grasp? The hand-joint torque the 39 muscles leave unmet when the object presses on
-the hand's contacts.
+"""Can the muscles hold a grasp? The hand-joint torque the 39 muscles leave unmet when the object is held
+squeezed in a reference's grasp posture — and whether that is why computed muscle control drops it.
 
-A grasp posture is held when the muscles' joint torques balance what the object's contact forces do to
-the hand: ``Rᵀ (G ∘ a + b) + Σ Jᵢᵀ fᵢ = 0`` on the 23 hand joints, with ``a`` the activations in [0, 1], ``G``
-and ``b`` the muscles' force per activation and passive force at the posture (MuJoCo's own muscle model,
-:func:`~exoglove.sim.moments.muscle_linear_forces`), ``R`` their moment arms, ``fᵢ`` a normal force of
-:attr:`HoldingConfig.contact_force_n` pushing contact ``i``'s phalanx out of the object and ``Jᵢ`` its point's
-Jacobian. The best ``a`` is a box-constrained least squares (daqp, as computed muscle control's); what stays
-unmet is the answer.
+A grasp posture is held when the muscles' joint torques balance what the object's contact forces do to the
+hand: ``Rᵀ (G ∘ a + b) + Σ Jᵢ(pᵢ)ᵀ nᵢ fᵢ = 0`` on the 23 hand joints, with ``a`` the activations in [0, 1], ``G``
+and ``b`` the muscles' force per activation and passive force at the posture (MuJoCo's muscle model,
+:func:`exoglove.sim.moments.muscle_linear_forces`), ``R`` their moment arms, ``nᵢ`` the object's outward normal
+at contact ``i`` (the nearest point of each contact phalanx the executable-grasp stage chose) and ``fᵢ`` its
+normal force, at least 0.2 N each and adding up to twice the object's weight (friction 1, margin two), the
+forces on the object balancing each other (a squeeze). Activations and forces are one constrained least
+squares (daqp); what stays unmet is printed per joint.
 
-Why it matters (BENCHMARKS.md, "A grasp the muscles can hold"): the MyoHand's thumb has five muscles (EPL,
-EPB, FPL, APL, OP — no adductor, no short flexor or abductor), whose torques on the thumb's MP and IP joints
-span a cone that holds no MP flexion with IP extension (per newton of pull FPL flexes MP 0.71 and IP 0.88 cm,
-EPL extends both, EPB extends MP alone). A grasp whose object pushes the thumb tip into that pattern is one
-computed muscle control drops whatever its gains, while a joint-torque PD holds it.
+    .venv/bin/python benchmarks/probes/grasp_holding.py REFERENCE.npz ...
+
+Found (session 13, BENCHMARKS.md "Why computed muscle control drops the recorded grasps"): on the committed
+tomato 142853 and the executable chef 141754 and sugar 142517 grasps the unmet torque (0.12–0.14 N·m) sits at the thumb
+(CMC flexion, MP, IP): the MyoHand's five thumb muscles (EPL, EPB, FPL, APL, OP; no adductor, no short flexor or
+abductor) make no MP flexion with IP extension (per newton of pull FPL flexes MP 0.71 and IP 0.88 cm, EPL
+extends both, EPB extends MP alone). Sarcopenia leaves the same unmet torque (it is the direction, not the
+strength). This residual added to the executable grasp's posture solve (weight 3 per N·m) met it (0.13 → 0.002
+N·m) and the grasp passed replay and torque PD, yet CMC still lifted 0%; as a search candidate it made 0 of 5
+failing development sequences executable (penetration 4.4–18 mm), a palm contact 0 of 5 (replay ≤ 4%). Holding
+the grasp statically is not the level that fails: CMC loses the hand before it reaches the object
+(``benchmarks/probes/cmc_reach.py``). Neither option is in the product.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import daqp
 import mujoco
 import numpy as np
+import tyro
 
+from exoglove.references.grasp import ExecutableGrasp
+from exoglove.references.grasp_config import METHOD_GRASP
+from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.moments import actuator_moments, muscle_linear_forces
 from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM
 
@@ -112,3 +125,40 @@ class MuscleHolding:
         if status < 1:
             raise RuntimeError(f"the holding torque's bounded least squares failed (daqp exit flag {status})")
         return solution[:m], rows @ solution - target
+
+
+def grasp_contacts(builder: ExecutableGrasp, frame: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """(body, point, unit normal out of the object) of each contact phalanx the executable-grasp stage chooses at
+    ``frame``, at its nearest point of the object (the builder's scene placed there)."""
+    scene, fromto, contacts = builder.scene, np.zeros(6), []
+    builder.choose_contacts(frame)
+    scene.place(builder.reference.hand_qpos[frame], builder.poses[frame])
+    for group in builder.contact_groups:
+        best = (np.inf, None)
+        for geom in group:
+            for other in scene.object_geoms:
+                distance = mujoco.mj_geomDistance(scene.model, scene.data, int(geom), int(other), 0.05, fromto)
+                if distance < best[0]:
+                    gap = (fromto[:3] - fromto[3:]) * (1.0 if distance >= 0 else -1.0)  # inside: the other way
+                    best = (distance, (int(scene.model.geom_bodyid[geom]), fromto[3:].copy(), gap / max(np.linalg.norm(gap), 1e-12)))
+        contacts.append(best[1])
+    return contacts
+
+
+def main(references: tyro.conf.Positional[tuple[Path, ...]]) -> None:
+    """Print each reference's unmet holding torque at its grasp frame (joints above 0.02 N·m)."""
+    for path in references:
+        reference = ReferenceMotion.load(path)
+        grasp = reference.provenance["executable_grasp"]
+        builder = ExecutableGrasp(reference, dataclasses.replace(METHOD_GRASP, mount_reach=grasp.get("mount_reach", "model")))
+        contacts = grasp_contacts(builder, grasp["grasp_frame"])
+        scene = builder.scene
+        unmet = MuscleHolding(scene.model, scene.object_body).unmet(scene.data, contacts)
+        names = [scene.model.joint(scene.model.dof_jntid[d]).name for d in range(HAND_DOFS.start, HAND_DOFS.stop)]
+        joints = {n: round(float(u), 2) for n, u in zip(names, unmet) if abs(u) > 0.02}
+        print(f"{reference.name}: unmet {np.linalg.norm(unmet[:len(names)]):.3f} N·m, object imbalance "
+              f"{np.linalg.norm(unmet[len(names):]) / HoldingConfig().balance_m:.1f} N; {joints}")
+
+
+if __name__ == "__main__":
+    tyro.cli(main, description=__doc__)
