@@ -2,8 +2,8 @@
 
     .venv/bin/python benchmarks/speed/bench_cmc_solver.py REF.npz [--steps 100]
 
-Runs the residual task's feed-forward (action 0, positioner mount, grip contacts) for ``--steps``
-control steps, records each step's box-constrained QP ``min ½ aᵀHa + fᵀa, low ≤ a ≤ high``, then
+Runs the CMC oracle (the residual task's feed-forward at action 0, positioner mount, grip contacts) and takes,
+at each of its first ``--steps`` control steps, the box-constrained QP of that state ``min ½ aᵀHa + fᵀa, low ≤ a ≤ high``, then
 solves all of them with daqp and with ``scipy.optimize.lsq_linear(method="bvls")`` (as least squares
 ‖Lᵀa + L⁻¹f‖², H = LLᵀ) and prints the median time per solve of each and the largest difference.
 """
@@ -21,7 +21,7 @@ from scipy.linalg import cholesky, solve_triangular
 import tyro
 from scipy.optimize import lsq_linear
 
-from exoglove.envs.tracking import TrackingEnv
+from exoglove.envs import oracles
 from exoglove.references.motion import ReferenceMotion
 from exoglove.tasks import cmc
 from exoglove.tasks.config import TrackingConfig
@@ -36,20 +36,18 @@ class Args:
 
 
 def _record_problems(reference: ReferenceMotion, steps: int) -> list[tuple]:
-    problems, solve = [], cmc.daqp.solve
+    """CMC's QP at each of the CMC oracle's first ``steps`` states (toward the step's target, at rest)."""
+    task = TrackingConfig(mount="positioner", contact="grip", feedforward="cmc",
+                          mount_reach=reference.provenance.get("executable_grasp", {}).get("mount_reach", "model"))
+    problems, control = [], {}
 
-    def recording(hessian, f, constraints, upper, lower):
-        problems.append((hessian.copy(), f.copy(), upper.copy(), lower.copy()))
-        return solve(hessian, f, constraints, upper, lower)
+    def observe(model, data, step, target):
+        if step < steps:  # the state the step's solve saw (the oracle's own instance is private to it)
+            solver = control.setdefault("cmc", cmc.ComputedMuscleControl(model, task.feedforward_cmc, model.opt.timestep * task.frame_skip))
+            qp = solver.problem(data, target, np.zeros_like(target))
+            problems.append((qp.hessian, qp.linear, qp.high, qp.low))
 
-    cmc.daqp.solve = recording
-    try:
-        env = TrackingEnv(reference, TrackingConfig(mount="positioner", contact="grip", feedforward="cmc"))
-        env.reset(seed=0)
-        for _ in range(min(steps, env.schedule.steps - 1)):
-            env.step(np.zeros(env.action_space.shape))
-    finally:
-        cmc.daqp.solve = solve
+    oracles.cmc(reference, task=task, observe=observe)
     return problems
 
 

@@ -53,6 +53,28 @@ class CMCConfig:
     """λ: weight of ‖a‖² (the muscles' effort), against the torque error weighted 1/Kp."""
 
 
+@dataclasses.dataclass(frozen=True)
+class MuscleProblem:
+    """One control step's box-constrained QP, ``min ½ aᵀ H a + fᵀ a`` with ``low ≤ a ≤ high``, and what it is made of."""
+
+    hessian: np.ndarray
+    """H (39, 39)."""
+    linear: np.ndarray
+    """f (39,)."""
+    low: np.ndarray
+    """The activations reachable in one control step: lowest (39,)."""
+    high: np.ndarray
+    """Highest (39,)."""
+    desired_torque_nm: np.ndarray
+    """The hand joints' desired torque (23,)."""
+    moment: np.ndarray
+    """Joint torque per unit muscle force (23, 39)."""
+    gain: np.ndarray
+    """Muscle force per unit activation (39,)."""
+    bias: np.ndarray
+    """Muscle force at activation 0 (39,)."""
+
+
 class ComputedMuscleControl:
     """CMC on one model: call :meth:`excitations` each control step with the reference's target.
 
@@ -95,23 +117,28 @@ class ComputedMuscleControl:
         return (self.kp * (q_ref[hand] - data.qpos[hand]) + self.kd * (qvel_ref[hand] - data.qvel[hand])
                 + data.qfrc_bias[hand])
 
-    def excitations(self, data: mujoco.MjData, q_ref: np.ndarray, qvel_ref: np.ndarray) -> np.ndarray:
-        """The 39 muscle excitations (controls in [0, 1]) for the next control step (needs ``mj_forward``)."""
+    def problem(self, data: mujoco.MjData, q_ref: np.ndarray, qvel_ref: np.ndarray) -> MuscleProblem:
+        """This control step's bounded least squares (step 3 of the module docstring) at ``data``'s state (needs
+        ``mj_forward``)."""
         tau = self.desired_torque(data, q_ref, qvel_ref)
         gain, bias = self.linear_forces(data)
         moment = actuator_moments(self.model, data, self._moment)[self.muscles][:, HAND_DOFS].T  # (23, 39): joint torque per unit muscle force
         weight = 1.0 / self.kp
         rows = weight[:, None] * moment * gain[None, :]
         target = weight * (tau - moment @ bias)
-        act = data.act[self.act_index]
-        low, high = self._reachable(act)
+        low, high = self._reachable(data.act[self.act_index])
         hessian = rows.T @ rows + self.config.activation_cost * np.eye(len(self.muscles))
-        solution, _, status, _ = daqp.solve(hessian, -rows.T @ target, self._no_constraints, high, low)
+        return MuscleProblem(hessian, -rows.T @ target, low, high, tau, moment, gain, bias)
+
+    def excitations(self, data: mujoco.MjData, q_ref: np.ndarray, qvel_ref: np.ndarray) -> np.ndarray:
+        """The 39 muscle excitations (controls in [0, 1]) for the next control step (needs ``mj_forward``)."""
+        qp = self.problem(data, q_ref, qvel_ref)
+        solution, _, status, _ = daqp.solve(qp.hessian, qp.linear, self._no_constraints, qp.high, qp.low)
         if status < 1:  # daqp: 1 optimal, 2 soft-optimal; below that, no solution (not seen on these problems)
             raise RuntimeError(f"CMC's bounded least squares failed (daqp exit flag {status})")
-        self.unmet_torque_nm = tau - moment @ (gain * solution + bias)
+        self.unmet_torque_nm = qp.desired_torque_nm - qp.moment @ (qp.gain * solution + qp.bias)
         self.last_activation = solution
-        return self._excitation_for(act, solution)
+        return self._excitation_for(data.act[self.act_index], solution)
 
     def _excitation_for(self, act: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """Excitation that takes ``act`` to ``goal`` in one control step (first-order dynamics)."""
