@@ -127,3 +127,29 @@ def test_the_bench_train_command_offers_every_benchmark_task():
     from exoglove.training.speed import BENCH_TASKS
 
     assert typing.get_args(typing.get_type_hints(cli.BenchTrain)["task"]) == BENCH_TASKS
+
+
+def test_train_prior_with_a_task_is_the_paper_pipelines_prior_stage(tmp_path):
+    """``exoglove train prior --task residual-perturbed`` trains what ``exoglove run --config paper``'s prior stage
+    trains: the task's tracking with the prior's R_demo, random phases and noise, and the task's learner."""
+    from pathlib import Path
+
+    import tyro
+
+    from exoglove import cli
+    from exoglove.pipeline import load_config
+    from exoglove.pipeline.stages import stage_run_config
+
+    root = Path(__file__).resolve().parents[1]
+    reference = root / "models/manipulation/005_tomato_soup_can/references/005_tomato_soup_can-20200709_142853.npz"
+    args = ["train", "prior", "--task", "residual-perturbed", "--references", str(reference), "--steps", "1000",
+            "--out", str(tmp_path / "prior")]
+    resolved = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
+    pipeline = stage_run_config(load_config("paper"), "prior", [reference], 1000)
+    assert resolved.tracking == pipeline.tracking
+    assert (resolved.tracking.mode, resolved.tracking.feedforward, resolved.tracking.start) == ("prior", "cmc", "random_phase")
+    assert resolved.tracking.physics_perturbation == 0.2 and resolved.ppo == pipeline.ppo == TASKS["residual-perturbed"].settings.ppo
+    # a flag beside the task changes its one field
+    flagged = tyro.cli(cli.Command, args=args + ["--obs-noise-std", "0.05"],
+                       config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
+    assert flagged.tracking == dataclasses.replace(pipeline.tracking, obs_noise_std=0.05)

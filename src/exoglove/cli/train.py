@@ -55,12 +55,21 @@ class TrainPrior(_TrainRun):
     """How the run learns."""
     tracking: TrackingConfig = STAGES["prior"].tracking()
     """The task."""
+    task: TaskName | None = None
+    """A named task (``exoglove.training.tasks.TASKS``) whose task, made the prior's (R_demo, random phases, 3%
+    observation noise), and learner settings this run takes — ``residual-perturbed``: the prior stage of
+    ``exoglove run --config paper``; the other flags given change single fields of it."""
 
     def run_config(self) -> RunConfig:
         from exoglove.references.importing import reference_files
 
+        tracking, training = self.tracking, self.training
+        if self.task is not None:
+            from exoglove.training.tasks import task_run_settings
+
+            tracking, training = task_run_settings(self.task, tracking, training, stage="prior")
         references = reference_files(self.references, self.out / "references")
-        return STAGES["prior"].run_config(references, self.steps, self.training, self.tracking)
+        return STAGES["prior"].run_config(references, self.steps, training, tracking)
 
 
 @dataclasses.dataclass(frozen=True)

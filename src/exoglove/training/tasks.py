@@ -97,12 +97,13 @@ def overlay(base: Any, given: Any, default: Any) -> Any:
     return dataclasses.replace(base, **changes)
 
 
-def task_run_settings(name: str, tracking: TrackingConfig, settings: TrainingSettings) -> tuple[TrackingConfig, TrainingSettings]:
-    """The task ``name``'s tracking and learner settings with the flags that differ from the manipulation
-    command's defaults laid over them."""
-    task = TASKS[name]
-    stage = STAGES["manipulation"]
-    return overlay(task.tracking, tracking, stage.tracking()), overlay(task.settings, settings, stage.settings)
+def task_run_settings(name: str, tracking: TrackingConfig, settings: TrainingSettings,
+                      stage: str = "manipulation") -> tuple[TrackingConfig, TrainingSettings]:
+    """The task ``name``'s tracking as the training stage ``stage`` makes it (the prior's: R_demo, random phases,
+    observation noise; ``STAGES[stage].task``) and its learner settings, with the flags that differ from that
+    stage's command defaults laid over them."""
+    task, spec = TASKS[name], STAGES[stage]
+    return overlay(spec.tracking(task.tracking), tracking, spec.tracking()), overlay(task.settings, settings, spec.settings)
 
 
 def glove_run_settings(hand_task: str | None, given: GloveTask) -> GloveTask:
