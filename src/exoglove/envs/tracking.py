@@ -424,7 +424,7 @@ class TrackingEnv(gym.Env):
             self._episode_step += 1
             lost.append({**last_info, "success": False, "reference_step": int(k), "lift_phase": bool(self.lift_phase[k]),
                          "accumulated_error_m": self._score.accumulate_error(last_info["object_error_m"]),
-                         "success_rate": self._score.successes / self._score.planned_steps,
+                         "success_rate": self._score.success_rate(),
                          "lift_success_rate": self._score.lift_success_rate()})
         return lost
 

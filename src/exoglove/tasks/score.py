@@ -30,7 +30,7 @@ class EpisodeScore:
         self.successes += int(success)
         self.lift_successes += int(success and lift_phase)
         return {"success": success, "accumulated_error_m": self.accumulate_error(error_m),
-                "success_rate": self.successes / self.planned_steps, "lift_success_rate": self.lift_success_rate()}
+                "success_rate": self.success_rate(), "lift_success_rate": self.lift_success_rate()}
 
     def accumulate_error(self, error_m: float) -> float:
         """Add one step's object error (and the penalty beyond the threshold) to the accumulated error."""
@@ -38,6 +38,10 @@ class EpisodeScore:
         if error_m > self.config.accumulated_error_threshold_m:
             self.accumulated_error_m += self.config.accumulated_error_penalty_m
         return self.accumulated_error_m
+
+    def success_rate(self) -> float:
+        """Successful steps so far / the steps the episode would have had."""
+        return self.successes / self.planned_steps
 
     def lift_success_rate(self) -> float:
         """Successful lift-phase steps so far / the lift-phase steps the episode would have had (NaN: none)."""
