@@ -1,4 +1,5 @@
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -6,6 +7,9 @@ from filelock import FileLock
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+# JAX's persistent compilation cache in a folder of this test process's own (the MJX tests' repeated compiles hit it;
+# nothing is read from an earlier session or written to the user's cache)
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", tempfile.mkdtemp(prefix="exoglove-jax-"))
 
 from exoglove.sim.objects import PAPER_OBJECTS  # noqa: E402  (after MUJOCO_GL: mujoco reads it on import)
 

@@ -38,9 +38,9 @@ def test_help_is_withdrawn_linearly_and_the_threshold_tightens():
 def test_assist_force_cancels_the_weight_and_pulls_toward_the_reference(reference):
     env = TrackingEnv(reference, TrackingConfig(curriculum=ASSIST))
     env.reset(seed=0)
-    index = env._index
+    index = env.scene_index
     weight_n = env.model.body_subtreemass[index.object_root] * 9.81
-    target = env._target_com_m[1]
+    target = env.step_targets()["target_com_m"][1]
     expected = 100.0 * (target - env.data.xipos[index.object_com])  # at rest: no damping term
     expected[2] += weight_n
     np.testing.assert_allclose(env.assist_force_n(), expected, rtol=1e-3)

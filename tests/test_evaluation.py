@@ -31,7 +31,7 @@ def evaluated(reference) -> TrackingEnv:
 
 
 def test_lift_phase_is_where_the_reference_object_left_its_start_ball(evaluated):
-    target = evaluated._target_com_m
+    target = evaluated.step_targets()["target_com_m"]
     moved = np.linalg.norm(target - target[0], axis=1)
     np.testing.assert_array_equal(evaluated.lift_phase, moved > 0.025)
     assert 0 < evaluated.lift_phase.sum() < len(moved)  # the synthetic grasp rests, then lifts

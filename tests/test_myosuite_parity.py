@@ -33,10 +33,10 @@ def _compare(pair, seed: int, actions: str) -> tuple[int, int]:
     for step in range(1, 75):
         myosuite.step(rng.uniform(-1, 1, 45) if actions == "random" else np.zeros(45))
         expected = myosuite.rwd_dict
+        ours.set_reference_state(min(step, ours.schedule.steps - 1))  # compared with that reference step; the state is MyoSuite's
         ours.data.qpos[:], ours.data.qvel[:], ours.data.act[:] = (
             myosuite.mj_data.qpos, myosuite.mj_data.qvel, myosuite.mj_data.act)
         mujoco.mj_kinematics(ours.model, ours.data)
-        ours._step = step
         measurement = ours.measure()
         terminated = ours.terminated(measurement)
         terms = ours.reward_terms(measurement, terminated)

@@ -55,7 +55,7 @@ def test_observation_layout(env, reference):
     assert obs.shape == (58 + 9 + 8 + 6 * 3,)
     np.testing.assert_allclose(obs[:29], data.qpos[:29], rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(obs[29:58], data.qvel[:29], atol=1e-7)
-    np.testing.assert_allclose(obs[58:61], data.xipos[env._index.object_com], atol=1e-7)
+    np.testing.assert_allclose(obs[58:61], data.xipos[env.scene_index.object_com], atol=1e-7)
     np.testing.assert_allclose(obs[61:64], data.qpos[32:35], atol=1e-6)
     np.testing.assert_allclose(obs[67:75], [math.sin(40), math.cos(40), math.sin(40 / 10), math.cos(40 / 10),
                                             math.sin(40 / 100), math.cos(40 / 100), math.sin(40 / 1000),
@@ -166,9 +166,8 @@ def test_accumulated_error_adds_the_penalty_beyond_20_cm(env):
     env.data.qpos[29] += 0.3  # push the object 30 cm off its reference
     mujoco.mj_kinematics(env.model, env.data)
     measurement = env.measure()
-    env._episode_step = 1
-    info = env._metrics(measurement, {})
-    assert info["accumulated_error_m"] == pytest.approx(measurement.object_error_m + 1.0)
+    counted = env.record_success(measurement.object_error_m, lift_phase=False)
+    assert counted["accumulated_error_m"] == pytest.approx(measurement.object_error_m + 1.0)
     assert env.terminated(measurement)
 
 
@@ -228,7 +227,9 @@ def test_injected_nan_truncates_the_episode_and_flags_divergence(env):
 
 def test_termination_charges_the_lost_steps_at_the_current_demo_reward(env):
     env.reset(seed=0)
-    env._episode_step = 10
+    for _ in range(10):
+        env.step(np.zeros(45, np.float32))
+    assert env.episode_step == 10
     env.data.qpos[29] += 0.3  # the object 30 cm off its reference: MyoDex terminates
     mujoco.mj_kinematics(env.model, env.data)
     measurement = env.measure()
@@ -268,7 +269,7 @@ def test_contact_measurements_and_the_contact_gated_reward_options():
     terms = env.reward_terms(resting, terminated=False)
     assert terms["object"] == 0.0 and terms["contact"] == 0.0  # resting untouched earns no R_obj
     env.data.qpos[:] = scene_qpos(reference, grasp)
-    env.data.qpos[env._index.object_qpos[2]] -= 0.001  # settled: 1 mm into the (soft) table top
+    env.data.qpos[env.scene_index.object_qpos[2]] -= 0.001  # settled: 1 mm into the (soft) table top
     mujoco.mj_forward(env.model, env.data)
     held = env.measure()
     assert held.touching_digits == 5 and held.object_on_table
@@ -276,7 +277,7 @@ def test_contact_measurements_and_the_contact_gated_reward_options():
     assert terms["contact"] == pytest.approx(2.5)
     assert terms["object"] == pytest.approx(rewards.object_reward(held.object_error_m, held.rotation_error_rad, gated))
     lifted = env.data.qpos.copy()
-    lifted[env._index.object_qpos[2]] += 0.05  # can 5 cm up, hand where it was: no table contact
+    lifted[env.scene_index.object_qpos[2]] += 0.05  # can 5 cm up, hand where it was: no table contact
     env.data.qpos[:] = lifted
     mujoco.mj_forward(env.model, env.data)
     assert not env.measure().object_on_table

@@ -152,7 +152,7 @@ def test_glove_environments_step_batched_with_one_hand_policy_call_per_chunk(ref
         batched, episode_ends, nonzero = run_side_by_side(fns, 9, 3)
         assert batched.batched and episode_ends >= 5 and "reward_glove_effort" in nonzero
         if hand is elementwise:
-            assert elementwise.batches == 9 * len(batched._chunks) < 9 * 5  # one call per chunk, chunks of 1-2 envs
+            assert elementwise.batches == 9 * len(batched.chunks) < 9 * 5  # one call per chunk, chunks of 1-2 envs
 
 
 def test_wrapped_or_mixed_environments_step_one_by_one_with_the_same_results(reference):
@@ -172,7 +172,7 @@ def test_one_thread_steps_inline_with_the_same_results(reference):
         vec.reset()
     for action in actions:
         assert_same_step(vecs[0].step(action), vecs[1].step(action))
-    assert [len(vec._chunks) for vec in vecs] == [1, 2]  # one thread: the physics inline, one chunk
+    assert [len(vec.chunks) for vec in vecs] == [1, 2]  # one thread: the physics inline, one chunk
     for vec in vecs:
         vec.close()
 

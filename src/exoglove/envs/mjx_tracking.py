@@ -18,7 +18,9 @@ from __future__ import annotations
 from typing import Any
 
 import contextlib
+import os
 import sys
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -36,6 +38,22 @@ from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import HAND_QPOS_DIM, MIDDLE_PIP_JOINT
 from exoglove.tasks import rewards
 from exoglove.tasks.config import TrackingConfig
+
+#: Where compiled XLA programs are kept between runs (JAX's persistent compilation cache) unless
+#: ``JAX_COMPILATION_CACHE_DIR`` says elsewhere. Brax's PPO compiles its training epoch twice with the same
+#: signature (once per input placement); from the cache the second costs seconds instead of minutes on a CPU
+#: (108 s of a 344 s smoke run), and a rerun skips every compile.
+COMPILATION_CACHE_DIR = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "exoglove" / "jax"
+
+
+def enable_compilation_cache() -> None:
+    """Turn on JAX's persistent compilation cache in :data:`COMPILATION_CACHE_DIR` (before the first compile),
+    unless a cache directory is already configured."""
+    if jax.config.jax_compilation_cache_dir is None:
+        jax.config.update("jax_compilation_cache_dir", str(COMPILATION_CACHE_DIR))
+
+
+enable_compilation_cache()
 
 #: MuJoCo's bound on a sane state value (``mjMAXVAL``): beyond it, or non-finite, the physics diverged.
 MAX_STATE_VALUE = 1e10

@@ -83,6 +83,11 @@ class BatchedTrackingVecEnv(DummyVecEnv):
         bounds = np.linspace(0, self.num_envs, chunks + 1).round().astype(int)
         self._chunks = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
 
+    @property
+    def chunks(self) -> tuple[slice, ...]:
+        """The chunks of environments the step hands to the physics threads (one with a single thread)."""
+        return tuple(self._chunks)
+
     def _start_physics(self, chunk: slice) -> Future | None:
         """Start the chunk's step on a worker (or here with one thread): what its class prepares for the chunk
         here (a glove chunk's hand actions in one call), then, per environment there, its actions (with the CMC
