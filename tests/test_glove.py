@@ -177,7 +177,7 @@ def test_a_glove_env_with_extra_cables_has_one_action_per_cable_and_reports_each
 
 
 def test_probe_command_prints_json():
-    out = subprocess.run([EXOGLOVE, "glove", "probe", "--impairment", "sarcopenia", "--force-limit", "30", "--json"],
+    out = subprocess.run([EXOGLOVE, "glove", "probe", "--impairment", "sarcopenia", "--finger-force-limit-n", "30", "--json"],
                          check=True, capture_output=True, text=True).stdout
     result = json.loads(out.strip().splitlines()[-1])
     assert set(result["pip_wrist_m"]) >= {"rest", "contraction", "extension"}

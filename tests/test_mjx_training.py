@@ -31,7 +31,7 @@ def test_a_brax_smoke_run_writes_a_run_folder_that_evaluate_runs(reference, tmp_
     settings = TrainingSettings(ppo=PPOConfig(net_arch=(16, 8)), eval_trials=1)
     config = STAGES["manipulation"].run_config([path], steps=40, settings=settings, tracking=tracking)
     brax = BraxPPOConfig(num_envs=4, batch_size=4, num_minibatches=1, unroll_length=5, num_updates_per_batch=1,
-                         num_evals=3, brax_evals=False)  # two updates of 20 env steps
+                         num_evals=3, run_evals=False)  # two updates of 20 env steps
     folder, (make_policy, params) = train_mjx(tmp_path / "run", config, brax, progress=False)
     for name in ("config.json", "metadata.json", "brax_ppo.json", "final/model.zip", "final/vecnormalize.pkl"):
         assert (folder.path / name).is_file(), name

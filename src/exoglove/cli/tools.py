@@ -67,7 +67,7 @@ class GloveProbe:
 
     impairment: str = "healthy"
     """Impairment profile name or YAML file."""
-    force_limit: float | None = None
+    finger_force_limit_n: float | None = None
     """Force limit (N) of both finger cables (default: the glove's 40 N)."""
     json: bool = False
     """Print the result as one JSON object."""
@@ -76,9 +76,9 @@ class GloveProbe:
         from exoglove.sim.glove_probe import probe_glove
 
         glove = GloveConfig()
-        if self.force_limit is not None:
-            glove = dataclasses.replace(glove, contraction_force_limit_n=self.force_limit,
-                                        extension_force_limit_n=self.force_limit)
+        if self.finger_force_limit_n is not None:
+            glove = dataclasses.replace(glove, contraction_force_limit_n=self.finger_force_limit_n,
+                                        extension_force_limit_n=self.finger_force_limit_n)
         result = probe_glove(load_impairment(self.impairment), glove)
         print(json.dumps(result) if self.json else json.dumps(result, indent=2))
 

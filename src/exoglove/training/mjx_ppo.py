@@ -70,7 +70,7 @@ class BraxPPOConfig:
     """Learning-curve points (CPU trials of the exported policy), the first before training."""
     num_eval_envs: Annotated[int, tyro.conf.arg(name="brax-num-eval-envs")] = 128
     """Environments of Brax's own evaluation on the device (logged with the curve's steps)."""
-    brax_evals: Annotated[bool, tyro.conf.arg(name="brax-brax-evals")] = True
+    run_evals: Annotated[bool, tyro.conf.arg(name="brax-run-evals")] = True
     """Run Brax's on-device evaluation at each point (off for smoke runs: one compilation less)."""
 
     def __post_init__(self):
@@ -205,7 +205,7 @@ def run_brax_ppo(env, config: RunConfig, brax: BraxPPOConfig, at_evaluation=lamb
         clipping_epsilon=brax.clipping_epsilon, gae_lambda=brax.gae_lambda, max_grad_norm=brax.max_grad_norm,
         reward_scaling=brax.reward_scaling, normalize_observations=True, bootstrap_on_timeout=True,
         network_factory=network_factory(config), seed=config.seed, num_evals=brax.num_evals,
-        num_eval_envs=brax.num_eval_envs, run_evals=brax.brax_evals, deterministic_eval=True,
+        num_eval_envs=brax.num_eval_envs, run_evals=brax.run_evals, deterministic_eval=True,
         policy_params_fn=at_evaluation, progress_fn=log_metrics,
     )
     return make_policy, params
