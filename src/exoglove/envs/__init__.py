@@ -8,7 +8,7 @@ import gymnasium as gym
 
 from exoglove.sim.objects import catalogue
 
-ENTRY_POINT = "exoglove.envs.tracking:make_tracking_env"
+ENTRY_POINT = "exoglove.envs.make:make_tracking_env"
 
 
 def env_id(object_name: str) -> str:

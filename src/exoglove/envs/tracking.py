@@ -19,14 +19,12 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-from exoglove.errors import UserError
 from exoglove.envs.guard import PhysicsGuard
 from exoglove.envs.scene_index import SceneIndex
 from exoglove.envs.synergies import blend_muscle_actions, synergy_map
@@ -106,6 +104,8 @@ class TrackingEnv(gym.Env):
         self.planned_reference_steps = np.zeros(1, dtype=int)
         """The reference step of every step the current episode would have (lost steps included)."""
         self._pending_divergence: bool | None = None
+        self._first_substep_begun = False
+        """Whether :meth:`apply_action` began the coming physics step (``mj_step1``, for the CMC feed-forward)."""
         self._keypoint_buffer = np.empty((len(FINGERTIP_SITES) + 1, 3))
         self._feedforward = None
         if config.feedforward == "cmc":
@@ -219,6 +219,7 @@ class TrackingEnv(gym.Env):
         self.data.ctrl[index.position_actuators] = schedule.hand_qpos[step][:index.position_count]
         mujoco.mj_forward(self.model, self.data)
         self._step = step
+        self._first_substep_begun = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode; ``options={"start_step": k}`` starts at reference step ``k``."""
@@ -296,17 +297,24 @@ class TrackingEnv(gym.Env):
         if self._feedforward is None:
             ctrl[index.muscles] = 1.0 / (1.0 + np.exp(-5.0 * (muscles - 0.5)))
         else:
-            ctrl[index.muscles] = np.clip(self.feedforward_excitations() + self.config.residual_scale * muscles, 0.0, 1.0)
+            mujoco.mj_step1(self.model, self.data)  # what CMC reads; advance_physics finishes this physics step
+            self._first_substep_begun = True
+            ctrl[index.muscles] = np.clip(self._cmc_excitations() + self.config.residual_scale * muscles, 0.0, 1.0)
         if self.config.curriculum.object_assist > 0:  # also once withdrawn: the force is then zero
             self.data.xfrc_applied[index.object_com, :3] = self.assist_force_n()
 
     def feedforward_excitations(self) -> np.ndarray:
         """The CMC feed-forward's 39 excitations for the coming control step: toward the next
         reference step's hand pose (plus the squeeze while the reference touches the object)."""
+        mujoco.mj_forward(self.model, self.data)
+        return self._cmc_excitations()
+
+    def _cmc_excitations(self) -> np.ndarray:
+        """:meth:`feedforward_excitations` at ``data``'s positions and velocities as last computed (``mj_forward``,
+        or the ``mj_step1`` that begins a control step's physics)."""
         schedule, k = self.schedule, min(self._step, self.schedule.steps - 2)
         target = schedule.hand_qpos[k + 1] + self._squeeze * self._reference_touches[k]
         velocity = (schedule.hand_qpos[k + 1] - schedule.hand_qpos[k]) / schedule.dt_s
-        mujoco.mj_forward(self.model, self.data)
         return self._feedforward.excitations(self.data, target, velocity)
 
     def assist_force_n(self) -> np.ndarray:
@@ -326,20 +334,27 @@ class TrackingEnv(gym.Env):
         MuJoCo's automatic reset after a bad acceleration sets the time back to zero, so a state
         whose time is not one control step later marks a divergence, as does a non-finite one.
         """
-        time_before = self.data.time
+        time_before, self._first_substep_begun = self.data.time, False
         mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         self._settle(self._guard.diverged(time_before, self.config.frame_skip, stepped_here=False))
 
     def advance_physics(self) -> None:
         """The physics of the coming control step (after :meth:`apply_action`): ``frame_skip`` steps
-        of ``mj_step`` in this environment's own ``MjData``, the divergence guard, then the
+        of ``mj_step`` in this environment's own ``MjData`` (the first finished by ``mj_step2`` when the feed-forward
+        began it: ``mj_step1`` + ``mj_step2`` is ``mj_step``, without a second ``mj_forward``), the divergence guard, then the
         kinematics the measurements read; the next :meth:`step` then skips the physics.
 
         MuJoCo releases the GIL while it steps, so worker threads can run this for many environments
         at once (:class:`exoglove.envs.vector.BatchedTrackingVecEnv`).
         """
         time_before = self.data.time
-        mujoco.mj_step(self.model, self.data, nstep=self.config.frame_skip)
+        steps = self.config.frame_skip
+        if self._first_substep_begun:  # apply_action ran mj_step1 for CMC: the first step's second half, then the rest
+            self._first_substep_begun = False
+            mujoco.mj_step2(self.model, self.data)
+            steps -= 1
+        if steps:
+            mujoco.mj_step(self.model, self.data, nstep=steps)
         self._settle(self._guard.diverged(time_before, self.config.frame_skip))
 
     def _settle(self, diverged: bool) -> None:
@@ -468,25 +483,3 @@ class TrackingEnv(gym.Env):
         from exoglove.sim.render import render_frame
 
         return render_frame(self.model, self.data.qpos)
-
-
-def make_tracking_env(object_name: str | None = None, reference: ReferenceMotion | str | Path | None = None,
-                      config: TrackingConfig = TrackingConfig(), **kwargs: Any) -> TrackingEnv:
-    """Build a :class:`TrackingEnv` from a reference file or object, or the object's synthetic reference.
-
-    Args:
-        object_name: YCB object; without ``reference``, its synthetic power-grasp reference is used.
-        reference: A :class:`ReferenceMotion` or the path of a reference npz.
-        config: Task settings.
-    """
-    if reference is None:
-        if object_name is None:
-            raise UserError("make_tracking_env needs an object_name or a reference")
-        from exoglove.references.synthetic import synthesize
-
-        reference = synthesize(object_name)
-    elif not isinstance(reference, ReferenceMotion):
-        reference = ReferenceMotion.load(reference)
-    if object_name is not None and reference.object_name != object_name:
-        raise UserError(f"reference {reference.name!r} is of {reference.object_name!r}, not {object_name!r}")
-    return TrackingEnv(reference, config, **kwargs)
