@@ -147,7 +147,8 @@ def torque_pd(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squ
 
 def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: TrackingConfig = TrackingConfig(),
         ideal_joint_groups: Sequence[str] = (),
-        observe: Callable[[mujoco.MjModel, mujoco.MjData, int, np.ndarray], None] | None = None) -> dict:
+        observe: Callable[[mujoco.MjModel, mujoco.MjData, int, np.ndarray], None] | None = None,
+        controller: type[ComputedMuscleControl] = ComputedMuscleControl) -> dict:
     """The muscle-level oracle: computed muscle control with the task's feed-forward settings
     (``task.feedforward_cmc``, ``task.feedforward_squeeze_rad`` while the reference touches the
     object: what residual control's action 0 does) drives the hand, healthy or weakened by
@@ -161,9 +162,10 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: 
     with CMC's gains.
 
     ``observe(model, data, control_step, target_hand_qpos)``, if given, is called once per control
-    step, after the solve, with the state the step starts from (forces of its last ``mj_forward``)."""
+    step, after the solve, with the state the step starts from (forces of its last ``mj_forward``).
+    ``controller``: the CMC class (a variant of it, for probes that compare formulations)."""
     model = task_scene(reference.object_name, task, impairment)
-    control = ComputedMuscleControl(model, task.feedforward_cmc, model.opt.timestep * task.frame_skip)
+    control = controller(model, task.feedforward_cmc, model.opt.timestep * task.frame_skip)
     touches = reference_contact_steps(reference, control.dt)
     squeeze = squeeze_offsets(model, task.feedforward_squeeze_rad)
     ideal = hand_joint_dofs(model, ideal_joint_groups)
