@@ -93,6 +93,6 @@ class GloveEnv(TrackingEnv):
         info["glove_power_w"] = float(forces @ self.data.ten_velocity[self._tendons])
         for name, force in zip(self._actuator_names, forces):
             info[f"{name}_force_n"] = float(-force)
-        effort = self._weights.glove_effort_weight * info["glove_force_n"]
+        effort = self.reward_weights.glove_effort_weight * info["glove_force_n"]
         info["reward_glove_effort"] = effort
         return reward + effort if not info["physics_diverged"] else reward

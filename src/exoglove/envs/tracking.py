@@ -89,12 +89,15 @@ class TrackingEnv(gym.Env):
         self.lift_phase = np.linalg.norm(self._target_com_m - self._target_com_m[0], axis=1) > config.success_threshold_m
         """Per reference step: the reference object is more than the success threshold from its start."""
         self._time_encoding = positional_encoding(self.schedule.steps, config.time_encoding_dim)
-        self._weights = task_rewards(config)
-        self._lift_z_m = self._index.resting_com_z_m + config.rewards.lift_height_m
+        self.reward_weights: RewardConfig = task_rewards(config)
+        """The reward constants in effect (the prior's turn the object terms off)."""
+        self.lift_z_m = self._index.resting_com_z_m + config.rewards.lift_height_m
+        """Height the object's centre of mass must reach for the lift bonus (m)."""
         self._guard = PhysicsGuard(self.model, self.data)
-        weights = self._weights
-        self._needs_contacts = bool(weights.object_reward_needs_contact or weights.contact_bonus_weight
-                                    or weights.lift_bonus_needs_lift_off)
+        weights = self.reward_weights
+        self.needs_contacts = bool(weights.object_reward_needs_contact or weights.contact_bonus_weight
+                                   or weights.lift_bonus_needs_lift_off)
+        """Whether the reward reads the contacts (:meth:`contacts`) each step."""
         obs_dim = 2 * HAND_QPOS_DIM + 9 + config.time_encoding_dim + 3 * len(reference.keypoint_names)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
         synergies = len(synergy_map()[0]) if config.muscle_action == "synergy" else 0
@@ -150,16 +153,6 @@ class TrackingEnv(gym.Env):
         return self._index
 
     @property
-    def reward_weights(self) -> RewardConfig:
-        """The reward constants in effect (the prior's turn the object terms off)."""
-        return self._weights
-
-    @property
-    def lift_z_m(self) -> float:
-        """Height the object's centre of mass must reach for the lift bonus (m)."""
-        return self._lift_z_m
-
-    @property
     def step_count(self) -> int:
         """The reference step the episode has reached (its start step plus the steps taken)."""
         return self._step
@@ -173,11 +166,6 @@ class TrackingEnv(gym.Env):
     def planned_steps(self) -> int:
         """Control steps this episode has if it runs to its end."""
         return self._score.planned_steps
-
-    @property
-    def needs_contacts(self) -> bool:
-        """Whether the reward reads the contacts (:meth:`contacts`) each step."""
-        return self._needs_contacts
 
     @property
     def keypoint_count(self) -> int:
@@ -249,7 +237,7 @@ class TrackingEnv(gym.Env):
         object_com, wrist_com = data.xipos[index.object_com], data.xipos[index.wrist]
         target_com, target_quat = self._target_com_m[k], self.schedule.object_quat_wxyz[k]
         object_quat = data.xquat[index.object_root]
-        touching, on_table = self.contacts() if self._needs_contacts else (0, False)
+        touching, on_table = self.contacts() if self.needs_contacts else (0, False)
         return Measurement(
             object_com_m=object_com, object_quat_wxyz=object_quat,
             object_inertia_frame=data.ximat[index.object_com],
@@ -274,11 +262,11 @@ class TrackingEnv(gym.Env):
     def reward_terms(self, measurement: Measurement, terminated: bool) -> dict[str, float]:
         """Each weighted reward term at ``measurement``; the reward is their sum."""
         rotation = measurement.rotation_error_rad
-        if self._weights.rotation_error != "geodesic":
+        if self.reward_weights.rotation_error != "geodesic":
             rotation = rewards.rotation_error_rad(inertia_quat_wxyz(measurement.object_inertia_frame),
-                                                  measurement.target_quat_wxyz, self._weights.rotation_error)
+                                                  measurement.target_quat_wxyz, self.reward_weights.rotation_error)
         remaining = max(self._score.planned_steps - self._episode_step, 0)
-        return weighted_reward_terms(self._weights, measurement, rotation, self._lift_z_m, terminated, remaining)
+        return weighted_reward_terms(self.reward_weights, measurement, rotation, self.lift_z_m, terminated, remaining)
 
     # -- stepping ---------------------------------------------------------------------------------
 
