@@ -300,10 +300,10 @@ def test_an_approach_lifted_clear_of_the_table_keeps_the_forearm_on_its_referenc
     # the recorded hand starts beside the table's edge, below its top, where the mount cannot lift it:
     # the approach waits at the first clear frame
     start = next(f for f in range(len(approach)) if not np.array_equal(approach[f], approach[0])) - 1
-    assert start >= 2 and builder._clearing_lift_m(0, approach[0], approach[1]) == 0.0
+    assert start >= 2 and builder.clearing_lift_m(0, approach[0], approach[1]) == 0.0
     assert lift[-1] == 0.0 and lift[start:].max() > 0.02 and np.all(lift[start:] >= 0.0)
     full = np.arange(start, len(approach) - 1 - 2 * int(config.approach_lift_smoothing_frames))
-    assert min(builder._table_distance_m(f, approach[f]) for f in full) >= 0.019
+    assert min(builder.table_distance_m(f, approach[f]) for f in full) >= 0.019
     task = TrackingConfig(mount="positioner", contact="grip")
     fingers = ("thumb", "index", "middle", "ring", "little")
     brushing = cmc(make_executable(plain.reference), task=task, ideal_joint_groups=fingers)

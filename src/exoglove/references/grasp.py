@@ -59,7 +59,7 @@ MOUNT_HEIGHT_JOINT = "ARTz"
 MOUNT_HEIGHT = ARM_JOINTS.index(MOUNT_HEIGHT_JOINT)
 #: How far below the top of its range the mount's height stays when the approach is lifted (metres).
 MOUNT_RANGE_MARGIN_M = 0.001
-#: Most lifts tried per approach frame by :meth:`ExecutableGrasp._clearing_lift_m`.
+#: Most lifts tried per approach frame by :meth:`ExecutableGrasp.clearing_lift_m`.
 APPROACH_LIFT_ITERATIONS = 20
 #: A finger farther than this (metres) from the object at the grasp frame: the recording has no contact to build on.
 NO_CONTACT_M = 0.1
@@ -342,12 +342,14 @@ class ExecutableGrasp:
                 return frame
         return None
 
-    def _table_distance_m(self, frame: int, hand_qpos: np.ndarray) -> float:
+    def table_distance_m(self, frame: int, hand_qpos: np.ndarray) -> float:
+        """The hand's nearest distance to the table top (metres, within the search range) posed at ``hand_qpos`` with
+        the object at its pose of ``frame``."""
         scene = self.scene
         scene.place(hand_qpos, self.poses[frame])
         return min(scene.distance(g, [scene.table], distmax=TABLE_DISTANCE_RANGE_M) for g in scene.hand)
 
-    def _clearing_lift_m(self, frame: int, hand_qpos: np.ndarray, next_qpos: np.ndarray) -> float:
+    def clearing_lift_m(self, frame: int, hand_qpos: np.ndarray, next_qpos: np.ndarray) -> float:
         """The smallest vertical lift (metres, to a millimetre) that puts the hand at ``frame`` and halfway to
         ``next_qpos`` the clearance away from the table. Iterated: beside the table's edge a lift does not
         add clearance until the hand is above the top (each step adds the shortfall, so a hand just short
@@ -367,7 +369,7 @@ class ExecutableGrasp:
         raised = hand_qpos.copy(), 0.5 * (hand_qpos + next_qpos)
         for posture in raised:
             posture[MOUNT_HEIGHT] += lift_m
-        return self.config.approach_lift_clearance_m - min(self._table_distance_m(frame, posture) for posture in raised)
+        return self.config.approach_lift_clearance_m - min(self.table_distance_m(frame, posture) for posture in raised)
 
     def approach_lift_m(self, approach: np.ndarray) -> np.ndarray:
         """Per approach frame, how far the arm mount lifts the hand so that it keeps
@@ -375,7 +377,7 @@ class ExecutableGrasp:
         from scipy.ndimage import gaussian_filter1d, maximum_filter1d  # deferred, as least_squares
 
         config, last = self.config, len(approach) - 1
-        need = np.array([self._clearing_lift_m(frame, approach[frame], approach[min(frame + 1, last)])
+        need = np.array([self.clearing_lift_m(frame, approach[frame], approach[min(frame + 1, last)])
                          for frame in range(last + 1)])
         sigma = config.approach_lift_smoothing_frames
         window = 2 * int(np.ceil(2 * sigma)) + 1
