@@ -11,11 +11,11 @@ from typing import Annotated, Literal, Union
 import tyro
 
 from exoglove.errors import UserError
-from exoglove.tasks.config import RESIDUAL_SCENE, TrackingConfig
+from exoglove.training.tasks import TASKS, TaskName
 from exoglove.files import check_writable_folder
 from exoglove.references.grasp_config import METHOD_GRASP, GraspConfig, GraspSearchConfig, load_grasp_settings
 
-from exoglove.sim.scene import MountReach, PhysicsConfig
+from exoglove.sim.scene import PhysicsConfig
 
 
 def _refuse_flags_the_table_sets(grasp: GraspConfig, settings) -> None:
@@ -128,17 +128,11 @@ class ReferenceCheck:
     """Finger damping of the torque-PD oracle (N·m·s/rad)."""
     squeeze_rad: float = 0.1
     """Flexion offset of the torque-PD oracle's targets while the reference touches the object."""
-    mount: Literal["actuated", "positioner"] = RESIDUAL_SCENE["mount"]
-    """The arm mount CMC runs on (replay and torque PD make it kinematic); default the residual task's."""
-    mount_reach: MountReach = RESIDUAL_SCENE["mount_reach"]
-    """The arm mount's joint ranges: myodm's (``model``), or widened to its actuators' control ranges (what
-    the searched grasps are solved for); default the residual task's."""
-    contact: Literal["myodm", "grip"] = RESIDUAL_SCENE["contact"]
-    """Contact friction: MyoSuite's, or ``grip`` (elliptic cone, impratio 10; the residual task's)."""
-    collision: Literal["mujoco", "mjx"] = "mujoco"
-    """Collision geometry: myodm's, or ``mjx`` (fingertip spheres, a table plane; what MJX can run)."""
+    task: TaskName = "residual"
+    """The named task whose scene the oracles run on (its arm mount and reach, contacts, collision geometry, physics;
+    replay and torque PD make the mount kinematic): the residual task's by default, what the policies train on."""
     physics: PhysicsConfig = PhysicsConfig()
-    """Solver options (default: myodm's physics as it is)."""
+    """Solver options over the task's (default: the task's own, myodm's physics as it is)."""
 
     def run(self) -> None:
         from exoglove.envs.check import check_reference, search_table
@@ -147,8 +141,9 @@ class ReferenceCheck:
         from exoglove.references.motion import ReferenceMotion
 
         for path in reference_files(self.files):
-            task = TrackingConfig(mount=self.mount, mount_reach=self.mount_reach, contact=self.contact,
-                                  collision=self.collision, physics=self.physics)
+            task = TASKS[self.task].tracking
+            if self.physics != PhysicsConfig():
+                task = dataclasses.replace(task, physics=self.physics)
             result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad, task)
             if self.json:
                 print(json.dumps(result), flush=True)
