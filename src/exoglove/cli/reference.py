@@ -11,7 +11,7 @@ from typing import Annotated, Literal, Union
 import tyro
 
 from exoglove.errors import UserError
-from exoglove.training.tasks import TASKS, TaskName
+from exoglove.training.tasks import TASKS, TaskName, overlay
 from exoglove.files import check_writable_folder
 from exoglove.references.grasp_config import METHOD_GRASP, GraspConfig, GraspSearchConfig, load_grasp_settings
 
@@ -140,10 +140,9 @@ class ReferenceCheck:
         from exoglove.references.importing import reference_files
         from exoglove.references.motion import ReferenceMotion
 
+        scene = TASKS[self.task].tracking  # the solver flags a person typed laid over the task's physics
+        task = dataclasses.replace(scene, physics=overlay(scene.physics, self.physics, PhysicsConfig()))
         for path in reference_files(self.files):
-            task = TASKS[self.task].tracking
-            if self.physics != PhysicsConfig():
-                task = dataclasses.replace(task, physics=self.physics)
             result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad, task)
             if self.json:
                 print(json.dumps(result), flush=True)

@@ -81,12 +81,8 @@ class BatchedTrackingVecEnv(DummyVecEnv):
         self._pool = ThreadPoolExecutor(self.n_threads, "physics") if self.n_threads > 1 else None
         chunks = min(self.num_envs, CHUNKS_PER_THREAD * self.n_threads) if self._pool else 1
         bounds = np.linspace(0, self.num_envs, chunks + 1).round().astype(int)
-        self._chunks = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
-
-    @property
-    def chunks(self) -> tuple[slice, ...]:
+        self.chunks = tuple(slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]))
         """The chunks of environments the step hands to the physics threads (one with a single thread)."""
-        return tuple(self._chunks)
 
     def _start_physics(self, chunk: slice) -> Future | None:
         """Start the chunk's step on a worker (or here with one thread): what its class prepares for the chunk
@@ -100,12 +96,12 @@ class BatchedTrackingVecEnv(DummyVecEnv):
         return self._pool.submit(_act_and_advance, *work)
 
     def step_wait(self):
-        running = [self._start_physics(chunk) for chunk in self._chunks]
+        running = [self._start_physics(chunk) for chunk in self.chunks]
         if not self.batched:
             for physics in running:
                 _wait(physics)
             return super().step_wait()
-        for chunk, physics in zip(self._chunks, running):
+        for chunk, physics in zip(self.chunks, running):
             _wait(physics)
             self._finish(chunk)
         # the infos are new dicts every step: DummyVecEnv's deep copy of them is not needed

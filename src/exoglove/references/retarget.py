@@ -9,7 +9,6 @@ frame's solution.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 
 import mujoco
 import numpy as np
@@ -67,17 +66,12 @@ def forward_keypoints_m(hand_qpos: np.ndarray) -> np.ndarray:
     return out
 
 
-def _mink():
-    """mink, imported when an IK is first built: through qpsolvers it imports every QP solver it finds, JAX among
-    them (2.3 s), which the commands that only read references do not need."""
-    return importlib.import_module("mink")
-
-
 class Retargeter:
     """Solves the IK for one demonstration after another on a hand-only MyoHand model."""
 
     def __init__(self, config: RetargetConfig = RetargetConfig()):
-        mink = _mink()
+        import mink  # deferred: through qpsolvers it imports every QP solver it finds, JAX among them (2.3 s)
+
         self.config = config
         self.model = build_scene(None)
         self.configuration = mink.Configuration(self.model)
@@ -91,7 +85,8 @@ class Retargeter:
 
     def solve_frame(self, targets_m: np.ndarray, iterations: int) -> np.ndarray:
         """Move the hand toward the (6, 3) targets from its current pose; return the (6,) errors."""
-        mink = _mink()
+        import mink  # deferred, as in __init__
+
         for task, target in zip(self.tasks, targets_m):
             task.set_target(mink.SE3.from_translation(target))
         previous = self._points()
