@@ -333,3 +333,27 @@ def test_a_reference_solved_for_the_wider_mount_is_refused_on_the_narrower_one(r
     env = TrackingEnv(solved, TrackingConfig(mount_reach="actuators"))
     assert env.model.joint("ARTz").range[1] == pytest.approx(0.3)
     assert TrackingEnv(reference, TrackingConfig(mount_reach="actuators")).model.joint("ARTz").range[1] == pytest.approx(0.3)
+
+
+def test_the_feed_forward_step_is_one_mj_step_per_substep_with_cmcs_controls(reference):
+    """With the CMC feed-forward, apply_action begins the control step's physics (mj_step1, what CMC reads) and
+    advance_physics finishes it (mj_step2, then the other substeps): the state reached is frame_skip plain mj_steps
+    from the same start with the controls apply_action set, to the last bit."""
+    from exoglove.training.tasks import TASKS
+
+    env = TrackingEnv(reference, TASKS["residual"].tracking)
+    env.reset(seed=0)
+    plain = mujoco.MjData(env.model)
+    state = np.empty(mujoco.mj_stateSize(env.model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    for action in np.random.default_rng(0).uniform(-1, 1, (12, 45)):
+        mujoco.mj_getState(env.model, env.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        mujoco.mj_setState(env.model, plain, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        env.apply_action(action)
+        plain.ctrl[:], plain.xfrc_applied[:] = env.data.ctrl, env.data.xfrc_applied
+        env.advance_physics()
+        assert not env.take_physics_result()
+        env.count_step()
+        mujoco.mj_step(env.model, plain, nstep=env.config.frame_skip)
+        np.testing.assert_array_equal(env.data.qpos, plain.qpos)
+        np.testing.assert_array_equal(env.data.act, plain.act)
+    assert env.data.ctrl[6:45].max() > 0.05  # CMC drove the muscles
