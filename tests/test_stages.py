@@ -116,7 +116,7 @@ def test_the_train_commands_defaults_are_the_registrys(reference, tmp_path):
 
 
 def test_train_glove_takes_the_hand_runs_task_with_its_own_effort_weight(tmp_path):
-    hand = Path("models/manipulation/004_sugar_box")
+    hand = Path("models/manipulation/004_sugar_box/004_sugar_box-20200709_142517")
     args = ["train", "glove", "--hand", str(hand), "--steps", "512", "--out", str(tmp_path / "g"),
             "--glove-effort-weight", "-0.01"]
     glove = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()

@@ -38,7 +38,7 @@ def test_flags_beside_a_task_change_only_their_fields():
 
 @pytest.mark.parametrize("folder, task, flags", [
     ("manipulation-nominal/005_tomato_soup_can", "residual", []),
-    ("manipulation/005_tomato_soup_can", "residual-perturbed", ["--duration-steps", "1"]),
+    ("manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-perturbed", ["--duration-steps", "1"]),
 ])
 def test_a_named_task_alone_reproduces_the_committed_tomato_policys_config(tmp_path, folder, task, flags):
     """``exoglove train manipulation --task NAME --references FILE`` with no other flag (the perturbed fine-tune: its
@@ -73,7 +73,8 @@ def test_the_hand_runs_task_alone_reproduces_the_committed_tomato_gloves_config(
     from exoglove.training.runs import RunConfig
 
     root = Path(__file__).resolve().parents[1]
-    committed = RunConfig.from_dict(json.loads((root / "models/glove/005_tomato_soup_can/config.json").read_text()))
+    glove = root / "models/glove/005_tomato_soup_can/005_tomato_soup_can-20200709_142853"
+    committed = RunConfig.from_dict(json.loads((glove / "config.json").read_text()))
     args = ["train", "glove", "--hand", str(root / committed.hand_run), "--steps", str(committed.steps), "--out", str(tmp_path / "glove")]
     resolved = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
     assert resolved.glove == committed.glove and resolved.glove.extra_cables == ("thumb_cmc_extension",)
@@ -141,7 +142,7 @@ def test_train_prior_with_a_task_is_the_paper_pipelines_prior_stage(tmp_path):
     from exoglove.pipeline.stages import stage_run_config
 
     root = Path(__file__).resolve().parents[1]
-    reference = root / "models/manipulation/005_tomato_soup_can/references/005_tomato_soup_can-20200709_142853.npz"
+    reference = root / "models/manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853/references/005_tomato_soup_can-20200709_142853.npz"
     args = ["train", "prior", "--task", "residual-perturbed", "--references", str(reference), "--steps", "1000",
             "--out", str(tmp_path / "prior")]
     resolved = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()

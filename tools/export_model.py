@@ -4,8 +4,8 @@ normalisation, config, metadata and learning curve — not its checkpoints (``--
 licence notice. Paths in the config become relative to the repository root and name those copies, so the folder
 works on another machine with nothing imported (see models/README.md).
 
-    .venv/bin/python tools/export_model.py RUN models/manipulation/004_sugar_box \\
-        [--init-from models/prior] [--hand-run models/manipulation/004_sugar_box]
+    .venv/bin/python tools/export_model.py RUN models/manipulation/004_sugar_box/004_sugar_box-20200709_142517 \\
+        [--init-from models/prior] [--hand-run models/manipulation/004_sugar_box/004_sugar_box-20200709_142517]
 """
 
 from __future__ import annotations

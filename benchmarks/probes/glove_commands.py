@@ -11,7 +11,7 @@ the glove design is the run's with the given fields replaced. Prints one Markdow
 step and command: success and lift-phase success (%) and the mean summed cable force; then the healthy
 hand's and the idle glove's rows as the bounds.
 
-Found (sessions 7–8, docs/journal.md "The glove on the sugar box"): on ``models/glove/004_sugar_box``'s
+Found (sessions 7–8, docs/journal.md "The glove on the sugar box"): on ``models/glove/004_sugar_box/004_sugar_box-20200709_142517``'s
 grasp no fixed command gives the lift back — the paper's glove at any constant command ≤ 58.1% / 12.6% lift
 (thumb only), the thumb cable at 20 or 40 N or the contraction cable at 80 N ≤ 58.1% / 12.6%, commands from
 step 40, 50 or 60 ≤ 57.0% / 10.3%, a four-finger glove ≤ 58.4% / 13.2%.

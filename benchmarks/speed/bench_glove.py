@@ -2,7 +2,7 @@
 batched) against the per-environment path it had before (each environment's own ``step``, the hand policy
 called once per environment)?
 
-    .venv/bin/python benchmarks/speed/bench_glove.py [--hand models/manipulation/005_tomato_soup_can]
+    .venv/bin/python benchmarks/speed/bench_glove.py [--hand models/manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853]
         [--n-envs 16] [--steps 200] [--repeats 3] [--json]
 
 Both paths step the same environments (the hand run's reference and task, sarcopenia, the hand's task's glove)
@@ -33,7 +33,7 @@ from exoglove.training.tasks import GloveTask, glove_run_settings
 
 @dataclasses.dataclass(frozen=True)
 class Args:
-    hand: Path = Path("models/manipulation/005_tomato_soup_can")
+    hand: Path = Path("models/manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853")
     """Manipulation run whose policy drives the hand."""
     n_envs: int = 16
     """Environments of the vec env."""

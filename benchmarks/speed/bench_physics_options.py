@@ -1,6 +1,6 @@
 """Physics cost of each ``PhysicsConfig`` option beside the default, interleaved in one process.
 
-    .venv/bin/python benchmarks/speed/bench_physics_options.py models/manipulation/004_sugar_box \
+    .venv/bin/python benchmarks/speed/bench_physics_options.py models/manipulation/004_sugar_box/004_sugar_box-20200709_142517 \
         --reference runs/refs-exec/005_tomato_soup_can-20200709_142853.npz [--rounds 5] [--trials 3] \
         [--exclude-pairs profile.json]
 

@@ -1,6 +1,6 @@
 """Where ``mj_step`` spends its time on a run's task, and which hand geom pairs ever touch.
 
-    .venv/bin/python benchmarks/speed/profile_physics.py models/manipulation/004_sugar_box \
+    .venv/bin/python benchmarks/speed/profile_physics.py models/manipulation/004_sugar_box/004_sugar_box-20200709_142517 \
         --reference runs/refs-exec/005_tomato_soup_can-20200709_142853.npz [more references] [--trials 3] \
         [--solver-tolerance 1e-6] [--no-contacts]
 

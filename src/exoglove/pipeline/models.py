@@ -23,7 +23,7 @@ def run_from_models(config: PipelineConfig, out: str | Path, models: str | Path 
     """``exoglove run --from-models``: ``config``'s report from committed run folders, without training.
 
     ``models/prior``, ``models/transfer/{with-prior,scratch}`` (Fig. 5), ``models/manipulation/<unit>``
-    and ``models/glove/<unit>`` (``<object>``, or ``<object>/<reference>`` with ``config.per_sequence``) are copied into ``out`` as their stages' outputs (a stage whose
+    and ``models/glove/<unit>`` (``<object>/<reference>``, or ``<object>`` where a run wrote one sequence) are copied into ``out`` as their stages' outputs (a stage whose
     folder is absent is left out, its figure empty); then every object's evaluation (all conditions,
     ``config.trials`` trials, deterministic: the committed numbers again) and the report run as usual.
     Objects of ``config`` without a committed glove model are left out of the report and listed under
@@ -33,8 +33,8 @@ def run_from_models(config: PipelineConfig, out: str | Path, models: str | Path 
     out, models = Path(out), Path(models)
     available = _model_units(config, models)
     if not available:
-        where = "glove/<object>[/<reference>]/config.json" if config.per_sequence else "glove/<object>/config.json"
-        raise UserError(f"{models} has no glove model ({where}) for any of {', '.join(config.objects)}")
+        raise UserError(f"{models} has no glove model (glove/<object>[/<reference>]/config.json) for any of "
+                        f"{', '.join(config.objects)}")
     folders = {stage: models / stage for stage in MODEL_STAGES if (models / stage / "config.json").is_file()}
     for name in available:
         folders[f"manipulation/{name}"] = models / "manipulation" / name
@@ -65,13 +65,13 @@ def run_job(config: PipelineConfig, out: str | Path, plan: bool = False, from_mo
 
 def _model_units(config: PipelineConfig, models: Path) -> tuple[str, ...]:
     """The units of ``config`` that ``models`` holds a glove model for: ``glove/<object>`` where it exists (one
-    sequence, named by the object), else, with ``config.per_sequence``, up to ``sequences_per_object`` of
-    ``glove/<object>/<reference>``."""
+    sequence, named by the object; what a run with ``sequences_per_object: 1`` writes), else up to
+    ``sequences_per_object`` of ``glove/<object>/<reference>`` (``models/``' layout), in name order."""
     units = []
     for name in config.objects:
         if (models / "glove" / name / "config.json").is_file():
             units.append(name)
-        elif config.per_sequence:
+        else:
             found = sorted(p.parent.name for p in (models / "glove" / name).glob("*/config.json"))
             units += [f"{name}/{reference}" for reference in found[:config.sequences_per_object]]
     return tuple(units)

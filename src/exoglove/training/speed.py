@@ -4,7 +4,7 @@ raw physics on every core at once (what this machine's cores give: the ceiling).
 
 Tasks (:data:`BENCH_TASKS`): ``prior`` (the behaviour-prior task on the synthetic tomato can: the plain muscles),
 ``residual`` (the method: CMC feed-forward, positioner mount, grip contacts, on the same reference) and ``glove``
-(the glove on the sarcopenic hand, ``models/manipulation/005_tomato_soup_can`` frozen, on its shipped reference),
+(the glove on the sarcopenic hand, ``models/manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853`` frozen, on its shipped reference),
 each with its own learner."""
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ RAW_STEPS = 600
 #: What ``exoglove bench train --task`` measures.
 BENCH_TASKS = ("prior", "residual", "glove")
 #: The frozen hand of the ``glove`` task (a committed model, run from the repository root).
-GLOVE_HAND = "models/manipulation/005_tomato_soup_can"
+GLOVE_HAND = "models/manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853"
 
 
 def _task_setup(task: str, n_envs: int, physics: PhysicsConfig) -> tuple[list, PPOConfig]:
