@@ -1,15 +1,10 @@
 """Bad input and interrupted writes: one clear line and exit 2, nothing left behind, nothing that
 blocks a retry; damaged checkpoints and stage records are recovered from."""
 
-import contextlib
-import io
 import json
-import logging
 import os
 import shutil
 import subprocess
-import sys
-import traceback
 from pathlib import Path
 
 import numpy as np
@@ -17,29 +12,10 @@ import pytest
 import yaml
 from stable_baselines3 import PPO
 
-from exoglove.cli import main
+from cli_runner import exoglove
 from exoglove.references.synthetic import synthesize
 
-EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 TINY_TRAIN = ("--n-envs", "4", "--steps-per-update", "256", "--batch-size", "128", "--checkpoint-every", "256")
-
-
-def exoglove(*args) -> subprocess.CompletedProcess:
-    """``exoglove ARGS`` run by the CLI's own entry point in this process (what the ``exoglove`` script calls), its
-    exit status and output captured as a subprocess's would be: a process per call would spend ~5 s importing torch,
-    MuJoCo and MyoSuite each time. ``tests/test_cli.py`` runs the installed script itself."""
-    out, err = io.StringIO(), io.StringIO()
-    logging.root.handlers.clear()  # main's logging.basicConfig then writes its warnings to this call's stderr
-    status = 0
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            main([str(arg) for arg in args])
-        except SystemExit as exit_:
-            status = exit_.code if isinstance(exit_.code, int) else int(exit_.code is not None)
-        except Exception:  # an internal error: main printed its line, the traceback follows as the script's would
-            traceback.print_exc()
-            status = 1
-    return subprocess.CompletedProcess([EXOGLOVE, *map(str, args)], status, out.getvalue(), err.getvalue())
 
 
 def assert_user_error(result: subprocess.CompletedProcess, *fragments: str) -> None:

@@ -5,19 +5,15 @@ import sys
 import numpy as np
 import pytest
 
+from cli_runner import exoglove
 from exoglove.references.motion import ReferenceMotion
 
 SUMMARY_FIELDS = {"name", "object", "frames", "fps", "source", "retarget_error_m", "penetration_m", "executable_grasp",
                   "executable", "grasp_search", "path"}
 
 
-def exoglove(*args, check=True):
-    return subprocess.run([sys.executable, "-m", "exoglove.cli", *map(str, args)],
-                          capture_output=True, text=True, check=check)
-
-
 def test_import_json_lines(paper_sequences, tmp_path):
-    out = exoglove("reference", "import", *paper_sequences[4:6], "--out", tmp_path, "--json", "--no-executable").stdout
+    out = exoglove("reference", "import", *paper_sequences[4:6], "--out", tmp_path, "--json", "--no-executable", check=True).stdout
     lines = [json.loads(line) for line in out.splitlines()]
     assert len(lines) == 2 and all(set(line) == SUMMARY_FIELDS for line in lines)
     first = lines[0]
@@ -32,13 +28,13 @@ def test_import_json_lines(paper_sequences, tmp_path):
 @pytest.mark.slow
 def test_synth_then_show_then_reimport(tmp_path):
     path = tmp_path / "tuna.npz"
-    exoglove("reference", "synth", "007_tuna_fish_can", "--grasp", "precision", "--out", path)
+    exoglove("reference", "synth", "007_tuna_fish_can", "--grasp", "precision", "--out", path, check=True)
     reference = ReferenceMotion.load(path)
     assert reference.provenance["synthetic"] and reference.object_name == "007_tuna_fish_can"
-    exoglove("reference", "show", path, "--png", tmp_path / "tuna.png")
+    exoglove("reference", "show", path, "--png", tmp_path / "tuna.png", check=True)
     png = (tmp_path / "tuna.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
-    [line] = exoglove("reference", "import", path, "--out", tmp_path / "again", "--json", "--no-executable").stdout.splitlines()
+    [line] = exoglove("reference", "import", path, "--out", tmp_path / "again", "--json", "--no-executable", check=True).stdout.splitlines()
     again = ReferenceMotion.load(json.loads(line)["path"])
     np.testing.assert_array_equal(again.keypoints_m, reference.keypoints_m)
     np.testing.assert_array_equal(again.hand_qpos, reference.hand_qpos)  # same IK, same start: same hand
@@ -59,7 +55,7 @@ def test_figure_commands_draw_learning_curves_and_fig5(tmp_path):
 
     from exoglove.training.train import CURVE_FIELDS
 
-    exoglove = str(Path(sys.executable).with_name("exoglove"))
+    exoglove = str(Path(sys.executable).with_name("exoglove"))  # the installed script itself, once
     for run, errors in (("with-prior", (3.0, 2.0, 1.5)), ("scratch", (6.0, 5.0, 4.5))):
         (tmp_path / run).mkdir()
         rows = [",".join(CURVE_FIELDS)] + [f"{i * 1000},{i * 10.0},0.{i},0.0,{e},-{e * 50}" for i, e in enumerate(errors)]

@@ -3,23 +3,20 @@ on the subject-01 tomato-can sequence whose grasp it makes executable."""
 
 import dataclasses
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cli_runner import exoglove
 from exoglove.envs.grasp_search import CANDIDATES, method_task, search_grasp
 from exoglove.envs.oracles import oracle_task, replay, torque_pd
 from exoglove.references.grasp_config import METHOD_GRASP, GraspSearchConfig
 from exoglove.references.grasp import GraspConfig, grasp_frame, make_executable
-from exoglove.references.importing import import_references, settings_stage
+from exoglove.references.importing import import_references
 from exoglove.references.penetration import MAX_PENETRATION_M, measure_penetration
 
 pytestmark = pytest.mark.slow  # imports, builds and replays executable grasps
 
-EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 
 
 #: The scene the searched grasps are scored on and the residual policies train on.
@@ -161,8 +158,7 @@ def test_penetration_matches_a_hand_computed_contact(retargeted):
 
 def test_reference_check_prints_penetration_and_both_oracles(retargeted):
     _, executable = retargeted
-    out = subprocess.run([EXOGLOVE, "reference", "check", str(executable.path), "--json"], capture_output=True,
-                         text=True, check=True).stdout  # on the residual task's scene by default
+    out = exoglove("reference", "check", str(executable.path), "--json", check=True).stdout  # on the residual task's scene by default
     result = json.loads(out)
     assert set(result) >= {"name", "object", "penetration_m", "contacts_per_step", "oracles"}
     assert result["penetration_m"]["max"] == pytest.approx(executable.penetration.max_m)

@@ -1,14 +1,12 @@
 """Impairment profiles, the exoglove's physics, the probe command and the glove environment."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
+from cli_runner import exoglove
 from exoglove.envs.glove import GloveEnv
 from exoglove.references.synthetic import synthesize
 from exoglove.sim.glove import EXTRA_CABLES, GLOVE_ACTUATORS, GloveConfig, GloveError, glove_actuators, glove_design
@@ -18,7 +16,6 @@ from exoglove.sim.moments import actuator_moments
 from exoglove.sim.scene import build_scene, shared_scene
 from exoglove.tasks.config import TrackingConfig
 
-EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 
 
 def test_sarcopenia_halves_active_force_and_keeps_passive_force():
@@ -177,14 +174,13 @@ def test_a_glove_env_with_extra_cables_has_one_action_per_cable_and_reports_each
 
 
 def test_probe_command_prints_json():
-    out = subprocess.run([EXOGLOVE, "glove", "probe", "--impairment", "sarcopenia", "--finger-force-limit-n", "30", "--json"],
-                         check=True, capture_output=True, text=True).stdout
+    out = exoglove("glove", "probe", "--impairment", "sarcopenia", "--finger-force-limit-n", "30", "--json", check=True).stdout
     result = json.loads(out.strip().splitlines()[-1])
     assert set(result["pip_wrist_m"]) >= {"rest", "contraction", "extension"}
     assert set(result["pip_wrist_m"]["contraction"]) == {"0.5", "1.0"}
     assert result["tendon_force_n"]["contraction"]["1.0"]["contraction"] == pytest.approx(-30.0)
     assert result["impairment"] == "sarcopenia"
-    bad = subprocess.run([EXOGLOVE, "glove", "probe", "--impairment", "weak"], capture_output=True, text=True)
+    bad = exoglove("glove", "probe", "--impairment", "weak")
     assert bad.returncode == 2 and "valid impairments are: healthy, sarcopenia or a YAML file" in bad.stderr
 
 
@@ -255,11 +251,11 @@ def test_train_glove_and_evaluate_conditions_through_the_cli(tmp_path):
     hand = RunConfig(stage="manipulation", references=(str(reference),), steps=256, n_envs=4, tracking=Task(),
                      ppo=PPOConfig(steps_per_update=256, batch_size=128))
     train(tmp_path / "hand", hand, progress=False)
-    subprocess.run([EXOGLOVE, "train", "glove", "--hand", str(tmp_path / "hand"), "--impairment", "sarcopenia",
+    exoglove("train", "glove", "--hand", str(tmp_path / "hand"), "--impairment", "sarcopenia",
                     "--steps", "256", "--out", str(tmp_path / "glove"), "--n-envs", "4", "--steps-per-update", "256",
-                    "--batch-size", "128", "--contraction-force-limit-n", "30"], check=True, capture_output=True)
-    out = subprocess.run([EXOGLOVE, "evaluate", str(tmp_path / "glove"), "--conditions", "healthy,impaired,assisted",
-                          "--trials", "2", "--json"], check=True, capture_output=True, text=True).stdout
+                    "--batch-size", "128", "--contraction-force-limit-n", "30", check=True)
+    out = exoglove("evaluate", str(tmp_path / "glove"), "--conditions", "healthy,impaired,assisted",
+                          "--trials", "2", "--json", check=True).stdout
     result = json.loads(out.strip().splitlines()[-1])
     assert set(result["conditions"]) == {"healthy", "impaired", "assisted"}
     for summary in result["conditions"].values():
@@ -274,7 +270,7 @@ def test_train_glove_and_evaluate_conditions_through_the_cli(tmp_path):
     assert series["assisted/pip_wrist_m"].shape[0] == 2
     cables = assisted["glove_cable_force_n"]
     assert set(cables) == set(GLOVE_ACTUATORS) and cables["glove_contraction"]["mean"] <= 30
-    videos = subprocess.run([EXOGLOVE, "figures", "videos", str(tmp_path / "glove"), "--out", str(tmp_path / "videos"),
-                             "--seconds", "0.3"], check=True, capture_output=True, text=True).stdout
+    videos = exoglove("figures", "videos", str(tmp_path / "glove"), "--out", str(tmp_path / "videos"),
+                             "--seconds", "0.3", check=True).stdout
     for condition in ("healthy", "impaired", "assisted"):
         assert f"{condition}: " in videos and (tmp_path / "videos" / f"{condition}.webm").stat().st_size > 1000

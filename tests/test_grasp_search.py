@@ -3,14 +3,12 @@ with their reason, never an internal error, a batch going on past them."""
 
 import dataclasses
 import json
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cli_runner import exoglove
 from exoglove.envs.grasp_search import (CANDIDATES, CandidateScore, GraspSearchConfig, Perturbation,
                                         method_task, perturbations, search_grasp)
 from exoglove.envs.perturbations import jittered, perturbed_model
@@ -23,7 +21,6 @@ from exoglove.tasks.schedule import schedule_reference
 
 pytestmark = pytest.mark.slow  # searches grasps (many builds and oracle runs)
 
-EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 
 
 @pytest.fixture(scope="module")
@@ -120,11 +117,9 @@ def test_recordings_without_a_grasp_are_refused_with_their_reason_and_the_batch_
     assert "no contact with the object" in refused[0].reason and "object never lifted" in refused[1].reason
     assert import_summary(results, refused).startswith("1 imported, 0 executable, 2 refused: ")
     # the command line: the batch ends with the summary; --strict stops at the first refusal, exit 2, one line
-    batch = subprocess.run([EXOGLOVE, "reference", "import", str(still), str(far), "--out", str(tmp_path / "cli"), "--no-search", "--json"],
-                           capture_output=True, text=True)
+    batch = exoglove("reference", "import", str(still), str(far), "--out", str(tmp_path / "cli"), "--no-search", "--json")
     assert batch.returncode == 2 and "0 imported, 0 executable, 2 refused" in batch.stderr and "Traceback" not in batch.stderr
-    strict = subprocess.run([EXOGLOVE, "reference", "import", str(still), "--out", str(tmp_path / "strict"), "--no-search", "--strict", "--json"],
-                            capture_output=True, text=True)
+    strict = exoglove("reference", "import", str(still), "--out", str(tmp_path / "strict"), "--no-search", "--strict", "--json")
     assert strict.returncode == 2 and "object never lifted" in strict.stderr and len(strict.stderr.strip().splitlines()) == 1
 
 
@@ -150,10 +145,9 @@ def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_eve
     assert result.reference.provenance["executable_grasp"]["mount_reach"] == "actuators"
     # `reference check` prints the search (and checks on the residual task's scene by default)
     path = result.reference.save(tmp_path / "searched.npz")
-    out = subprocess.run([EXOGLOVE, "reference", "check", str(path)], capture_output=True, text=True, check=True).stdout
+    out = exoglove("reference", "check", str(path), check=True).stdout
     assert "grasp search" in out and "accepted" in out and len(out.strip().splitlines()) == 5  # check, search, header, 2 rows
-    checked = json.loads(subprocess.run([EXOGLOVE, "reference", "check", str(path), "--json"], capture_output=True,
-                                        text=True, check=True).stdout)
+    checked = json.loads(exoglove("reference", "check", str(path), "--json", check=True).stdout)
     assert checked["task"] == {"mount": "positioner", "mount_reach": "actuators", "contact": "grip", "collision": "mujoco"}
     assert checked["oracles"]["replay"]["lift_success_rate"] >= 0.9
 
