@@ -64,3 +64,10 @@ def test_bench_train_reports_the_ratios_to_raw_physics_on_every_core():
     assert result["training_parallel_ratio"] == pytest.approx(result["training_env_steps_per_s"]
                                                               / result["raw_parallel_env_steps_per_s"])
     assert 0 < result["raw_parallel_cpu_ms_per_env_step"] < 100
+    split = result["split_ms_per_env_step"]
+    assert set(split) == {"physics_cpu", "actions_and_cmc_cpu", "vec_main_thread_cpu", "vec_step_wall",
+                          "policy_and_rollout_wall", "ppo_update_wall"}
+    assert split["physics_cpu"] > split["actions_and_cmc_cpu"] > 0 and split["ppo_update_wall"] > 0
+    # the parts inside PPO's wall clock add up to it
+    assert split["vec_step_wall"] + split["policy_and_rollout_wall"] + split["ppo_update_wall"] == pytest.approx(
+        1e3 / result["training_env_steps_per_s"], rel=0.05)

@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 import tempfile
+import threading
 import time
 
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from exoglove.envs.speed import EPISODE_STEPS, machine, parallel_raw_physics_rate, raw_physics_rate, task_episodes
 from exoglove.envs.vector import available_cores
@@ -105,13 +108,78 @@ def _vec_env_rate(env_fns, steps: int, seed: int) -> tuple[float, float, float]:
     return clock.per_env_step(len(actions) * vec.num_envs)
 
 
-def _training_rate(env_fns, steps: int, seed: int, config: PPOConfig) -> tuple[float, float, float]:
-    vec = normalized(make_vec_env(env_fns, seed))
+class _TimedVecEnv(VecEnvWrapper):
+    """A vec env whose steps are timed: wall clock and the main thread's CPU inside ``step_wait``."""
+
+    def __init__(self, venv):
+        super().__init__(venv)
+        self.wall_s = self.main_thread_cpu_s = 0.0
+
+    def reset(self):
+        return self.venv.reset()
+
+    def step_wait(self):
+        wall, cpu = time.perf_counter(), time.thread_time()
+        result = self.venv.step_wait()
+        self.wall_s += time.perf_counter() - wall
+        self.main_thread_cpu_s += time.thread_time() - cpu
+        return result
+
+
+def _time_env_methods(vec) -> dict[str, float]:
+    """Accumulate the CPU time (of whichever thread runs them) of every environment's ``apply_action`` (``mj_step1``, the
+    CMC feed-forward's solve, the controls) and ``advance_physics``; returns the running totals (s)."""
+    totals, lock = {"apply_action": 0.0, "advance_physics": 0.0}, threading.Lock()
+    for env in vec.tracking_envs:
+        for name in totals:
+            def timed(*args, method=getattr(env, name), name=name):
+                start = time.thread_time()
+                method(*args)
+                with lock:
+                    totals[name] += time.thread_time() - start
+            setattr(env, name, timed)
+    return totals
+
+
+class _RolloutClock(BaseCallback):
+    """Wall clock spent collecting rollouts (the rest of ``learn`` is PPO's updates)."""
+
+    def __init__(self):
+        super().__init__()
+        self.rollout_s, self._start = 0.0, 0.0
+
+    def _on_rollout_start(self) -> None:
+        self._start = time.perf_counter()
+
+    def _on_rollout_end(self) -> None:
+        self.rollout_s += time.perf_counter() - self._start
+
+    def _on_step(self) -> bool:
+        return True
+
+
+#: The per-env-step split of PPO's time (ms), in :func:`benchmark_training`'s result as ``split_ms_per_env_step``.
+SPLIT_FIELDS = ("physics_cpu", "actions_and_cmc_cpu", "vec_main_thread_cpu", "vec_step_wall", "policy_and_rollout_wall",
+                "ppo_update_wall")
+
+
+def _training_rate(env_fns, steps: int, seed: int, config: PPOConfig) -> tuple[tuple[float, float, float], list[float]]:
+    """PPO's (env steps/s, main-thread and process CPU ms per env step), and where its time went per env step (ms,
+    :data:`SPLIT_FIELDS`): the physics and the actions (with the CMC solve) in CPU time of the threads that ran them,
+    the main thread's CPU inside the vec env's step (the task half, a glove's frozen hand), the vec env's step in wall
+    clock, the rest of collecting (policy inference, buffers) and the updates."""
+    timed = _TimedVecEnv(make_vec_env(env_fns, seed))
+    methods = _time_env_methods(timed.unwrapped)
+    vec = normalized(timed)
     model = make_ppo(vec, config, seed)
+    rollouts = _RolloutClock()
     with tempfile.TemporaryDirectory(), _Clock() as clock:
-        model.learn(steps)
+        model.learn(steps, callback=rollouts)
     vec.close()
-    return clock.per_env_step(model.num_timesteps)
+    n = model.num_timesteps
+    split = [methods["advance_physics"], methods["apply_action"], timed.main_thread_cpu_s, timed.wall_s,
+             rollouts.rollout_s - timed.wall_s, clock.wall_s - rollouts.rollout_s]
+    return clock.per_env_step(n), [1e3 * value / n for value in split]
 
 
 def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, seed: int = 0,
@@ -121,11 +189,13 @@ def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, se
     ``exoglove bench train --json`` object."""
     env_fns, config = _task_setup(task, n_envs, physics)
     cores = available_cores()
-    samples: dict[str, list] = {"raw": [], "vec": [], "training": []}
+    samples: dict[str, list] = {"raw": [], "vec": [], "training": [], "split": []}
     for _ in range(rounds):
         samples["raw"].append(_raw_rates(env_fns, seed, cores))
         samples["vec"].append(_vec_env_rate(env_fns, steps, seed))
-        samples["training"].append(_training_rate(env_fns, steps, seed, config))
+        rate, split = _training_rate(env_fns, steps, seed, config)
+        samples["training"].append(rate)
+        samples["split"].append(split)
     raw, raw_parallel, raw_layout, raw_parallel_cpu_ms = np.median(samples["raw"], axis=0).tolist()
     (vec, vec_main_ms, vec_cpu_ms), (training, training_main_ms, training_cpu_ms) = (
         np.median(samples[key], axis=0).tolist() for key in ("vec", "training"))
@@ -142,6 +212,8 @@ def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, se
             "vec_env_main_thread_cpu_ms_per_env_step": vec_main_ms,
             "vec_env_cpu_ms_per_env_step": vec_cpu_ms, "training_main_thread_cpu_ms_per_env_step": training_main_ms,
             "training_cpu_ms_per_env_step": training_cpu_ms,
+            # where PPO's time went, per env step (ms; CPU of the threads that ran each part, or wall clock)
+            "split_ms_per_env_step": dict(zip(SPLIT_FIELDS, np.median(samples["split"], axis=0).tolist())),
             "task": task, "n_envs": n_envs, "steps": steps, "rounds": rounds, "batch_size": config.batch_size,
             "n_epochs": config.n_epochs, "steps_per_update": config.steps_per_update,
             "physics": dataclasses.asdict(physics), **machine()}
