@@ -173,17 +173,20 @@ def test_glove_at_zero_action_leaves_the_impaired_hand_unchanged(reference):
     assert with_glove.series["glove_force_n"].max() == 0.0
 
 
-@pytest.mark.parametrize("step", [0, 60])
-def test_video_frames_show_the_hand_and_the_object(evaluated, step):
+@pytest.mark.parametrize("step, shadows", [(0, True), (60, False)])  # videos render without shadows (6x faster)
+def test_video_frames_show_the_hand_and_the_object(evaluated, step, shadows):
+    import mujoco
+
     from exoglove.evaluation.videos import EpisodeRenderer
     from exoglove.sim.scene import hand_geoms, subtree_geoms
 
     evaluated.reset(seed=0)
     for _ in range(step):
         evaluated.step(zero_action(evaluated)(None))
-    renderer = EpisodeRenderer(evaluated)
+    renderer = EpisodeRenderer(evaluated, shadows=shadows)
     try:
         frame, ids = renderer.frame(), renderer.segmentation()
+        assert renderer.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] == shadows
     finally:
         renderer.close()
     assert frame.shape == (480, 640, 3)

@@ -21,15 +21,17 @@ from exoglove.sim.scene import subtree_geoms
 
 
 class EpisodeRenderer:
-    """Renders the state of a :class:`TrackingEnv` (hand, object, reference ghost) at ``width`` × ``height``.
+    """Renders the state of a :class:`TrackingEnv` (hand, object, reference ghost) at ``width`` × ``height``,
+    with or without shadows (software rendering, osmesa: a frame with them takes ~2 s here, 0.35 s without).
 
     The environment's model is not changed (a copy renders when its offscreen buffer is too small).
     """
 
-    def __init__(self, env: TrackingEnv, width: int = 640, height: int = 480):
+    def __init__(self, env: TrackingEnv, width: int = 640, height: int = 480, shadows: bool = True):
         self.env = env
         self.model = renderable(env.model, width, height)
         self.renderer = mujoco.Renderer(self.model, height=height, width=width)
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
         self.option = all_groups_option()
         self.ghost = mujoco.MjData(env.model)
         self.object_geoms = subtree_geoms(env.model, env.reference.object_name)
@@ -65,8 +67,9 @@ class EpisodeRenderer:
 
 
 def record_episode(env: gym.Env, policy: Policy, path: str | Path, seed: int = 0, seconds: float = 3.0,
-                   fps: int = 10, width: int = 640, height: int = 480) -> Path:
-    """Play one episode from ``seed`` and write the first ``seconds`` as a WebM video at ``fps``."""
+                   fps: int = 10, width: int = 640, height: int = 480, shadows: bool = False) -> Path:
+    """Play one episode from ``seed`` and write the first ``seconds`` as a WebM video at ``fps`` (without shadows
+    unless ``shadows``: they make a software-rendered frame ~6× slower)."""
     tracking = env.unwrapped
     every = max(int(round(1.0 / (fps * tracking.dt))), 1)
     frames_left = max(int(seconds * fps), 1)
@@ -74,7 +77,7 @@ def record_episode(env: gym.Env, policy: Policy, path: str | Path, seed: int = 0
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(path.stem + ".part" + path.suffix)
     observation, _ = env.reset(seed=seed)
-    renderer = EpisodeRenderer(tracking, width, height)
+    renderer = EpisodeRenderer(tracking, width, height, shadows)
     try:
         with imageio.get_writer(partial, format="FFMPEG", fps=fps, codec="libvpx", macro_block_size=16,
                                 output_params=["-b:v", "1200k"]) as writer:

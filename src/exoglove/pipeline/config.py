@@ -140,14 +140,20 @@ def with_task(config: PipelineConfig, task: str) -> PipelineConfig:
 
 
 _PAPER_OBJECTS = ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
-#: ``demo``: the method (the residual task) on the synthetic tomato-can grasp, offline, small budgets (5 minutes; it
-#: does not lift: the residual needs ~300k env steps there, BENCHMARKS.md).
+#: ``demo``: the method (the residual task) on the synthetic tomato-can grasp, offline, sized to lift within 10 minutes
+#: on 2 cores: from scratch, 16 environments, the object assist withdrawn over 75k env steps and PPO at lr 3e-4 lift
+#: that can by ~150k env steps (at the residual task's lr 1e-4: ~300k; BENCHMARKS.md, session 15); the prior, Fig. 5's
+#: transfers and the glove keep token budgets (they learn nothing in them).
 #: ``paper``: the method trained under the perturbations a real grasp meets, on the paper's objects of the
 #: subject-01 recordings, with budgets sized for a 2-core machine (BENCHMARKS.md: 0.3–0.7M env steps lifted
 #: the committed sequences). ``paper-faithful``: the paper's own set-up (its task, TCDM's learner, 26M env steps
 #: per stage, the three-cable glove), the documented comparison; both search the references' grasps.
 PRESETS = {
-    "demo": PipelineConfig(),
+    "demo": PipelineConfig(
+        prior_steps=8_192, transfer_steps=4_096, manipulation_steps=163_840, manipulation_from_prior=False, n_envs=16,
+        ppo=dataclasses.replace(TASKS["residual"].settings.ppo, learning_rate=3e-4),
+        tracking=dataclasses.replace(TASKS["residual"].tracking, curriculum=dataclasses.replace(
+            TASKS["residual"].tracking.curriculum, duration_steps=75_000))),
     "paper": with_task(PipelineConfig(
         name="paper", objects=_PAPER_OBJECTS, references="../shared/data/dexycb-subject01", grasp_search=True,
         sequences_per_object=None, prior_objects=PAPER_OBJECTS, prior_steps=1_000_000, manipulation_steps=600_000, glove_steps=150_000,
