@@ -147,6 +147,9 @@ def test_the_paper_preset_trains_every_sequence_and_the_demo_one_per_object():
     tomato = {"005_tomato_soup_can": [Path("refs/005_tomato_soup_can-synthetic-power.npz")]}
     assert PRESETS["demo"].units(tomato) == {"005_tomato_soup_can": tomato["005_tomato_soup_can"][0]}
     root = Path(__file__).resolve().parents[1]
-    assert _model_units(PRESETS["paper"], root / "models") == ("004_sugar_box", "005_tomato_soup_can")  # no chef-can model yet
+    # models/ per sequence: every one with a glove for the paper (no chef-can model yet), the first per object for the demo
+    sugar, tomato = "004_sugar_box/004_sugar_box-20200709_", "005_tomato_soup_can/005_tomato_soup_can-20200709_142853"
+    assert _model_units(PRESETS["paper"], root / "models") == (f"{sugar}142517", f"{sugar}142553", tomato)
+    assert _model_units(PRESETS["demo"], root / "models") == (tomato,)
     with pytest.raises(ValueError, match="sequences_per_object must be >= 1 or null"):
         dataclasses.replace(PRESETS["paper"], sequences_per_object=0)

@@ -15,7 +15,8 @@ from exoglove.errors import UserError
 pytestmark = pytest.mark.slow  # runs a sweep on a local Ray
 
 EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
-TINY = {"name": "tiny", "executable_grasps": False, "prior_steps": 256, "manipulation_steps": 256, "glove_steps": 256,
+TINY = {"name": "tiny", "executable_grasps": False, "manipulation_from_prior": True,  # the prior path (the demo's is scratch)
+        "prior_steps": 256, "manipulation_steps": 256, "glove_steps": 256,
         "transfer_steps": 256, "trials": 1, "n_envs": 2, "checkpoint_every": 256, "video_seconds": 0.1,
         "ppo": {"learning_rate": 3e-4, "steps_per_update": 256, "batch_size": 128, "n_epochs": 1},
         "glove_ppo": {"learning_rate": 3e-4, "steps_per_update": 256, "batch_size": 128, "n_epochs": 1}}

@@ -23,9 +23,10 @@ def run_from_models(config: PipelineConfig, out: str | Path, models: str | Path 
     """``exoglove run --from-models``: ``config``'s report from committed run folders, without training.
 
     ``models/prior``, ``models/transfer/{with-prior,scratch}`` (Fig. 5), ``models/manipulation/<unit>``
-    and ``models/glove/<unit>`` (``<object>/<reference>``, or ``<object>`` where a run wrote one sequence) are copied into ``out`` as their stages' outputs (a stage whose
-    folder is absent is left out, its figure empty); then every object's evaluation (all conditions,
-    ``config.trials`` trials, deterministic: the committed numbers again) and the report run as usual.
+    and ``models/glove/<unit>`` (``<object>/<reference>``, or ``<object>`` where a run wrote one sequence) are
+    copied into ``out`` as their stages' outputs (a stage whose folder is absent is left out, its figure
+    empty); then every object's evaluation (all conditions, ``config.trials`` trials, deterministic: the
+    committed numbers again) and the report run as usual.
     Objects of ``config`` without a committed glove model are left out of the report and listed under
     ``objects_without_models``. Paths inside the models are relative to the repository root (run from
     there; each model carries the references it was trained on in its ``references/`` folder); a reference

@@ -4,7 +4,7 @@ raw physics on every core at once (what this machine's cores give: the ceiling).
 
 Tasks (:data:`BENCH_TASKS`): ``prior`` (the behaviour-prior task on the synthetic tomato can: the plain muscles),
 ``residual`` (the method: CMC feed-forward, positioner mount, grip contacts, on the same reference) and ``glove``
-(the glove on the sarcopenic hand, ``models/manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853`` frozen, on its shipped reference),
+(the glove on the sarcopenic hand, the committed tomato-can hand :data:`GLOVE_HAND` frozen, on its shipped reference),
 each with its own learner."""
 
 from __future__ import annotations
@@ -127,8 +127,9 @@ class _TimedVecEnv(VecEnvWrapper):
 
 
 def _time_env_methods(vec) -> dict[str, float]:
-    """Accumulate the CPU time (of whichever thread runs them) of every environment's ``apply_action`` (``mj_step1``, the
-    CMC feed-forward's solve, the controls) and ``advance_physics``; returns the running totals (s)."""
+    """Accumulate the CPU time (of whichever thread runs them) of every environment's ``apply_action``
+    (``mj_step1``, the CMC feed-forward's solve, the controls) and ``advance_physics``; returns the running totals
+    (s)."""
     totals, lock = {"apply_action": 0.0, "advance_physics": 0.0}, threading.Lock()
     for env in vec.tracking_envs:
         for name in totals:
