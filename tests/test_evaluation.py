@@ -173,7 +173,7 @@ def test_glove_at_zero_action_leaves_the_impaired_hand_unchanged(reference):
     assert with_glove.series["glove_force_n"].max() == 0.0
 
 
-@pytest.mark.parametrize("step, shadows", [(0, True), (60, False)])  # videos render without shadows (6x faster)
+@pytest.mark.parametrize("step, shadows", [(0, True), (60, False)])  # videos render without shadows (3.5-6x faster)
 def test_video_frames_show_the_hand_and_the_object(evaluated, step, shadows):
     import mujoco
 

@@ -22,7 +22,7 @@ from exoglove.sim.scene import subtree_geoms
 
 class EpisodeRenderer:
     """Renders the state of a :class:`TrackingEnv` (hand, object, reference ghost) at ``width`` × ``height``,
-    with or without shadows (software rendering, osmesa: a frame with them takes ~2 s here, 0.35 s without).
+    with or without shadows (software rendering, osmesa: a frame with them takes 1.2–2 s here, 0.33 s without).
 
     The environment's model is not changed (a copy renders when its offscreen buffer is too small).
     """
@@ -69,7 +69,7 @@ class EpisodeRenderer:
 def record_episode(env: gym.Env, policy: Policy, path: str | Path, seed: int = 0, seconds: float = 3.0,
                    fps: int = 10, width: int = 640, height: int = 480, shadows: bool = False) -> Path:
     """Play one episode from ``seed`` and write the first ``seconds`` as a WebM video at ``fps`` (without shadows
-    unless ``shadows``: they make a software-rendered frame ~6× slower)."""
+    unless ``shadows``: they make a software-rendered frame 3.5–6× slower)."""
     tracking = env.unwrapped
     every = max(int(round(1.0 / (fps * tracking.dt))), 1)
     frames_left = max(int(seconds * fps), 1)

@@ -37,7 +37,7 @@ BENCH_TASKS = ("prior", "residual", "glove")
 GLOVE_HAND = "models/manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853"
 
 
-def _task_setup(task: str, n_envs: int, physics: PhysicsConfig) -> tuple[list, PPOConfig]:
+def task_setup(task: str, n_envs: int, physics: PhysicsConfig) -> tuple[list, PPOConfig]:
     """The environment builders and learner of a benchmark task."""
     if task == "prior":
         return tracking_env_fns([synthesize(OBJECT)], prior_config(physics=physics), n_envs), PPOConfig()
@@ -188,7 +188,7 @@ def benchmark_training(steps: int = 16384, n_envs: int = 16, rounds: int = 2, se
     """Raw physics on one core, the bare vec env and PPO (the task's learner) on ``task``
     (:data:`BENCH_TASKS`) with ``physics``'s options, interleaved in ``rounds``; medians. Returns the
     ``exoglove bench train --json`` object."""
-    env_fns, config = _task_setup(task, n_envs, physics)
+    env_fns, config = task_setup(task, n_envs, physics)
     cores = available_cores()
     samples: dict[str, list] = {"raw": [], "vec": [], "training": [], "split": []}
     for _ in range(rounds):
