@@ -147,7 +147,7 @@ def test_the_paper_preset_trains_every_sequence_and_the_demo_one_per_object():
     tomato = {"005_tomato_soup_can": [Path("refs/005_tomato_soup_can-synthetic-power.npz")]}
     assert PRESETS["demo"].units(tomato) == {"005_tomato_soup_can": tomato["005_tomato_soup_can"][0]}
     root = Path(__file__).resolve().parents[1]
-    # models/ per sequence: every one with a glove for the paper (no chef-can model yet), the first per object for the demo
+    # models/ per sequence: every one with a glove for the paper (no chef-can glove yet), the first per object for the demo
     sugar, tomato = "004_sugar_box/004_sugar_box-20200709_", "005_tomato_soup_can/005_tomato_soup_can-20200709_142853"
     assert _model_units(PRESETS["paper"], root / "models") == (f"{sugar}142517", f"{sugar}142553", tomato)
     assert _model_units(PRESETS["demo"], root / "models") == (tomato,)
