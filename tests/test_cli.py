@@ -1,11 +1,10 @@
 import json
 import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from cli_runner import exoglove
+from cli_runner import EXOGLOVE, exoglove
 from exoglove.references.motion import ReferenceMotion
 
 SUMMARY_FIELDS = {"name", "object", "frames", "fps", "source", "retarget_error_m", "penetration_m", "executable_grasp",
@@ -51,18 +50,15 @@ def test_user_errors_are_one_line_with_exit_status_2(tmp_path):
 
 
 def test_figure_commands_draw_learning_curves_and_fig5(tmp_path):
-    from pathlib import Path
-
     from exoglove.training.train import CURVE_FIELDS
 
-    exoglove = str(Path(sys.executable).with_name("exoglove"))  # the installed script itself, once
     for run, errors in (("with-prior", (3.0, 2.0, 1.5)), ("scratch", (6.0, 5.0, 4.5))):
         (tmp_path / run).mkdir()
         rows = [",".join(CURVE_FIELDS)] + [f"{i * 1000},{i * 10.0},0.{i},0.0,{e},-{e * 50}" for i, e in enumerate(errors)]
         (tmp_path / run / "learning_curve.csv").write_text("\n".join(rows) + "\n")
-    subprocess.run([exoglove, "figures", "curves", str(tmp_path / "with-prior"), str(tmp_path / "scratch"),
+    subprocess.run([EXOGLOVE, "figures", "curves", str(tmp_path / "with-prior"), str(tmp_path / "scratch"),
                     "--png", str(tmp_path / "curves.png")], check=True, capture_output=True)
-    subprocess.run([exoglove, "figures", "transfer", "--with-prior", str(tmp_path / "with-prior"), "--scratch",
+    subprocess.run([EXOGLOVE, "figures", "transfer", "--with-prior", str(tmp_path / "with-prior"), "--scratch",
                     str(tmp_path / "scratch"), "--png", str(tmp_path / "fig5.png")], check=True, capture_output=True)
     for name in ("curves.png", "fig5.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

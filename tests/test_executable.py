@@ -18,7 +18,6 @@ from exoglove.references.penetration import MAX_PENETRATION_M, measure_penetrati
 pytestmark = pytest.mark.slow  # imports, builds and replays executable grasps
 
 
-
 #: The scene the searched grasps are scored on and the residual policies train on.
 TASK = method_task()
 

@@ -17,7 +17,6 @@ from exoglove.sim.scene import build_scene, shared_scene
 from exoglove.tasks.config import TrackingConfig
 
 
-
 def test_sarcopenia_halves_active_force_and_keeps_passive_force():
     healthy, weak = shared_scene(None), shared_scene(None, SARCOPENIA)
     muscles = [healthy.actuator(m).id for m in MUSCLES]
@@ -252,10 +251,10 @@ def test_train_glove_and_evaluate_conditions_through_the_cli(tmp_path):
                      ppo=PPOConfig(steps_per_update=256, batch_size=128))
     train(tmp_path / "hand", hand, progress=False)
     exoglove("train", "glove", "--hand", str(tmp_path / "hand"), "--impairment", "sarcopenia",
-                    "--steps", "256", "--out", str(tmp_path / "glove"), "--n-envs", "4", "--steps-per-update", "256",
-                    "--batch-size", "128", "--contraction-force-limit-n", "30", check=True)
+             "--steps", "256", "--out", str(tmp_path / "glove"), "--n-envs", "4", "--steps-per-update", "256",
+             "--batch-size", "128", "--contraction-force-limit-n", "30", check=True)
     out = exoglove("evaluate", str(tmp_path / "glove"), "--conditions", "healthy,impaired,assisted",
-                          "--trials", "2", "--json", check=True).stdout
+                   "--trials", "2", "--json", check=True).stdout
     result = json.loads(out.strip().splitlines()[-1])
     assert set(result["conditions"]) == {"healthy", "impaired", "assisted"}
     for summary in result["conditions"].values():
@@ -271,6 +270,6 @@ def test_train_glove_and_evaluate_conditions_through_the_cli(tmp_path):
     cables = assisted["glove_cable_force_n"]
     assert set(cables) == set(GLOVE_ACTUATORS) and cables["glove_contraction"]["mean"] <= 30
     videos = exoglove("figures", "videos", str(tmp_path / "glove"), "--out", str(tmp_path / "videos"),
-                             "--seconds", "0.3", check=True).stdout
+                      "--seconds", "0.3", check=True).stdout
     for condition in ("healthy", "impaired", "assisted"):
         assert f"{condition}: " in videos and (tmp_path / "videos" / f"{condition}.webm").stat().st_size > 1000

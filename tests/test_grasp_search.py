@@ -22,7 +22,6 @@ from exoglove.tasks.schedule import schedule_reference
 pytestmark = pytest.mark.slow  # searches grasps (many builds and oracle runs)
 
 
-
 @pytest.fixture(scope="module")
 def plain_tomato(searched_tomato):
     return searched_tomato[0].reference

@@ -4,15 +4,15 @@ import json
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
+from cli_runner import EXOGLOVE
+
 pytestmark = pytest.mark.slow  # runs the whole pipeline (tiny budgets) and a headless browser
 
-EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 TINY = {"name": "tiny", "manipulation_from_prior": False,  # from scratch here; the sweep test takes the prior path
         "prior_steps": 512, "manipulation_steps": 512, "glove_steps": 512, "transfer_steps": 512,
         "trials": 2, "n_envs": 4, "checkpoint_every": 512, "video_seconds": 0.5,

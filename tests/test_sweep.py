@@ -4,17 +4,16 @@ plus a point whose reference file is damaged; shared stages run once, finished p
 import csv
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
+from cli_runner import EXOGLOVE
 from exoglove.errors import UserError
 
 pytestmark = pytest.mark.slow  # runs a sweep on a local Ray
 
-EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 TINY = {"name": "tiny", "executable_grasps": False, "manipulation_from_prior": True,  # the prior path (the demo's is scratch)
         "prior_steps": 256, "manipulation_steps": 256, "glove_steps": 256,
         "transfer_steps": 256, "trials": 1, "n_envs": 2, "checkpoint_every": 256, "video_seconds": 0.1,

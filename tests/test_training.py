@@ -6,7 +6,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import numpy as np
 import pytest
 from stable_baselines3 import PPO
 
+from cli_runner import EXOGLOVE
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.tasks.config import prior_config
 from exoglove.envs.trials import evaluation_config
@@ -27,7 +27,6 @@ from exoglove.training.train import _restore, train
 
 pytestmark = pytest.mark.slow  # trains and resumes PPO runs
 
-EXOGLOVE = str(Path(sys.executable).with_name("exoglove"))
 QUICK_PPO = PPOConfig(learning_rate=1e-3, steps_per_update=1024)
 
 

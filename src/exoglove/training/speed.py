@@ -135,9 +135,10 @@ def _time_env_methods(vec) -> dict[str, float]:
         for name in totals:
             def timed(*args, method=getattr(env, name), name=name):
                 start = time.thread_time()
-                method(*args)
+                result = method(*args)
                 with lock:
                     totals[name] += time.thread_time() - start
+                return result
             setattr(env, name, timed)
     return totals
 
