@@ -1,5 +1,5 @@
 """Copy a trained run folder into ``models/`` (small, committed): its final policy with its
-normalisation, config, metadata and learning curve — not its checkpoints (``--resume`` continues from
+normalisation, config, metadata, learning curve and evaluation files — not its checkpoints (``--resume`` continues from
 ``final/``) — and the exact reference files it was trained on, into its own ``references/`` with their
 licence notice. Paths in the config become relative to the repository root and name those copies, so the folder
 works on another machine with nothing imported (see models/README.md).
@@ -31,6 +31,10 @@ that made it gives other grasps on other CPUs.
 """
 
 
+#: The evaluation files a run may hold (``exoglove evaluate``, ``--conditions``, ``--robustness``), copied when present.
+EVALUATIONS = ("evaluation.json", "conditions.json", "condition_series.npz", "robustness.json")
+
+
 @dataclasses.dataclass(frozen=True)
 class Args:
     run: tyro.conf.Positional[Path]
@@ -59,6 +63,9 @@ def export(run: Path, destination: Path, init_from: str | None, hand_run: str | 
     (staging / "final").mkdir(parents=True)
     for name in ("final/model.zip", "final/vecnormalize.pkl", "metadata.json", "learning_curve.csv"):
         shutil.copy2(run / name, staging / name)
+    for name in EVALUATIONS:
+        if (run / name).is_file():
+            shutil.copy2(run / name, staging / name)
     (staging / "references").mkdir()
     for source in sources:
         shutil.copy2(source, staging / "references" / source.name)
