@@ -16,7 +16,7 @@ def test_every_named_task_is_registered_once_and_the_residual_is_the_method_that
     residual = TASKS["residual"].tracking
     assert (residual.feedforward, residual.mount, residual.contact, residual.mount_reach) == ("cmc", "positioner", "grip", "actuators")
     assert (residual.arm_offset_scale, residual.demo_targets, residual.curriculum.object_assist) == (0.02, "reference_hand", 1.0)
-    assert TASKS["residual"].settings.ppo.learning_rate == 1e-4 and TASKS["residual"].settings.ppo.log_std_init == -2.0
+    assert TASKS["residual"].settings.ppo.learning_rate == 3e-4 and TASKS["residual"].settings.ppo.log_std_init == -2.0
     assert TASKS["paper"].tracking == STAGES["manipulation"].tracking() and TASKS["paper"].tracking.feedforward == "none"
 
 
@@ -31,19 +31,22 @@ def test_flags_beside_a_task_change_only_their_fields():
     tracking, training = task_run_settings("residual", given, settings)
     assert tracking.curriculum.duration_steps == 150_000 and tracking.curriculum.object_assist == 1.0
     assert tracking.obs_noise_std == 0.03 and tracking.feedforward == "cmc" and tracking.mount == "positioner"
-    assert training.ppo.n_epochs == 10 and training.ppo.learning_rate == 1e-4 and training.eval_every == 100_000
+    assert training.ppo.n_epochs == 10 and training.ppo.learning_rate == 3e-4 and training.eval_every == 100_000
     assert overlay(TrainingSettings(seed=3), TrainingSettings(), TrainingSettings()).seed == 3
     assert overlay(TrackingConfig(), TrackingConfig(frame_skip=5), TrackingConfig()).frame_skip == 5
 
 
 @pytest.mark.parametrize("folder, task, flags", [
-    ("manipulation-nominal/005_tomato_soup_can", "residual", []),
-    ("manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-perturbed", ["--duration-steps", "1"]),
+    ("manipulation/002_master_chef_can/002_master_chef_can-20200709_141754", "residual-perturbed", []),
+    # trained before the task's lr became 3e-4 (session 16)
+    ("manipulation-nominal/005_tomato_soup_can", "residual", ["--learning-rate", "1e-4"]),
+    ("manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-perturbed",
+     ["--duration-steps", "1", "--learning-rate", "1e-4"]),
 ])
-def test_a_named_task_alone_reproduces_the_committed_tomato_policys_config(tmp_path, folder, task, flags):
-    """``exoglove train manipulation --task NAME --references FILE`` with no other flag (the perturbed fine-tune: its
-    assist withdrawn at once) resolves to the run config the committed tomato-can policy was trained with (its task,
-    learner and intervals)."""
+def test_a_named_task_alone_reproduces_the_committed_policys_config(tmp_path, folder, task, flags):
+    """``exoglove train manipulation --task NAME --references FILE`` with no other flag (the chef can) or only the
+    flags that changed since (the tomato can's lr; the perturbed fine-tune: its assist withdrawn at once) resolves to
+    the run config the committed policy was trained with (its task, learner and intervals)."""
     import json
     from pathlib import Path
 

@@ -141,8 +141,8 @@ def with_task(config: PipelineConfig, task: str) -> PipelineConfig:
 
 _PAPER_OBJECTS = ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
 #: ``demo``: the method (the residual task) on the synthetic tomato-can grasp, offline, sized to lift within 10 minutes
-#: on 2 cores: from scratch, 16 environments, the object assist withdrawn over 75k env steps and PPO at lr 3e-4 lift
-#: that can by ~150k env steps (at the residual task's lr 1e-4: ~300k; BENCHMARKS.md, session 15); the prior, Fig. 5's
+#: on 2 cores: from scratch, 16 environments, the object assist withdrawn over 75k env steps and the task's lr 3e-4
+#: lift that can by ~150k env steps (at lr 1e-4: ~300k; BENCHMARKS.md, session 15); the prior, Fig. 5's
 #: transfers and the glove keep token budgets (they learn nothing in them).
 #: ``paper``: the method trained under the perturbations a real grasp meets, on the paper's objects of the
 #: subject-01 recordings, with budgets sized for a 2-core machine (BENCHMARKS.md: 0.3–0.7M env steps lifted
@@ -151,7 +151,6 @@ _PAPER_OBJECTS = ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
 PRESETS = {
     "demo": PipelineConfig(
         prior_steps=8_192, transfer_steps=4_096, manipulation_steps=163_840, manipulation_from_prior=False, n_envs=16,
-        ppo=dataclasses.replace(TASKS["residual"].settings.ppo, learning_rate=3e-4),
         tracking=dataclasses.replace(TASKS["residual"].tracking, curriculum=dataclasses.replace(
             TASKS["residual"].tracking.curriculum, duration_steps=75_000))),
     "paper": with_task(PipelineConfig(

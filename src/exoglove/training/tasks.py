@@ -59,10 +59,12 @@ TASKS: dict[str, Task] = {
     "residual": Task("the method that lifts: the policy's 39 muscle actions added to computed muscle control toward the "
                      "next reference pose (scale 0.5), arm-mount offsets of 2 cm per unit action, R_demo toward the "
                      "executable reference's own hand, the positioner mount with its actuators' reach, grip contacts, "
-                     "an object-assist curriculum withdrawn over 300k env steps; lr 1e-4, initial log-std -2",
+                     "an object-assist curriculum withdrawn over 300k env steps; lr 3e-4, initial log-std -2",
                      TrackingConfig(**RESIDUAL_SCENE, feedforward="cmc", arm_offset_scale=0.02, demo_targets="reference_hand",
                                     curriculum=CurriculumConfig(object_assist=1.0, duration_steps=300_000)),
-                     TrainingSettings(ppo=PPOConfig(learning_rate=1e-4, log_std_init=-2.0), eval_every=100_000,
+                     # lr 3e-4: the chef can lifted at it (600k) and sat at 3.6% at 1e-4 (900k); the synthetic tomato
+                     # can lifts at ~150k instead of ~300k on three seeds (BENCHMARKS.md, session 15)
+                     TrainingSettings(ppo=PPOConfig(learning_rate=3e-4, log_std_init=-2.0), eval_every=100_000,
                                       eval_trials=3, checkpoint_every=50_000),
                      # the committed gloves': the paper's cables plus thumb CMC extension (what the sarcopenic grasp
                      # loses; the paper's design alone gives 59.3 / 15.1 on the sugar box), 0.003 per N of effort
