@@ -7,6 +7,8 @@ from filelock import FileLock
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+# evaluations in the test's own process (xdist already runs a test per core; a spawned worker costs seconds of imports)
+os.environ.setdefault("EXOGLOVE_EVALUATION_WORKERS", "1")
 # JAX's persistent compilation cache in a folder of this test process's own (the MJX tests' repeated compiles hit it;
 # nothing is read from an earlier session or written to the user's cache)
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", tempfile.mkdtemp(prefix="exoglove-jax-"))

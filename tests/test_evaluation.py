@@ -220,3 +220,22 @@ def test_env_steps_count_the_prior_share_per_object():
     assert with_prior.init_from == "models/prior"
     assert prior_share_env_steps(with_prior.init_from) == 303_104 // 6
     assert prior_share_env_steps(RunFolder("models/transfer/scratch").load_config().init_from) == 0
+
+
+@pytest.mark.slow
+def test_an_evaluation_split_over_worker_processes_gives_the_trials_of_one_process():
+    """``play`` spreads the seeds over spawned workers; each trial is its seed's, so the committed tomato policy's
+    trials, floors and rates are the same with two workers as in this process (and it lifts the can)."""
+    import functools
+
+    from exoglove.evaluation.evaluate import run_setups
+    from exoglove.envs.trials import play
+
+    run = "models/manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853"
+    setups = functools.partial(run_setups, run, "final", None)
+    alone, split = play(setups, 3, first_seed=1, workers=1), play(setups, 3, first_seed=1, workers=2)
+    assert list(alone) == list(split) and len(alone) == 1
+    for a, b in zip(alone.values(), split.values()):
+        assert [t.seed for t in b.trials] == [1, 2, 3] and a.summary == b.summary and a.floors == b.floors
+        assert all(np.array_equal(x.series["object_error_m"], y.series["object_error_m"]) for x, y in zip(a.trials, b.trials))
+        assert a.summary["lift_success_rate"]["mean"] >= 0.9 and a.floors["no_feedforward"]["lift_success_rate"]["mean"] < 0.1

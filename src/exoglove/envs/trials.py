@@ -14,11 +14,13 @@ trials for the whole reference, and lost steps count as failures, as in the succ
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
 
+from exoglove.errors import UserError
 from exoglove.sim.glove import ALL_GLOVE_ACTUATORS
 from exoglove.tasks.config import TrackingConfig
 from exoglove.tasks.curriculum import CurriculumConfig
@@ -161,18 +163,114 @@ def summarize(results: list[TrialResult], dt_s: float | None = None) -> dict:
 RATES = ("success_rate", "lift_success_rate", "success_rate_1cm", "lift_success_rate_1cm")
 
 
+def floor_trials(env: gym.Env, trials: int, first_seed: int = 0) -> dict[str, list[TrialResult]]:
+    """The trials of doing nothing on ``env`` (see :func:`floors`): ``zero_action``, and ``no_feedforward`` when the
+    task has a feed-forward."""
+    result = {"zero_action": run_trials(env, zero_action(env), trials, first_seed)}
+    at_rest = env.unwrapped.at_rest()
+    if at_rest is not None:
+        result["no_feedforward"] = run_trials(at_rest, zero_action(at_rest), trials, first_seed)
+    return result
+
+
+def floor_summary(trials: dict[str, list[TrialResult]], static: float) -> dict:
+    """:func:`floors` from the trials of :func:`floor_trials` and the static object's success rate."""
+    rates = lambda results: {key: value for key, value in summarize(results).items() if key in RATES}  # noqa: E731
+    result = {"zero_action": rates(trials["zero_action"]), "static": static}
+    if "no_feedforward" in trials:
+        result["no_feedforward"] = rates(trials["no_feedforward"])
+    return result
+
+
 def floors(env: gym.Env, trials: int, first_seed: int = 0) -> dict:
     """What doing nothing scores on ``env`` as evaluated: ``zero_action`` (the same trials with
     :func:`zero_action`: success and lift-phase success) and ``static`` (an object that never moves).
     A task with a muscle feed-forward has a controller at action 0 (the feed-forward alone); its floors
     add ``no_feedforward``: action 0 on the same scene and trials with the feed-forward off — the hand
     at rest (muscles at MyoSuite's sigmoid of 0, arm on the reference path), as the plain task's zero action."""
-    def rates(on: gym.Env) -> dict:
-        summary = summarize(run_trials(on, zero_action(on), trials, first_seed))
-        return {key: summary[key] for key in RATES}
-    task = env.unwrapped
-    result = {"zero_action": rates(env), "static": task.static_floor()}
-    at_rest = task.at_rest()
-    if at_rest is not None:
-        result["no_feedforward"] = rates(at_rest)
-    return result
+    trials_run = floor_trials(env, trials, first_seed)
+    return floor_summary(trials_run, env.unwrapped.static_floor())
+
+
+Setup = Callable[[], tuple[gym.Env, Policy]]
+"""Builds an (environment, policy) pair to evaluate."""
+Setups = Callable[[], dict[str, Setup]]
+"""Gives the named setups :func:`play` evaluates; with several workers it must pickle (a module-level function, or
+a ``functools.partial`` of one, with plain arguments such as run folders): each worker calls it once."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Played:
+    """What :func:`play` ran on one setup: the policy's trials and the floors'."""
+
+    trials: list[TrialResult]
+    floor_trials: dict[str, list[TrialResult]]
+    summary: dict
+    """:func:`summarize` of ``trials`` (with the control step, so glove use is included)."""
+    floors: dict
+    """:func:`floors` of the setup."""
+    dt_s: float
+
+
+def _play_block(setups: Setups, first_seed: int, trials: int) -> dict[str, tuple]:
+    """Every setup's trials and floor trials on one block of seeds, its static floor and control step."""
+    played = {}
+    for name, setup in setups().items():
+        env, policy = setup()
+        played[name] = (run_trials(env, policy, trials, first_seed), floor_trials(env, trials, first_seed),
+                        env.unwrapped.static_floor(), env.dt)
+    return played
+
+
+def _one_torch_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)  # one worker a core; the policies are small
+
+
+#: Sets how many processes evaluations use (default: every core this process may run on; 1: none spawned).
+WORKERS_VARIABLE = "EXOGLOVE_EVALUATION_WORKERS"
+
+
+def evaluation_workers() -> int:
+    """How many processes :func:`play` and :func:`in_processes` use by default: ``$EXOGLOVE_EVALUATION_WORKERS``, else
+    the cores this process may run on."""
+    given = os.environ.get(WORKERS_VARIABLE)
+    if given is None:
+        return len(os.sched_getaffinity(0))
+    if not given.isdigit() or int(given) < 1:
+        raise UserError(f"{WORKERS_VARIABLE}={given!r} is not valid; give a whole number >= 1")
+    return int(given)
+
+
+def in_processes(function: Callable, calls: list[tuple], workers: int | None = None) -> list:
+    """``[function(*arguments) for arguments in calls]``, spread over ``workers`` spawned processes (default
+    :func:`evaluation_workers`, one torch thread each; with one call or one worker: in this process). ``function``
+    and the arguments must pickle: a module-level function and plain values."""
+    workers = min(evaluation_workers() if workers is None else workers, len(calls))
+    if workers <= 1:
+        return [function(*arguments) for arguments in calls]
+    import concurrent.futures
+    import multiprocessing
+
+    # spawned, not forked: the parent may hold torch's and MuJoCo's threads
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                                initializer=_one_torch_thread) as pool:
+        return list(pool.map(function, *zip(*calls)))
+
+
+def play(setups: Setups, trials: int, first_seed: int = 0, workers: int | None = None) -> dict[str, Played]:
+    """Each setup's policy and floors over the trials with seeds ``first_seed`` … ``first_seed + trials - 1``, the
+    seeds split into one block a worker process (``workers``, default :func:`evaluation_workers`; 1: in this
+    process), each worker building every setup once. A trial is its seed's (every episode starts from
+    ``reset(seed)``), so the results do not depend on the split."""
+    workers = evaluation_workers() if workers is None else workers
+    seeds = np.array_split(np.arange(first_seed, first_seed + trials), max(min(workers, trials), 1))
+    outcomes = in_processes(_play_block, [(setups, int(block[0]), len(block)) for block in seeds if len(block)], workers)
+    played = {}
+    for name, (_, _, static, dt_s) in outcomes[0].items():
+        results = [trial for outcome in outcomes for trial in outcome[name][0]]
+        floor_results = {key: [trial for outcome in outcomes for trial in outcome[name][1][key]]
+                         for key in outcomes[0][name][1]}
+        played[name] = Played(results, floor_results, summarize(results, dt_s), floor_summary(floor_results, static), dt_s)
+    return played

@@ -10,6 +10,7 @@ ratios of :mod:`exoglove.evaluation.recovery` (paper and normalised, with their 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 from pathlib import Path
 
@@ -21,7 +22,7 @@ from exoglove.envs.tracking import TrackingEnv
 from exoglove.tasks.config import task_scene
 from exoglove.evaluation.recovery import recovery
 from exoglove.files import atomic_path, write_json
-from exoglove.envs.trials import Policy, TrialResult, evaluation_config, floors, run_trials, summarize
+from exoglove.envs.trials import Policy, TrialResult, evaluation_config, in_processes, play
 from exoglove.training.policies import load_run_policy
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.runs import RunConfig, RunFolder
@@ -70,25 +71,29 @@ def load_glove_run(glove_run: str | Path, which: str = "final") -> GloveRun:
     return GloveRun(config, reference, setups, glove_steps, glove_model)
 
 
+def condition_setups(glove_run: str, which: str, conditions: tuple[str, ...]) -> dict[str, EnvAndPolicy]:
+    """The builders of ``conditions`` on the glove run (picklable by name: what :func:`play`'s workers call)."""
+    setups = load_glove_run(glove_run, which).setups
+    return {condition: setups[condition] for condition in conditions}
+
+
 def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tuple[str, ...] = CONDITIONS,
-                        which: str = "final") -> dict:
+                        which: str = "final", workers: int | None = None) -> dict:
     """Evaluate ``conditions`` on the glove run's reference, each with its floors, and the recovery
     when all three are evaluated; writes ``conditions.json`` and the per-step series
-    (``condition_series.npz``: ``<condition>/<series>`` arrays of shape trials × reference steps)."""
+    (``condition_series.npz``: ``<condition>/<series>`` arrays of shape trials × reference steps). The trials run
+    in ``workers`` processes (:func:`~exoglove.envs.trials.play`)."""
     unknown = [c for c in conditions if c not in CONDITIONS]
     if unknown:
         raise UserError(f"unknown conditions {unknown}; valid conditions are: {', '.join(CONDITIONS)}")
     run = load_glove_run(glove_run, which)
-    config, reference, setups = run.config, run.reference, run.setups
-    summaries, series = {}, {}
-    for condition in conditions:
-        env, policy = setups[condition]()
-        results = run_trials(env, policy, trials)
-        summaries[condition] = {**summarize(results, env.dt), "floors": floors(env, trials)}
-        for key in results[0].series:
-            series[f"{condition}/{key}"] = _stacked(results, key)
+    config, reference = run.config, run.reference
+    played = play(functools.partial(condition_setups, str(glove_run), which, conditions), trials, workers=workers)
+    summaries = {condition: {**p.summary, "floors": p.floors} for condition, p in played.items()}
+    series = {f"{condition}/{key}": _stacked(p.trials, key) for condition, p in played.items() for key in p.trials[0].series}
     result = {"object": reference.object_name, "reference": reference.name, "impairment": config.impairment.name,
-              "conditions": summaries, "env_steps": run.glove_steps, "model": run.glove_model, "dt_s": env.dt,
+              "conditions": summaries, "env_steps": run.glove_steps, "model": run.glove_model,
+              "dt_s": played[conditions[-1]].dt_s,
               "recovery": (recovery(summaries, summaries["healthy"]["floors"])
                            if set(CONDITIONS) <= set(summaries) else None)}
     folder = Path(glove_run)
@@ -98,11 +103,14 @@ def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tup
     return result
 
 
-def condition_videos(glove_run: str | Path, folder: str | Path, seconds: float = 3.0, seed: int = 0) -> dict[str, Path]:
-    """One WebM video per condition (healthy, impaired, assisted) of the glove run's reference, trial
-    ``seed``, into ``folder`` as ``<condition>.webm``."""
+def _condition_video(glove_run: str, condition: str, path: Path, seed: int, seconds: float) -> Path:
     from exoglove.evaluation.videos import record_episode
 
-    setups = load_glove_run(glove_run).setups
-    return {condition: record_episode(*setups[condition](), Path(folder) / f"{condition}.webm", seed=seed, seconds=seconds)
-            for condition in CONDITIONS}
+    return record_episode(*load_glove_run(glove_run).setups[condition](), path, seed=seed, seconds=seconds)
+
+
+def condition_videos(glove_run: str | Path, folder: str | Path, seconds: float = 3.0, seed: int = 0) -> dict[str, Path]:
+    """One WebM video per condition (healthy, impaired, assisted) of the glove run's reference, trial
+    ``seed``, into ``folder`` as ``<condition>.webm`` (rendered in parallel: :func:`~exoglove.envs.trials.in_processes`)."""
+    calls = [(str(glove_run), condition, Path(folder) / f"{condition}.webm", seed, seconds) for condition in CONDITIONS]
+    return dict(zip(CONDITIONS, in_processes(_condition_video, calls)))

@@ -4,16 +4,29 @@ each success rate beside its floors (zero action, static object) on the same ref
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.files import write_json
 from exoglove.evaluation.recovery import describe_recovery, percent, zero_action_floor
-from exoglove.envs.trials import evaluation_config, floors, run_trials, summarize
+from exoglove.envs.trials import Setup, evaluation_config, play
 from exoglove.training.policies import load_run_policy
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.runs import RunFolder
 from exoglove.sim.scene import PhysicsConfig
+
+
+def run_setups(run_dir: str, which: str, physics: PhysicsConfig | None) -> dict[str, Setup]:
+    """The run's policy on each of its references as evaluated, by reference file (what :func:`play`'s workers call)."""
+    config = RunFolder(run_dir).load_config()
+    tracking = config.tracking if physics is None else dataclasses.replace(config.tracking, physics=physics)
+    policy, _, _ = load_run_policy(run_dir, which)
+    return {path: functools.partial(_tracking_setup, path, tracking, policy) for path in config.references}
+
+
+def _tracking_setup(path: str, tracking, policy):
+    return TrackingEnv(ReferenceMotion.load(path), evaluation_config(tracking)), policy
 
 
 def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0, which: str = "final",
@@ -30,16 +43,14 @@ def evaluate_run(run_dir: str | Path, trials: int = 30, first_seed: int = 0, whi
     """
     folder = RunFolder(run_dir)
     config = folder.load_config()
-    tracking = config.tracking if physics is None else dataclasses.replace(config.tracking, physics=physics)
-    policy, env_steps, model = load_run_policy(folder.path, which)
+    _, env_steps, model = load_run_policy(folder.path, which)  # refused here, before any worker, when missing
     env_steps += prior_share_env_steps(config.init_from)
+    played = play(functools.partial(run_setups, str(folder.path), which, physics), trials, first_seed)
     summaries = []
-    for path in config.references:
+    for path, outcome in played.items():
         reference = ReferenceMotion.load(path)
-        env = TrackingEnv(reference, evaluation_config(tracking))
-        summary = summarize(run_trials(env, policy, trials, first_seed))
-        summaries.append({"object": reference.object_name, "reference": reference.name, **summary,
-                          "floors": floors(env, trials, first_seed), "env_steps": env_steps, "model": model})
+        summaries.append({"object": reference.object_name, "reference": reference.name, **outcome.summary,
+                          "floors": outcome.floors, "env_steps": env_steps, "model": model})
     result = summaries[0] if len(summaries) == 1 else {"references": summaries, "env_steps": env_steps, "model": model}
     if physics is not None:
         return {**result, "physics": dataclasses.asdict(physics)}
