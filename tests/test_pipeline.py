@@ -180,6 +180,8 @@ DOWNSTREAM = {f"evaluation/{TOMATO}", "report"}
     ({"impairment": "healthy"}, {"impairment", f"glove/{TOMATO}"} | DOWNSTREAM, f"glove/{TOMATO}", "impairment.everything"),
     ({"trials": 3}, DOWNSTREAM, f"evaluation/{TOMATO}", "trials"),
     ({"executable_grasps": False}, {"references"} | TRAINING | DOWNSTREAM, "references", "executable_grasps"),
+    # no Fig. 5: neither its transfers nor (the manipulation from scratch) the prior, nor the unseen reference
+    ({"transfer_steps": 0}, {"references", f"manipulation/{TOMATO}", f"glove/{TOMATO}"} | DOWNSTREAM, "references", "inputs"),
 ])
 def test_plan_reruns_exactly_the_stages_a_change_reaches(tiny_run, tmp_path, changes, expected, reason_stage, reason):
     before = sorted((p, p.stat().st_mtime_ns) for p in tiny_run.rglob("*"))
@@ -252,6 +254,15 @@ def test_every_committed_model_carries_the_references_it_was_trained_on():
             assert Path(path).parent == folder.relative_to(root) / "references", (folder, path)
             assert ReferenceMotion.load(root / path).name == Path(path).stem
         assert "CC BY-NC 4.0" in (folder / "references" / "NOTICE.md").read_text()
+
+
+def test_the_demo_leaves_fig5_out_and_a_budget_scale_keeps_it_out():
+    from exoglove.pipeline import load_config
+
+    demo = load_config("demo")
+    assert demo.transfer_steps == 0 and not demo.runs_transfer and not demo.runs_prior and not demo.manipulation_from_prior
+    assert demo.scaled(3.0).transfer_steps == 0 and load_config("paper").scaled(0.01).transfer_steps == 1_500
+    assert load_config("paper").runs_prior and load_config("paper").runs_transfer
 
 
 def test_the_paper_preset_runs_the_method_and_paper_faithful_the_papers_setup():

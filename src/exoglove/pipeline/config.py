@@ -64,7 +64,8 @@ class PipelineConfig:
     glove_steps: int = 8_192
     """Per-object glove budget."""
     transfer_steps: int = 8_192
-    """Budget of each of Fig. 5's two runs on a reference the prior has not seen."""
+    """Budget of each of Fig. 5's two runs on a reference the prior has not seen (0: Fig. 5 is not run, nor the
+    prior when the manipulation stages start from scratch)."""
     trials: int = 10
     """Evaluation trials per object and condition."""
     impairment: str = "sarcopenia"
@@ -94,10 +95,11 @@ class PipelineConfig:
     """Say in the report that the budget is small."""
 
     def __post_init__(self):
-        for label in ("prior_steps", "manipulation_steps", "glove_steps", "transfer_steps", "trials", "n_envs",
-                      "checkpoint_every"):
+        for label in ("prior_steps", "manipulation_steps", "glove_steps", "trials", "n_envs", "checkpoint_every"):
             if getattr(self, label) < 1:
                 raise UserError(f"{label} must be >= 1, got {getattr(self, label)}")
+        if self.transfer_steps < 0:
+            raise UserError(f"transfer_steps must be >= 0 (0: Fig. 5 is not run), got {self.transfer_steps}")
         if self.sequences_per_object is not None and self.sequences_per_object < 1:
             raise UserError(f"sequences_per_object must be >= 1 or null (all), got {self.sequences_per_object}")
         if self.eval_every < 0:
@@ -106,6 +108,16 @@ class PipelineConfig:
             raise UserError(f"video_seconds must be > 0, got {self.video_seconds}")
         for ppo in (self.ppo, self.glove_ppo):
             ppo.n_steps(self.n_envs)  # steps_per_update must split evenly over the environments
+
+    @property
+    def runs_transfer(self) -> bool:
+        """Whether Fig. 5's two transfer runs are trained."""
+        return self.transfer_steps > 0
+
+    @property
+    def runs_prior(self) -> bool:
+        """Whether the behaviour prior is trained: Fig. 5 or the manipulation stages start from it."""
+        return self.runs_transfer or self.manipulation_from_prior
 
     @property
     def per_sequence(self) -> bool:
@@ -126,7 +138,8 @@ class PipelineConfig:
             raise UserError(f"--budget-scale must be > 0, got {factor}")
         steps = lambda n: max(int(n * factor), 1)  # noqa: E731
         return dataclasses.replace(self, prior_steps=steps(self.prior_steps), manipulation_steps=steps(self.manipulation_steps),
-                                   glove_steps=steps(self.glove_steps), transfer_steps=steps(self.transfer_steps),
+                                   glove_steps=steps(self.glove_steps),
+                                   transfer_steps=steps(self.transfer_steps) if self.runs_transfer else 0,
                                    trials=max(int(round(self.trials * factor)), 1))
 
 
@@ -142,15 +155,16 @@ def with_task(config: PipelineConfig, task: str) -> PipelineConfig:
 _PAPER_OBJECTS = ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
 #: ``demo``: the method (the residual task) on the synthetic tomato-can grasp, offline, sized to lift within 10 minutes
 #: on 2 cores: from scratch, 16 environments, the object assist withdrawn over 75k env steps and the task's lr 3e-4
-#: lift that can by ~150k env steps (at lr 1e-4: ~300k; BENCHMARKS.md, session 15); the prior, Fig. 5's
-#: transfers and the glove keep token budgets (they learn nothing in them).
+#: lift that can by ~150k env steps (at lr 1e-4: ~300k; BENCHMARKS.md, session 15); the glove keeps a token budget
+#: (it learns nothing in it) and Fig. 5 is left out (with the prior it needs: in 10 minutes they learn nothing; a
+#: YAML file's ``transfer_steps: 4096`` brings them back).
 #: ``paper``: the method trained under the perturbations a real grasp meets, on the paper's objects of the
 #: subject-01 recordings, with budgets sized for a 2-core machine (BENCHMARKS.md: 0.3–0.7M env steps lifted
 #: the committed sequences). ``paper-faithful``: the paper's own set-up (its task, TCDM's learner, 26M env steps
 #: per stage, the three-cable glove), the documented comparison; both search the references' grasps.
 PRESETS = {
     "demo": PipelineConfig(
-        prior_steps=8_192, transfer_steps=4_096, manipulation_steps=163_840, manipulation_from_prior=False, n_envs=16,
+        transfer_steps=0, manipulation_steps=163_840, manipulation_from_prior=False, n_envs=16,
         tracking=dataclasses.replace(TASKS["residual"].tracking, curriculum=dataclasses.replace(
             TASKS["residual"].tracking.curriculum, duration_steps=75_000))),
     "paper": with_task(PipelineConfig(

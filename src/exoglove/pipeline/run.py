@@ -21,7 +21,8 @@ def _stage_names(config: PipelineConfig, units: dict[str, Path] | None = None) -
     """Every stage of ``config`` in the order they run (before the references exist, per-sequence units
     are shown as ``<object>/*``)."""
     names = list(units) if units is not None else [f"{o}/*" if config.per_sequence else o for o in config.objects]
-    return (["references", "prior", "impairment", "transfer/with-prior", "transfer/scratch"]
+    return (["references"] + ["prior"] * config.runs_prior + ["impairment"]
+            + ["transfer/with-prior", "transfer/scratch"] * config.runs_transfer
             + [f"{stage}/{name}" for name in names for stage in ("manipulation", "glove", "evaluation")]
             + ["report"])
 
@@ -45,11 +46,14 @@ def run_pipeline(config: PipelineConfig, out: str | Path, plan: bool = False, ca
             else:
                 stages.plan_run(name, "upstream references runs")
         return {"stages": stages.plan}
-    prior_refs = _prior_references(config, references)
-    prior_key = train(stages, "prior", out / "prior", stage_run_config(config, "prior", prior_refs, config.prior_steps))
+    prior_key = None
+    if config.runs_prior:
+        prior_refs = _prior_references(config, references)
+        prior_key = train(stages, "prior", out / "prior", stage_run_config(config, "prior", prior_refs, config.prior_steps))
     stages.run("impairment", impairment_key, lambda: _stage_impairment(out, impairment, config.glove),
                fields=impairment_fields)
-    _stage_transfer(stages, config, out, prior_key)
+    if config.runs_transfer:
+        _stage_transfer(stages, config, out, prior_key)
     units = config.units(references)
     stages.bar.total = len(_stage_names(config, units))
     evaluations = {unit: _object_stages(stages, config, out, unit, reference, prior_key, impairment)
@@ -82,11 +86,11 @@ def finish(stages: Stages, config: PipelineConfig, out: Path, results: dict) -> 
 
 
 def _prior_references(config: PipelineConfig, references: dict[str, list[Path]]) -> list[Path]:
-    """The prior's set: every reference of the prior objects, less the one Fig. 5 keeps unseen (the
+    """The prior's set: every reference of the prior objects, less the one Fig. 5 keeps unseen when it runs (the
     first object's last recorded sequence, when it has more than one)."""
     chosen = [p for o in (config.prior_objects or config.objects) for p in references[o]]
     first = references[config.objects[0]]
-    if config.references != "synthetic" and len(first) > 1:
+    if config.runs_transfer and config.references != "synthetic" and len(first) > 1:
         chosen = [p for p in chosen if p != first[-1]]
     return chosen
 
@@ -94,7 +98,8 @@ def _prior_references(config: PipelineConfig, references: dict[str, list[Path]])
 def _stage_references(stages: Stages, config: PipelineConfig, out: Path) -> dict[str, list[Path]]:
     folder = out / "references"
     objects = tuple(dict.fromkeys(config.objects + config.prior_objects))
-    inputs = "synthetic, unseen precision grasp" if config.references == "synthetic" else file_digest(reference_files(config))
+    unseen = ", unseen precision grasp" * config.runs_transfer  # Fig. 5's reference
+    inputs = f"synthetic{unseen}" if config.references == "synthetic" else file_digest(reference_files(config))
     settings = load_grasp_settings(config.grasp_settings) if config.grasp_settings is not None else None
     table = {"common": settings.common, "sequences": settings.sequences} if settings else None
     fields = {"inputs": inputs, "objects": objects, "executable_grasps": config.executable_grasps, "grasp_settings": table,
@@ -117,7 +122,7 @@ def _stage_references(stages: Stages, config: PipelineConfig, out: Path) -> dict
             grasp = settings_stage(GraspConfig(), settings)
         shutil.rmtree(folder, ignore_errors=True)
         if config.references == "synthetic":
-            for name, kind in [(name, "power") for name in objects] + [(config.objects[0], "precision")]:
+            for name, kind in [(name, "power") for name in objects] + [(config.objects[0], "precision")] * config.runs_transfer:
                 reference = synthesize(name, kind)
                 target = folder / ("unseen/" if kind == "precision" else "") / f"{name}-synthetic-{kind}.npz"
                 (grasp(reference) if grasp else reference).save(target)
@@ -159,7 +164,7 @@ def _stage_impairment(out: Path, impairment: Impairment, glove: GloveConfig) -> 
 
 
 def _object_stages(stages: Stages, config: PipelineConfig, out: Path, name: str, reference: Path,
-                   prior_key: str, impairment: Impairment) -> dict:
+                   prior_key: str | None, impairment: Impairment) -> dict:
     manipulation_dir, glove_dir = out / "manipulation" / name, out / "glove" / name
     from_prior = config.manipulation_from_prior
     manip_key = train(stages, f"manipulation/{name}", manipulation_dir, stage_run_config(
@@ -201,9 +206,10 @@ def _stage_report(config: PipelineConfig, out: Path, results: dict) -> Path:
 
     report_dir = out / "report"
     report_dir.mkdir(parents=True, exist_ok=True)
-    curves = {"prior": out / "prior" / "learning_curve.csv",
-              "unseen, with prior": out / "transfer" / "with-prior" / "learning_curve.csv",
-              "unseen, scratch": out / "transfer" / "scratch" / "learning_curve.csv"}
+    curves = {"prior": out / "prior" / "learning_curve.csv"} if config.runs_prior else {}
+    if config.runs_transfer:
+        curves |= {"unseen, with prior": out / "transfer" / "with-prior" / "learning_curve.csv",
+                   "unseen, scratch": out / "transfer" / "scratch" / "learning_curve.csv"}
     units = list(results["objects"])
     for name in units:
         curves[f"manipulation {name}"] = out / "manipulation" / name / "learning_curve.csv"
@@ -211,11 +217,12 @@ def _stage_report(config: PipelineConfig, out: Path, results: dict) -> Path:
     series = {name: dict(np.load(out / "glove" / name / SERIES_FILE)) for name in units}
     first = units[0]
     dt_s = results["objects"][first]["dt_s"]
-    pngs = {
-        "Learning curves": figures.learning_curves(curves, report_dir / "learning_curves.png"),
-        "Fig. 5: unseen reference, with and without the prior": figures.prior_transfer(
+    pngs = {"Learning curves": figures.learning_curves(curves, report_dir / "learning_curves.png")}
+    if config.runs_transfer:
+        pngs["Fig. 5: unseen reference, with and without the prior"] = figures.prior_transfer(
             out / "transfer" / "with-prior" / "learning_curve.csv", out / "transfer" / "scratch" / "learning_curve.csv",
-            report_dir / "fig5_prior_transfer.png"),
+            report_dir / "fig5_prior_transfer.png")
+    pngs |= {
         f"Fig. 6: PIP-to-wrist distance, {first}": figures.pip_wrist_distance(
             series[first], dt_s, report_dir / "fig6_pip_wrist.png", f"Middle-finger PIP to wrist, {first}"),
         "Fig. 7: accumulated object error": figures.accumulated_error(series, dt_s, report_dir / "fig7_accumulated_error.png"),
