@@ -143,3 +143,36 @@ def test_an_existing_run_is_not_overwritten(hold_reference, tmp_path):
     RunFolder(tmp_path / "run").create(config)
     with pytest.raises(ValueError, match="--resume"):
         train(tmp_path / "run", config, progress=False)
+
+
+def test_a_run_with_reference_variants_trains_on_executable_re_solves_and_keeps_them(tmp_path):
+    """``reference_variants``: a manipulation run re-solves its reference from jittered keypoints (seeds 1, 2, …; 0 is
+    ``evaluate --robustness``'s), keeps the re-solves whose kinematic replay carries the object, writes them into its
+    ``references/variants/`` and trains on them beside the reference; evaluation stays on the reference."""
+    from exoglove.envs.oracles import replay
+    from exoglove.training.stages import STAGES
+    from exoglove.training.tasks import TASKS
+
+    chef = Path("models/manipulation/002_master_chef_can/002_master_chef_can-20200709_141754/references/"
+                "002_master_chef_can-20200709_141754.npz").resolve()
+    task = TASKS["residual"].tracking
+    config = dataclasses.replace(STAGES["manipulation"].run_config([chef], 64, tracking=task),
+                                 ppo=dataclasses.replace(QUICK_PPO, steps_per_update=64), n_envs=2, eval_trials=1,
+                                 reference_variants=1)
+    folder = train(tmp_path / "run", config, progress=False)
+    saved = folder.load_config()
+    assert saved.references == (str(chef),) and len(saved.variant_references) == 1
+    variant_file = Path(saved.variant_references[0])
+    assert variant_file.parent == tmp_path / "run" / "references" / "variants" and variant_file.name.endswith("-variant1.npz")
+    original, variant = ReferenceMotion.load(chef), ReferenceMotion.load(variant_file)
+    # another grasp from keypoints moved by ~10 µm, still one the replay carries
+    assert np.abs(variant.keypoints_m - original.keypoints_m).max() < 1e-4
+    assert np.abs(variant.hand_qpos - original.hand_qpos).max() > 1e-6
+    assert replay(variant, task)["lift_success_rate"] >= 0.9
+    env_fns, eval_envs = STAGES["manipulation"].setup(saved)
+    trained_on = [fn.args[0].hand_qpos for fn in env_fns]
+    assert np.array_equal(trained_on[0], original.hand_qpos) and np.array_equal(trained_on[1], variant.hand_qpos)
+    assert len(eval_envs) == 1 and np.array_equal(eval_envs[0].reference.hand_qpos, original.hand_qpos)
+    # resumed, it keeps its variants instead of making new ones
+    train(tmp_path / "run", dataclasses.replace(config, steps=128), resume=True, progress=False)
+    assert folder.load_config().variant_references == saved.variant_references

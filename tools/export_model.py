@@ -56,6 +56,8 @@ def export(run: Path, destination: Path, init_from: str | None, hand_run: str | 
     config = read_json(run / "config.json")
     sources = [Path(p) if Path(p).is_absolute() else ROOT / p for p in config["references"]]
     config["references"] = [_relative(destination / "references" / p.name) for p in sources]
+    variants = [Path(p) if Path(p).is_absolute() else ROOT / p for p in config.get("variant_references", [])]
+    config["variant_references"] = [_relative(destination / "references" / "variants" / p.name) for p in variants]
     config["init_from"] = init_from if init_from is not None else (config["init_from"] and _relative(config["init_from"]))
     config["hand_run"] = hand_run if hand_run is not None else (config["hand_run"] and _relative(config["hand_run"]))
     staging = destination.with_name(destination.name + ".part")
@@ -66,7 +68,9 @@ def export(run: Path, destination: Path, init_from: str | None, hand_run: str | 
     for name in EVALUATIONS:
         if (run / name).is_file():
             shutil.copy2(run / name, staging / name)
-    (staging / "references").mkdir()
+    (staging / "references" / "variants").mkdir(parents=True) if variants else (staging / "references").mkdir()
+    for source in variants:
+        shutil.copy2(source, staging / "references" / "variants" / source.name)
     for source in sources:
         shutil.copy2(source, staging / "references" / source.name)
     (staging / "references" / "NOTICE.md").write_text(NOTICE)

@@ -21,11 +21,11 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from exoglove.config import from_dict
 from exoglove.envs.grasp_search import perturbations
-from exoglove.envs.perturbations import jittered, perturbed_model
+from exoglove.envs.perturbations import perturbed_model
 from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import RATES, evaluation_config, run_trials, summarize
+from exoglove.envs.variants import KEYPOINT_JITTER_M, rebuilt_reference
 from exoglove.files import write_json
 from exoglove.references.grasp_config import GraspSearchConfig
 from exoglove.references.motion import ReferenceMotion
@@ -35,28 +35,10 @@ from exoglove.training.runs import RunFolder
 
 #: The search's physical perturbations (object mass, friction), by name.
 PHYSICAL = {p.name: p for p in perturbations(GraspSearchConfig(jitter_replicas=0))}
-#: Keypoint jitter of the re-imported reference (metres), the grasp search's.
-KEYPOINT_JITTER_M = GraspSearchConfig().keypoint_jitter_m
 #: Observation noise (relative standard deviation), the behaviour prior's.
 OBSERVATION_NOISE = PRIOR_TASK["obs_noise_std"]
 #: The perturbations, in the order they are reported.
 PERTURBATIONS = (*PHYSICAL, "observation-noise", "reference-jitter")
-
-
-def rebuilt_reference(reference: ReferenceMotion, seed: int = 0) -> ReferenceMotion:
-    """``reference`` imported again from keypoints jittered by :data:`KEYPOINT_JITTER_M`: the keypoint IK solved
-    again, and, if it has an executable grasp, the grasp rebuilt with the settings it records."""
-    from exoglove.references.grasp import GraspConfig, make_executable
-    from exoglove.references.retarget import retarget
-
-    demonstration = reference.demonstration()
-    plain = retarget(dataclasses.replace(demonstration, keypoints_m=jittered(reference, seed, KEYPOINT_JITTER_M).keypoints_m))
-    settings = reference.provenance.get("executable_grasp")
-    if settings is None:
-        return plain
-    fields = {f.name for f in dataclasses.fields(GraspConfig)}
-    grasp = from_dict(GraspConfig, {k: v for k, v in settings.items() if k in fields}, "executable_grasp")
-    return make_executable(plain, grasp)
 
 
 def _environment(reference: ReferenceMotion, config, perturbation: str) -> TrackingEnv:

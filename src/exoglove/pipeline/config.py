@@ -79,6 +79,9 @@ class PipelineConfig:
     same with ``PRIOR_TASK`` (R_demo only, random phases, 3% observation noise)."""
     ppo: PPOConfig = TASKS["residual"].settings.ppo
     """PPO hyperparameters of the prior, transfer and manipulation stages."""
+    reference_variants: int = TASKS["residual"].settings.reference_variants
+    """Re-solved variants of each reference the manipulation and transfer stages train on beside it
+    (``TrainingSettings.reference_variants``)."""
     glove_ppo: PPOConfig = TASKS["residual"].glove.settings.ppo
     """PPO hyperparameters of the glove stage."""
     n_envs: int = 8
@@ -148,7 +151,8 @@ def with_task(config: PipelineConfig, task: str) -> PipelineConfig:
     if task not in TASKS:
         raise UserError(f"unknown task {task!r}; give one of {', '.join(TASKS)}")
     spec = TASKS[task]
-    return dataclasses.replace(config, task=task, tracking=spec.tracking, ppo=spec.settings.ppo, glove=spec.glove.glove,
+    return dataclasses.replace(config, task=task, tracking=spec.tracking, ppo=spec.settings.ppo,
+                               reference_variants=spec.settings.reference_variants, glove=spec.glove.glove,
                                glove_effort_weight=spec.glove.effort_weight, glove_ppo=spec.glove.settings.ppo)
 
 
@@ -158,7 +162,7 @@ _PAPER_OBJECTS = ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
 #: lift that can by ~150k env steps (at lr 1e-4: ~300k; BENCHMARKS.md, session 15); the glove keeps a token budget
 #: (it learns nothing in it) and Fig. 5 is left out (with the prior it needs: in 10 minutes they learn nothing; a
 #: YAML file's ``transfer_steps: 4096`` brings them back).
-#: ``paper``: the method trained under the perturbations a real grasp meets, on the paper's objects of the
+#: ``paper``: the method trained under the perturbations a real grasp meets (re-solved grasps included), on the paper's objects of the
 #: subject-01 recordings, with budgets sized for a 2-core machine (BENCHMARKS.md: 0.3–0.7M env steps lifted
 #: the committed sequences). ``paper-faithful``: the paper's own set-up (its task, TCDM's learner, 26M env steps
 #: per stage, the three-cable glove), the documented comparison; both search the references' grasps.
@@ -171,7 +175,7 @@ PRESETS = {
         name="paper", objects=_PAPER_OBJECTS, references="../shared/data/dexycb-subject01", grasp_search=True,
         sequences_per_object=None, prior_objects=PAPER_OBJECTS, prior_steps=1_000_000, manipulation_steps=600_000, glove_steps=150_000,
         transfer_steps=150_000, trials=30, n_envs=16, checkpoint_every=50_000, eval_every=25_000, small_budget=False),
-        "residual-perturbed"),
+        "residual-robust"),
     "paper-faithful": dataclasses.replace(with_task(PipelineConfig(
         name="paper-faithful", objects=_PAPER_OBJECTS, references="../shared/data/dexycb-subject01", grasp_search=True,
         prior_objects=PAPER_OBJECTS, prior_steps=26_000_000, manipulation_steps=26_000_000, glove_steps=26_000_000,

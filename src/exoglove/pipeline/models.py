@@ -81,7 +81,7 @@ def _model_units(config: PipelineConfig, models: Path) -> tuple[str, ...]:
 def _check_model_inputs(folder: Path) -> None:
     """Every reference and upstream run a committed model names exists."""
     config = RunFolder(folder).load_config()
-    for path in [*config.references, config.init_from, config.hand_run]:
+    for path in [*config.references, *config.variant_references, config.init_from, config.hand_run]:
         if path and not Path(path).exists():
             raise UserError(f"{folder}/config.json names {path}, which does not exist; a committed model carries its "
                             f"references in its references/ folder (paths relative to the repository root: run from there)")

@@ -151,7 +151,8 @@ def train_stage(run_dir: Path, run_config: RunConfig, key: str) -> dict:
 def learner_settings(config: PipelineConfig, stage: str) -> TrainingSettings:
     """The learner settings of a training stage of ``config`` (the glove's learner is its own)."""
     return TrainingSettings(ppo=config.glove_ppo if stage == "glove" else config.ppo, n_envs=config.n_envs, seed=config.seed,
-                            checkpoint_every=config.checkpoint_every, eval_every=config.eval_every)
+                            checkpoint_every=config.checkpoint_every, eval_every=config.eval_every,
+                            reference_variants=config.reference_variants if stage == "manipulation" else 0)
 
 
 def stage_run_config(config: PipelineConfig, stage: str, references: list[Path], steps: int, **inputs) -> RunConfig:
@@ -162,7 +163,8 @@ def stage_run_config(config: PipelineConfig, stage: str, references: list[Path],
     if stage == "glove":
         tracking = GloveTask(config.glove, config.glove_effort_weight).tracking(tracking)
     task = TASKS[config.task]
-    as_registered = stage == "manipulation" and tracking == task.tracking and config.ppo == task.settings.ppo
+    as_registered = (stage == "manipulation" and tracking == task.tracking and config.ppo == task.settings.ppo
+                     and config.reference_variants == task.settings.reference_variants)
     return spec.run_config(references, steps, learner_settings(config, stage), tracking,
                            **({"task": config.task} if as_registered else {}), **inputs)
 

@@ -54,11 +54,17 @@ class TrainingSettings:
     """Learning-curve evaluation interval (environment steps; 0: start and end only)."""
     eval_trials: int = 5
     """Trials per learning-curve evaluation."""
+    reference_variants: int = 0
+    """Manipulation: re-solves of each reference (the grasp another machine's import makes,
+    :func:`exoglove.envs.variants.reference_variants`) trained on beside it, made when the run starts and kept in its
+    ``references/variants/``; the learning curve and evaluations stay on the references themselves."""
 
     def __post_init__(self):
         for label in ("n_envs", "checkpoint_every", "eval_trials"):
             if getattr(self, label) < 1:
                 raise UserError(f"{label} must be >= 1, got {getattr(self, label)}")
+        if self.reference_variants < 0:
+            raise UserError(f"reference_variants must be >= 0, got {self.reference_variants}")
         if self.eval_every < 0:
             raise UserError(f"eval_every must be >= 0 (0: start and end only), got {self.eval_every}")
         self.ppo.n_steps(self.n_envs)  # steps_per_update must split evenly over the environments
@@ -94,6 +100,9 @@ class RunConfig(TrainingSettings):
     """Glove stage: the glove design."""
     task: str | None = None
     """The named task (``exoglove.training.tasks``) this run's task and learner settings came from, if any."""
+    variant_references: tuple[str, ...] = ()
+    """The re-solved variants of ``references`` trained on beside them (``reference_variants``; written when the run
+    starts)."""
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

@@ -30,11 +30,13 @@ Setup = tuple[list[Callable[[], gym.Env]], list[gym.Env]]
 
 
 def _tracking_setup(config: RunConfig) -> Setup:
-    """Prior and manipulation: TrackingEnv on each reference (evaluated without noise or help)."""
+    """Prior and manipulation: TrackingEnv on each reference and variant (evaluated on the references, without noise
+    or help)."""
     from exoglove.training.envs import tracking_env_fns  # (Stable-Baselines3 and torch: only when training)
 
     references = [ReferenceMotion.load(path) for path in config.references]
-    env_fns = tracking_env_fns(references, config.tracking, config.n_envs)
+    variants = [ReferenceMotion.load(path) for path in config.variant_references]
+    env_fns = tracking_env_fns(references + variants, config.tracking, config.n_envs)
     eval_config = evaluation_config(config.tracking)
     return env_fns, [TrackingEnv(reference, eval_config) for reference in references]
 
@@ -81,9 +83,10 @@ class StageSpec:
 
     def key_fields(self, run_config: RunConfig) -> dict:
         """What the key covers: the whole resolved config, reference paths replaced by the files'
-        digests and run folders by nothing (the run it starts from enters through its own key)."""
+        digests, run folders and the variants (made from the references and ``reference_variants``) by nothing (the
+        run it starts from enters through its own key)."""
         fields = dataclasses.asdict(run_config)
-        fields.update(references=file_digest(run_config.references), init_from=None, hand_run=None)
+        fields.update(references=file_digest(run_config.references), init_from=None, hand_run=None, variant_references=None)
         return fields
 
     def key(self, run_config: RunConfig, upstream: str | None = None) -> str:

@@ -22,7 +22,7 @@ from exoglove.training.ppo import PPOConfig
 from exoglove.training.runs import TrainingSettings
 from exoglove.training.stages import STAGES
 
-TaskName = Literal["paper", "residual", "residual-perturbed"]
+TaskName = Literal["paper", "residual", "residual-perturbed", "residual-robust"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,6 +79,13 @@ TASKS["residual-perturbed"] = Task(
     dataclasses.replace(TASKS["residual"].tracking, physics_perturbation=GraspSearchConfig().mass_change,  # = its friction change
                         obs_noise_std=PRIOR_TASK["obs_noise_std"]),
     TASKS["residual"].settings, TASKS["residual"].glove)
+#: And on three re-solves of each reference beside it (the grasps another machine's import makes; session 16: chef
+#: 141754 fine-tuned on them holds its can on an unseen re-solve in 75.9% of the lift phase, against 8.5%).
+TASKS["residual-robust"] = Task(
+    "the perturbed residual task trained also on three executable re-solves of each reference from 10 µm-jittered "
+    "keypoints (TrainingSettings.reference_variants)",
+    TASKS["residual-perturbed"].tracking,
+    dataclasses.replace(TASKS["residual-perturbed"].settings, reference_variants=3), TASKS["residual"].glove)
 
 
 def overlay(base: Any, given: Any, default: Any) -> Any:

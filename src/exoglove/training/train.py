@@ -25,6 +25,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from exoglove.errors import UserError
 from exoglove.files import atomic_path
+from exoglove.references.motion import ReferenceMotion
 from exoglove.envs.trials import run_trial, summarize
 from exoglove.training.policies import policy_from
 from exoglove.training.envs import make_vec_env, normalized
@@ -174,6 +175,27 @@ def _restore(folder: RunFolder, vec: VecEnv, config: RunConfig) -> tuple[PPO, Ve
     return make_ppo(normalizer, config.ppo, config.seed), normalizer
 
 
+VARIANTS_FOLDER = Path("references") / "variants"
+"""Where a run keeps the re-solved variants of its references (``RunConfig.variant_references``)."""
+
+
+def _variants(config: RunConfig) -> dict[Path, ReferenceMotion]:
+    """A new manipulation run's re-solved variants of each reference (``config.reference_variants`` of them, the
+    executable ones; :func:`exoglove.envs.variants.reference_variants`), by their path in the run folder."""
+    if config.stage != "manipulation" or not config.reference_variants or config.variant_references:
+        return {}
+    from exoglove.envs.variants import reference_variants
+
+    made = {}
+    for path in config.references:
+        reference = ReferenceMotion.load(path)
+        kept, refused = reference_variants(reference, config.reference_variants, config.tracking)
+        log.info("%s: %d re-solved variants kept (seeds %s), %d refused (replay lift %s)", Path(path).name, len(kept),
+                 [v.seed for v in kept], len(refused), [round(v.replay_lift, 2) for v in refused])
+        made |= {VARIANTS_FOLDER / f"{Path(path).stem}-variant{v.seed}.npz": v.reference for v in kept}
+    return made
+
+
 def _save_final(folder: RunFolder, model: PPO, normalizer: VecNormalize) -> None:
     save_checkpoint(folder, model, normalizer)
     save_final_policy(folder, model, normalizer)
@@ -214,7 +236,13 @@ def train(run_dir: str | Path, config: RunConfig | None = None, resume: bool = F
     if resuming:
         folder.update_steps(config.steps)
     else:
+        variants = _variants(config)
+        config = dataclasses.replace(config, variant_references=tuple(str(folder.path / path) for path in variants))
         folder.create(config)
+        for path, reference in variants.items():
+            reference.save(folder.path / path)
+        if variants:
+            env_fns, eval_envs = STAGES[config.stage].setup(config)
     vec = make_vec_env(env_fns, config.seed)
     model, normalizer = _restore(folder, vec, config)
     model.set_logger(configure(str(folder.new_session_log_dir()), ["csv", "tensorboard"]))
