@@ -256,6 +256,23 @@ def test_every_committed_model_carries_the_references_it_was_trained_on():
         assert "CC BY-NC 4.0" in (folder / "references" / "NOTICE.md").read_text()
 
 
+def test_the_plan_estimates_the_paper_runs_training_from_its_budgets_and_recordings(tmp_path, shared_data):
+    """``--plan`` adds up the env steps of the stages it would run (per recording where a stage is per sequence) and
+    says the hours at the measured rate: the paper run's 6 sequences of its three objects."""
+    import dataclasses
+
+    from exoglove.pipeline import load_config, run_job
+    from exoglove.pipeline.run import PLANNED_ENV_STEPS_PER_S
+
+    config = dataclasses.replace(load_config("paper"), references=str(shared_data))
+    estimate = run_job(config, tmp_path / "paper", plan=True)["estimate"]
+    sequences = 6  # chef can, sugar box, tomato can: two recordings each in subject 01
+    expected = config.prior_steps + 2 * config.transfer_steps + sequences * (config.manipulation_steps + config.glove_steps)
+    assert estimate["training_env_steps"] == expected
+    assert estimate["hours"] >= round(expected / PLANNED_ENV_STEPS_PER_S / 3600, 1)
+    assert not (tmp_path / "paper").exists()  # a plan writes nothing
+
+
 def test_the_demo_leaves_fig5_out_and_a_budget_scale_keeps_it_out():
     from exoglove.pipeline import load_config
 

@@ -45,7 +45,7 @@ def run_pipeline(config: PipelineConfig, out: str | Path, plan: bool = False, ca
                 stages.run(name, impairment_key, None, fields=impairment_fields)
             else:
                 stages.plan_run(name, "upstream references runs")
-        return {"stages": stages.plan}
+        return {"stages": stages.plan, "estimate": plan_estimate(config, stages.plan)}
     prior_key = None
     if config.runs_prior:
         prior_refs = _prior_references(config, references)
@@ -65,13 +65,50 @@ def run_pipeline(config: PipelineConfig, out: str | Path, plan: bool = False, ca
         else:
             stages.run("report", digest(evaluations, dataclasses.asdict(config)), None,
                        fields={"config": dataclasses.asdict(config)})
-        return {"stages": stages.plan}
+        return {"stages": stages.plan, "estimate": plan_estimate(config, stages.plan)}
     return finish(stages, config, out, results_of(config, stages.record, evaluations, impairment, out))
 
 
+#: Training throughput the plan's estimate assumes (env steps/s): PPO on the residual and glove tasks with 16
+#: environments on the 2-vCPU AMD EPYC (`exoglove bench train`, BENCHMARKS.md: 341 and ~285 env steps/s).
+PLANNED_ENV_STEPS_PER_S = 300.0
+#: Seconds the references stage's grasp search and re-solved variants take per recording there (BENCHMARKS.md:
+#: 25–145 s a search, ~25 s a re-solve).
+PLANNED_REFERENCE_S = 120.0 + 3 * 25.0
+
+
+def plan_estimate(config: PipelineConfig, plan: list[dict]) -> dict:
+    """Environment steps and hours of the training stages ``plan`` runs (a stage ``<object>/*`` once per recording
+    of that object, at most ``sequences_per_object``), at :data:`PLANNED_ENV_STEPS_PER_S`."""
+    budgets = {"prior": config.prior_steps, "transfer": config.transfer_steps, "manipulation": config.manipulation_steps,
+               "glove": config.glove_steps}
+    files = [] if config.references == "synthetic" else reference_files(config)
+
+    def recordings(name: str) -> int:
+        found = sum(1 for p in files if p.name.startswith(name) or f"-{name}-" in p.name) or 1
+        return min(found, config.sequences_per_object or found)
+    steps, searched = 0, 0
+    for stage in plan:
+        if stage["action"] != "run":
+            continue
+        kind, _, unit = stage["name"].partition("/")
+        count = recordings(unit.split("/")[0]) if unit.endswith("/*") else 1
+        steps += budgets.get(kind, 0) * count
+        searched += kind == "references" and config.grasp_search
+    hours = (steps / PLANNED_ENV_STEPS_PER_S + searched * len(files) * PLANNED_REFERENCE_S) / 3600
+    return {"training_env_steps": steps, "hours": round(hours, 1), "env_steps_per_s": PLANNED_ENV_STEPS_PER_S}
+
+
 def describe_plan(plan: dict) -> str:
-    """A plan of :func:`run_pipeline` as text, one line a stage: its action (``run`` or ``skip``), name and reason."""
-    return "\n".join(f"{s['action']:4}  {s['name']}: {s['reason']}" for s in plan["stages"])
+    """A plan of :func:`run_pipeline` as text, one line a stage: its action (``run`` or ``skip``), name and reason;
+    then the estimate."""
+    lines = [f"{s['action']:4}  {s['name']}: {s['reason']}" for s in plan["stages"]]
+    estimate = plan.get("estimate")
+    if estimate:
+        lines.append(f"estimate: {estimate['training_env_steps']:,} env steps of training, about {estimate['hours']} h "
+                     f"on 2 cores at {estimate['env_steps_per_s']:.0f} env steps/s (training and grasp searches; "
+                     "an upper bound where recordings are refused)")
+    return "\n".join(lines)
 
 
 def finish(stages: Stages, config: PipelineConfig, out: Path, results: dict) -> dict:
