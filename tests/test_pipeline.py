@@ -253,6 +253,9 @@ def test_every_committed_model_carries_the_references_it_was_trained_on():
         for path in config.references:
             assert Path(path).parent == folder.relative_to(root) / "references", (folder, path)
             assert ReferenceMotion.load(root / path).name == Path(path).stem
+        for path in config.variant_references:  # re-solves of a reference (reference_variants), trained on beside it
+            assert Path(path).parent == folder.relative_to(root) / "references" / "variants", (folder, path)
+            assert ReferenceMotion.load(root / path).name in {Path(p).stem for p in config.references}
         assert "CC BY-NC 4.0" in (folder / "references" / "NOTICE.md").read_text()
 
 
