@@ -22,7 +22,7 @@ from exoglove.envs.tracking import TrackingEnv
 from exoglove.tasks.config import task_scene
 from exoglove.evaluation.recovery import recovery
 from exoglove.files import atomic_path, write_json
-from exoglove.envs.trials import Policy, TrialResult, evaluation_config, in_processes, play
+from exoglove.envs.trials import Policy, TrialResult, evaluation_config, play
 from exoglove.training.policies import load_run_policy
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.runs import RunConfig, RunFolder
@@ -103,14 +103,11 @@ def evaluate_conditions(glove_run: str | Path, trials: int = 30, conditions: tup
     return result
 
 
-def _condition_video(glove_run: str, condition: str, path: Path, seed: int, seconds: float) -> Path:
-    from exoglove.evaluation.videos import record_episode
-
-    return record_episode(*load_glove_run(glove_run).setups[condition](), path, seed=seed, seconds=seconds)
-
-
 def condition_videos(glove_run: str | Path, folder: str | Path, seconds: float = 3.0, seed: int = 0) -> dict[str, Path]:
     """One WebM video per condition (healthy, impaired, assisted) of the glove run's reference, trial
-    ``seed``, into ``folder`` as ``<condition>.webm`` (rendered in parallel: :func:`~exoglove.envs.trials.in_processes`)."""
-    calls = [(str(glove_run), condition, Path(folder) / f"{condition}.webm", seed, seconds) for condition in CONDITIONS]
-    return dict(zip(CONDITIONS, in_processes(_condition_video, calls)))
+    ``seed``, into ``folder`` as ``<condition>.webm``."""
+    from exoglove.evaluation.videos import record_episode
+
+    setups = load_glove_run(glove_run).setups
+    return {condition: record_episode(*setups[condition](), Path(folder) / f"{condition}.webm", seed=seed, seconds=seconds)
+            for condition in CONDITIONS}
