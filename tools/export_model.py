@@ -68,7 +68,9 @@ def export(run: Path, destination: Path, init_from: str | None, hand_run: str | 
     for name in EVALUATIONS:
         if (run / name).is_file():
             shutil.copy2(run / name, staging / name)
-    (staging / "references" / "variants").mkdir(parents=True) if variants else (staging / "references").mkdir()
+    (staging / "references").mkdir()
+    if variants:
+        (staging / "references" / "variants").mkdir()
     for source in variants:
         shutil.copy2(source, staging / "references" / "variants" / source.name)
     for source in sources:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Callable
+from typing import NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -201,10 +202,9 @@ a ``functools.partial`` of one, with plain arguments such as run folders): each 
 
 @dataclasses.dataclass(frozen=True)
 class Played:
-    """What :func:`play` ran on one setup: the policy's trials and the floors'."""
+    """What :func:`play` ran on one setup: the policy's trials, their summary and the floors."""
 
     trials: list[TrialResult]
-    floor_trials: dict[str, list[TrialResult]]
     summary: dict
     """:func:`summarize` of ``trials`` (with the control step, so glove use is included)."""
     floors: dict
@@ -212,13 +212,22 @@ class Played:
     dt_s: float
 
 
-def _play_block(setups: Setups, first_seed: int, trials: int) -> dict[str, tuple]:
+class _Block(NamedTuple):
+    """One setup's trials on one block of seeds (what a worker returns)."""
+
+    trials: list[TrialResult]
+    floor_trials: dict[str, list[TrialResult]]
+    static: float
+    dt_s: float
+
+
+def _play_block(setups: Setups, first_seed: int, trials: int) -> dict[str, _Block]:
     """Every setup's trials and floor trials on one block of seeds, its static floor and control step."""
     played = {}
     for name, setup in setups().items():
         env, policy = setup()
-        played[name] = (run_trials(env, policy, trials, first_seed), floor_trials(env, trials, first_seed),
-                        env.unwrapped.static_floor(), env.dt)
+        played[name] = _Block(run_trials(env, policy, trials, first_seed), floor_trials(env, trials, first_seed),
+                              env.unwrapped.static_floor(), env.dt)
     return played
 
 
@@ -268,9 +277,9 @@ def play(setups: Setups, trials: int, first_seed: int = 0, workers: int | None =
     seeds = np.array_split(np.arange(first_seed, first_seed + trials), max(min(workers, trials), 1))
     outcomes = in_processes(_play_block, [(setups, int(block[0]), len(block)) for block in seeds if len(block)], workers)
     played = {}
-    for name, (_, _, static, dt_s) in outcomes[0].items():
-        results = [trial for outcome in outcomes for trial in outcome[name][0]]
-        floor_results = {key: [trial for outcome in outcomes for trial in outcome[name][1][key]]
-                         for key in outcomes[0][name][1]}
-        played[name] = Played(results, floor_results, summarize(results, dt_s), floor_summary(floor_results, static), dt_s)
+    for name, first in outcomes[0].items():
+        blocks = [outcome[name] for outcome in outcomes]
+        results = [trial for block in blocks for trial in block.trials]
+        floor_results = {key: [trial for block in blocks for trial in block.floor_trials[key]] for key in first.floor_trials}
+        played[name] = Played(results, summarize(results, first.dt_s), floor_summary(floor_results, first.static), first.dt_s)
     return played

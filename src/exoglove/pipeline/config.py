@@ -213,10 +213,16 @@ def load_run_config(name_or_file: str, budget_scale: float = 1.0, objects: tuple
     return config
 
 
+def is_recording_of(path: Path, name: str) -> bool:
+    """Whether the file ``path`` is a recording (``ycb-<object>-<sequence>.npz``) or reference (``<object>-…``) of the
+    object ``name``."""
+    return f"-{name}-" in path.name or path.name.startswith(name)
+
+
 def reference_files(config: PipelineConfig) -> list[Path]:
     folder = Path(config.references)
     wanted = set(config.objects) | set(config.prior_objects)
-    return sorted(p for p in folder.glob("*.npz") if any(f"-{o}-" in p.name or p.name.startswith(o) for o in wanted))
+    return sorted(p for p in folder.glob("*.npz") if any(is_recording_of(p, o) for o in wanted))
 
 
 def validate(config: PipelineConfig, out: Path) -> Impairment:
