@@ -12,7 +12,7 @@ from exoglove.files import digest, file_digest, read_json, write_json
 from exoglove.references.grasp_config import GRASP_SEARCH_VERSION, METHOD_GRASP, GraspSearchConfig, load_grasp_settings
 from exoglove.sim.glove import GloveConfig, glove_design
 from exoglove.sim.impairment import Impairment
-from exoglove.pipeline.config import PipelineConfig, reference_files, validate
+from exoglove.pipeline.config import PipelineConfig, is_recording_of, reference_files, validate
 from exoglove.pipeline.stages import Stages, stage_run_config, train
 from exoglove.training.runs import RunFolder, provenance
 
@@ -72,9 +72,10 @@ def run_pipeline(config: PipelineConfig, out: str | Path, plan: bool = False, ca
 #: Training throughput the plan's estimate assumes (env steps/s): PPO on the residual and glove tasks with 16
 #: environments on the 2-vCPU AMD EPYC (`exoglove bench train`, BENCHMARKS.md: 341 and ~285 env steps/s).
 PLANNED_ENV_STEPS_PER_S = 300.0
-#: Seconds the references stage's grasp search and re-solved variants take per recording there (BENCHMARKS.md:
-#: 25–145 s a search, ~25 s a re-solve).
-PLANNED_REFERENCE_S = 120.0 + 3 * 25.0
+#: Seconds the references stage's grasp search takes per recording (BENCHMARKS.md: 25–145 s).
+PLANNED_SEARCH_S = 120.0
+#: Seconds a manipulation stage takes to make one re-solved variant of its reference (BENCHMARKS.md: ~25 s).
+PLANNED_VARIANT_S = 25.0
 
 
 def plan_estimate(config: PipelineConfig, plan: list[dict]) -> dict:
@@ -85,17 +86,20 @@ def plan_estimate(config: PipelineConfig, plan: list[dict]) -> dict:
     files = [] if config.references == "synthetic" else reference_files(config)
 
     def recordings(name: str) -> int:
-        found = sum(1 for p in files if p.name.startswith(name) or f"-{name}-" in p.name) or 1
+        found = sum(1 for p in files if is_recording_of(p, name)) or 1
         return min(found, config.sequences_per_object or found)
-    steps, searched = 0, 0
+    steps, seconds = 0, 0.0
     for stage in plan:
         if stage["action"] != "run":
             continue
         kind, _, unit = stage["name"].partition("/")
         count = recordings(unit.split("/")[0]) if unit.endswith("/*") else 1
         steps += budgets.get(kind, 0) * count
-        searched += kind == "references" and config.grasp_search
-    hours = (steps / PLANNED_ENV_STEPS_PER_S + searched * len(files) * PLANNED_REFERENCE_S) / 3600
+        if kind == "references" and config.grasp_search:
+            seconds += len(files) * PLANNED_SEARCH_S
+        if kind in ("manipulation", "transfer"):
+            seconds += count * config.reference_variants * PLANNED_VARIANT_S
+    hours = (steps / PLANNED_ENV_STEPS_PER_S + seconds) / 3600
     return {"training_env_steps": steps, "hours": round(hours, 1), "env_steps_per_s": PLANNED_ENV_STEPS_PER_S}
 
 
@@ -106,7 +110,7 @@ def describe_plan(plan: dict) -> str:
     estimate = plan.get("estimate")
     if estimate:
         lines.append(f"estimate: {estimate['training_env_steps']:,} env steps of training, about {estimate['hours']} h "
-                     f"on 2 cores at {estimate['env_steps_per_s']:.0f} env steps/s (training and grasp searches; "
+                     f"on 2 cores at {estimate['env_steps_per_s']:.0f} env steps/s (training, grasp searches, re-solves; "
                      "an upper bound where recordings are refused)")
     return "\n".join(lines)
 
