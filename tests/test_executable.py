@@ -233,6 +233,40 @@ def test_cmc_excitations_supply_the_torque_they_promise():
     np.testing.assert_allclose(data.qfrc_actuator[HAND_DOFS], desired - control.unmet_torque_nm, atol=1e-9)
 
 
+def test_cmc_planning_with_the_healthy_muscles_asks_a_weakened_hand_for_the_healthy_hands_activations():
+    """``CMCConfig(strength="healthy")`` on a sarcopenic scene solves the healthy scene's problem (the same
+    activations to 1e-6, so the weakened muscles give half the active force: what the glove must add);
+    planning with the scene's own weakened muscles asks for more."""
+    import dataclasses
+
+    import mujoco
+
+    from exoglove.references.synthetic import synthesize
+    from exoglove.sim.impairment import SARCOPENIA, muscle_factors
+    from exoglove.sim.scene import shared_scene
+    from exoglove.tasks.cmc import HAND_DOFS, CMCConfig, ComputedMuscleControl
+    from exoglove.tasks.config import TrackingConfig, task_scene
+
+    reference = synthesize("005_tomato_soup_can")
+    target = reference.hand_qpos[0].copy()
+    target[HAND_DOFS] += 0.05
+    activations = {}
+    for name, model, config in (("healthy", shared_scene("005_tomato_soup_can"), CMCConfig()),
+                                ("plans healthy", task_scene("005_tomato_soup_can", TrackingConfig(), SARCOPENIA),
+                                 CMCConfig(strength="healthy")),
+                                ("plans weakened", task_scene("005_tomato_soup_can", TrackingConfig(), SARCOPENIA), CMCConfig())):
+        data = mujoco.MjData(model)
+        data.qpos[:29] = reference.hand_qpos[0]
+        data.act[:] = 0.2
+        mujoco.mj_forward(model, data)
+        control = ComputedMuscleControl(model, config, muscle_factors=muscle_factors(model, SARCOPENIA))
+        control.excitations(data, target, np.zeros(29))
+        activations[name] = control.last_activation
+    np.testing.assert_allclose(activations["plans healthy"], activations["healthy"], atol=1e-6)
+    assert activations["plans weakened"].sum() > 1.1 * activations["healthy"].sum()  # within one step's reach
+    assert dataclasses.replace(CMCConfig(), strength="healthy") != CMCConfig()
+
+
 def test_grip_contacts_are_an_elliptic_cone_with_impratio_10():
     import mujoco
 

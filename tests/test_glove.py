@@ -125,20 +125,24 @@ def _moment_arms(model: mujoco.MjModel, actuators: list[str], joints: list[str])
 
 def test_extra_cables_pull_like_the_muscles_they_stand_in_for():
     """Each extra cable's moment arm has the sign of its muscle's on the joint it is for (the muscle's
-    pull and the cable's then turn the joint the same way), at least 5 mm, and it leaves the wrist
-    alone; the paper's glove (the default) has none of them."""
+    pull and the cable's then turn the joint the same way), at least 5 mm; the thumb cables leave the wrist
+    alone, the wrist cable the fingers and the forearm; the paper's glove (the default) has none of them."""
     assert glove_actuators(GloveConfig()) == GLOVE_ACTUATORS
     model = build_scene(None, None, GloveConfig(extra_cables=EXTRA_CABLES, extra_cable_force_limit_n=30))
     cables = [f"glove_{c}" for c in EXTRA_CABLES]
-    assert [model.actuator(i).name for i in range(model.nu - 7, model.nu)] == list(GLOVE_ACTUATORS) + cables
-    np.testing.assert_allclose(model.actuator_forcerange[[model.actuator(c).id for c in cables]], [[-30, 0]] * 4)
-    muscle_for = {"glove_thumb_flexion": ("FPL", "ip_flexion"), "glove_thumb_extension": ("EPL", "ip_flexion"),
-                  "glove_thumb_cmc_extension": ("EPL", "cmc_flexion"), "glove_forearm_pronation": ("PT", "pro_sup")}
-    for cable, (muscle, joint) in muscle_for.items():
-        cable_arm, muscle_arm = _moment_arms(model, [cable, muscle], [joint])[:, 0]
-        assert np.sign(cable_arm) == np.sign(muscle_arm) and abs(cable_arm) > 0.005, cable
+    assert [model.actuator(i).name for i in range(model.nu - 8, model.nu)] == list(GLOVE_ACTUATORS) + cables
+    np.testing.assert_allclose(model.actuator_forcerange[[model.actuator(c).id for c in cables]], [[-30, 0]] * 5)
+    muscle_for = {"glove_thumb_flexion": [("FPL", "ip_flexion")], "glove_thumb_extension": [("EPL", "ip_flexion")],
+                  "glove_thumb_cmc_extension": [("EPL", "cmc_flexion")], "glove_forearm_pronation": [("PT", "pro_sup")],
+                  "glove_wrist_ulnar_flexion": [("FCU", "flexion"), ("FCU", "deviation")]}
+    for cable, pairs in muscle_for.items():
+        for muscle, joint in pairs:
+            cable_arm, muscle_arm = _moment_arms(model, [cable, muscle], [joint])[:, 0]
+            assert np.sign(cable_arm) == np.sign(muscle_arm) and abs(cable_arm) > 0.005, cable
     wrist = _moment_arms(model, cables[:3], ["flexion", "deviation", "pro_sup"])
     np.testing.assert_allclose(wrist, 0.0, atol=1e-9)  # the thumb cables start at the wrist strap, distal to the wrist
+    fingers = _moment_arms(model, ["glove_wrist_ulnar_flexion"], ["pro_sup", "cmc_flexion", "mcp2_flexion", "mcp5_flexion"])
+    np.testing.assert_allclose(fingers, 0.0, atol=1e-9)  # it ends on the fifth metacarpal's base
     assert glove_design(GloveConfig(extra_cables=("thumb_cmc_extension",), extra_cable_force_limit_n=50)).endswith(
         "thumb opposition (10 N) + thumb cmc extension (50 N)")
     with pytest.raises(GloveError, match="extra_cables"):
@@ -158,6 +162,21 @@ def test_the_pronation_cable_pronates_the_relaxed_forearm():
         angle[command] = data.qpos[model.jnt_qposadr[model.joint("pro_sup").id]]
     pronator = _moment_arms(model, ["PT"], ["pro_sup"])[0, 0]
     assert -np.sign(pronator) * (angle[1.0] - angle[0.0]) > 0.05  # a pull (dL < 0) turns the joint against dL/dq
+
+
+def test_the_wrist_cable_flexes_the_relaxed_wrist_toward_the_ulna():
+    """Physics, muscles relaxed: pulling the wrist cable flexes the wrist and deviates it the way flexor carpi
+    ulnaris does (by more than 0.2 and 0.05 rad in 0.2 s at 50 N), and an idle cable leaves it where it hangs."""
+    model = build_scene(None, None, GloveConfig(extra_cables=("wrist_ulnar_flexion",), extra_cable_force_limit_n=50))
+    angles = {}
+    for command in (0.0, 1.0):
+        data = mujoco.MjData(model)
+        data.ctrl[model.actuator("glove_wrist_ulnar_flexion").id] = command
+        mujoco.mj_step(model, data, nstep=100)
+        angles[command] = np.array([data.qpos[model.jnt_qposadr[model.joint(j).id]] for j in ("flexion", "deviation")])
+    turned = angles[1.0] - angles[0.0]
+    arms = _moment_arms(model, ["FCU"], ["flexion", "deviation"])[0]
+    assert -np.sign(arms[0]) * turned[0] > 0.2 and -np.sign(arms[1]) * turned[1] > 0.05
 
 
 def test_a_glove_env_with_extra_cables_has_one_action_per_cable_and_reports_each_force():

@@ -67,8 +67,10 @@ def test_a_named_task_alone_reproduces_the_committed_policys_config(tmp_path, fo
 
 
 def test_the_hand_runs_task_alone_reproduces_the_committed_tomato_gloves_config(tmp_path):
-    """``exoglove train glove --hand RUN --steps N`` with no other flag takes the glove design, effort term and
-    learner of the hand run's named task: the run config the committed tomato-can glove was trained with."""
+    """``exoglove train glove --hand RUN --steps N`` with no other flag takes the glove design, effort term,
+    learner and the hand's CMC planning of the hand run's named task; with ``--hand-cmc-strength scene`` (CMC
+    planning with the weakened muscles, before session 17) it is the run config the committed tomato-can glove
+    was trained with."""
     import json
     from pathlib import Path
 
@@ -81,13 +83,16 @@ def test_the_hand_runs_task_alone_reproduces_the_committed_tomato_gloves_config(
     glove = root / "models/glove/005_tomato_soup_can/005_tomato_soup_can-20200709_142853"
     committed = RunConfig.from_dict(json.loads((glove / "config.json").read_text()))
     args = ["train", "glove", "--hand", str(root / committed.hand_run), "--steps", str(committed.steps), "--out", str(tmp_path / "glove")]
-    resolved = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
+    parse = lambda args: tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
+    assert parse(args).tracking.feedforward_cmc.strength == "healthy"
+    args += ["--hand-cmc-strength", "scene"]
+    resolved = parse(args)
     assert resolved.glove == committed.glove and resolved.glove.extra_cables == ("thumb_cmc_extension",)
     assert resolved.tracking == committed.tracking and resolved.tracking.rewards.glove_effort_weight == -0.003
     assert resolved.settings() == committed.settings() and resolved.impairment == committed.impairment
     # a flag changes its one field; a hand run without a task gets the paper's glove
     args += ["--glove-effort-weight", "-0.01"]
-    changed = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
+    changed = parse(args)
     assert changed.tracking.rewards.glove_effort_weight == -0.01 and changed.glove == committed.glove
     from exoglove.training.tasks import GloveTask, glove_run_settings
     assert glove_run_settings(None, GloveTask()) == GloveTask() and GloveTask().glove.extra_cables == ()

@@ -31,6 +31,7 @@ the cables oracle gives 100% / 100% (27 N mean summed pull) where the paper's th
 """
 
 import dataclasses
+from typing import Literal
 
 import mujoco
 import numpy as np
@@ -41,7 +42,7 @@ from exoglove.envs.glove import GloveEnv
 from exoglove.envs.oracles import hand_joint_dofs
 from exoglove.envs.trials import evaluation_config, run_trials, summarize
 from exoglove.evaluation.conditions import load_glove_run
-from exoglove.sim.impairment import MUSCLE_GROUPS, Impairment
+from exoglove.sim.impairment import MUSCLE_GROUPS, Impairment, muscle_factors
 from exoglove.sim.moments import actuator_moments
 from exoglove.sim.scene import HAND_JOINT_GROUPS
 from exoglove.training.policies import load_run_policy
@@ -65,6 +66,9 @@ class Args:
     """Joint groups whose lost torque the cables oracle reproduces (default: all)."""
     trials: int = 3
     """Trials per row."""
+    cmc_strength: Literal["scene", "healthy"] | None = None
+    """``CMCConfig.strength`` of the hand's CMC feed-forward (default: the glove run's): plan with the weakened
+    muscles or with the healthy ones (the healthy hand's controller, frozen)."""
 
 
 def removed_torque(env: GloveEnv, factors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -83,12 +87,6 @@ def removed_torque(env: GloveEnv, factors: np.ndarray) -> tuple[np.ndarray, np.n
     mujoco.mj_forward(model, data)
     moment = actuator_moments(model, data)
     return moment[muscles].T @ (active * (1.0 / factors - 1.0)), moment
-
-
-def muscle_factors(env: GloveEnv, impairment) -> np.ndarray:
-    """The impairment's factor of each muscle, in the model's actuator order."""
-    names = [env.model.actuator(i).name for i in np.arange(env.model.nu)[env.scene_index.muscles]]
-    return np.array([impairment.factors()[name] for name in names])
 
 
 def ideal_joints(model: mujoco.MjModel, tokens: list[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -139,6 +137,8 @@ def main(args: Args) -> None:
     run = load_glove_run(args.glove_run)
     config, hand = run.config, load_run_policy(run.config.hand_run)[0]
     task = evaluation_config(config.tracking)
+    if args.cmc_strength is not None:
+        task = dataclasses.replace(task, feedforward_cmc=dataclasses.replace(task.feedforward_cmc, strength=args.cmc_strength))
     print("| oracle | muscles / joints / design | success | lift-phase | cable force (N) |\n| --- | --- | --- | --- | --- |")
     factor = config.impairment.everything
     for label, rows, impairment in (("restore", args.restore, lambda ms: Impairment("restore", factor, muscles=tuple((m, 1.0) for m in ms))),
@@ -151,7 +151,7 @@ def main(args: Args) -> None:
                   f"{100 * s['lift_success_rate']['mean']:.1f} | – |", flush=True)
     for groups in args.ideal or []:
         env = GloveEnv(run.reference, task, hand, config.impairment, config.glove)
-        factors = muscle_factors(env, config.impairment)
+        factors = muscle_factors(env.model, config.impairment)
         s = summarize(run_trials(env, ideal_policy(env, factors, groups), args.trials), env.dt)
         print(f"| ideal torque | {' + '.join(groups) or 'none'} | {100 * s['success_rate']['mean']:.1f} | "
               f"{100 * s['lift_success_rate']['mean']:.1f} | – |", flush=True)
@@ -161,7 +161,7 @@ def main(args: Args) -> None:
             changes["extra_cable_force_limit_n"] = args.extra_cable_force_limit_n
         glove = dataclasses.replace(config.glove, **changes)
         env = GloveEnv(run.reference, task, hand, config.impairment, glove)
-        factors = muscle_factors(env, config.impairment)
+        factors = muscle_factors(env.model, config.impairment)
         s = summarize(run_trials(env, cable_policy(env, factors, hand_joint_dofs(env.model, args.match)), args.trials), env.dt)
         print(f"| cables | paper's three{''.join(' + ' + c for c in extra)} | {100 * s['success_rate']['mean']:.1f} | "
               f"{100 * s['lift_success_rate']['mean']:.1f} | {s['glove_force_n']:.1f} |", flush=True)

@@ -139,10 +139,14 @@ class TrainGlove(_TrainRun):
     the rest of the task is the hand run's."""
     training: TrainingSettings = GloveTask().settings
     """How the run learns."""
+    hand_cmc_strength: Literal["scene", "healthy"] = GloveTask().hand_cmc_strength
+    """The muscle strength the frozen hand's CMC feed-forward plans with on the impaired hand: the weakened
+    muscles' (scene) or the healthy ones' (healthy: all of the lost strength is the glove's to give back)."""
 
     def run_config(self) -> RunConfig:
         hand = RunFolder(self.hand).load_config()
-        glove = glove_run_settings(hand.task, GloveTask(self.glove, self.glove_effort_weight, self.training))
+        glove = glove_run_settings(hand.task, GloveTask(self.glove, self.glove_effort_weight, self.training,
+                                                        self.hand_cmc_strength))
         return STAGES["glove"].run_config(hand.references, self.steps, glove.settings, glove.tracking(hand.tracking),
                                           hand_run=str(self.hand.resolve()), impairment=load_impairment(self.impairment),
                                           glove=glove.glove)

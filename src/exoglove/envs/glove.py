@@ -46,7 +46,8 @@ class GloveEnv(TrackingEnv):
                  impairment: Impairment, glove: GloveConfig = GloveConfig(), model: mujoco.MjModel | None = None):
         model = model if model is not None else task_scene(reference.object_name, config, impairment, glove)
         # the hand policy's training curriculum is over: the glove is trained without object assist
-        super().__init__(reference, dataclasses.replace(config, curriculum=CurriculumConfig()), model=model)
+        super().__init__(reference, dataclasses.replace(config, curriculum=CurriculumConfig()), model=model,
+                         impairment=impairment)
         self._actuator_names = glove_actuators(glove)
         if [self.model.actuator(i).name for i in self._index.glove] != list(self._actuator_names):
             raise ValueError(f"GloveEnv needs a scene with the glove's actuators {', '.join(self._actuator_names)}")

@@ -33,7 +33,7 @@ from exoglove.envs.tracking import TrackingEnv
 from exoglove.envs.trials import evaluation_config
 from exoglove.errors import UserError
 from exoglove.references.motion import ReferenceMotion
-from exoglove.sim.impairment import Impairment
+from exoglove.sim.impairment import Impairment, muscle_factors
 from exoglove.sim.scene import ARM_JOINTS, HAND_JOINT_GROUPS, HAND_QPOS_DIM, squeeze_offsets
 from exoglove.tasks.cmc import ComputedMuscleControl
 from exoglove.tasks.config import TrackingConfig, task_scene
@@ -165,7 +165,7 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: 
     step, after the solve, with the state the step starts from (forces of its last ``mj_forward``).
     ``controller``: the CMC class (a variant of it, for probes that compare formulations)."""
     model = task_scene(reference.object_name, task, impairment)
-    control = controller(model, task.feedforward_cmc, model.opt.timestep * task.frame_skip)
+    control = controller(model, task.feedforward_cmc, model.opt.timestep * task.frame_skip, muscle_factors(model, impairment))
     touches = reference_contact_steps(reference, control.dt)
     squeeze = squeeze_offsets(model, task.feedforward_squeeze_rad)
     ideal = hand_joint_dofs(model, ideal_joint_groups)

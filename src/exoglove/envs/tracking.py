@@ -29,6 +29,7 @@ from exoglove.envs.guard import PhysicsGuard
 from exoglove.envs.scene_index import SceneIndex
 from exoglove.envs.synergies import blend_muscle_actions, synergy_map
 from exoglove.references.motion import ReferenceMotion
+from exoglove.sim.impairment import Impairment, muscle_factors
 from exoglove.sim.objects import ObjectPhysics, object_qpos
 from exoglove.sim.scene import FINGERTIP_SITES, HAND_QPOS_DIM, squeeze_offsets
 from exoglove.tasks import rewards
@@ -64,16 +65,18 @@ class TrackingEnv(gym.Env):
         reference: The motion to follow.
         config: Task settings.
         model: Compiled scene; by default the shared scene of ``reference.object_name`` with
-            ``config.mount`` (never modified).
+            ``config.mount`` (never modified), weakened by ``impairment``.
+        impairment: The muscle weakness of the scene (``model``'s, when given): what a CMC feed-forward that
+            plans with the healthy muscles (``CMCConfig.strength``) undoes.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(self, reference: ReferenceMotion, config: TrackingConfig = TrackingConfig(),
-                 model: mujoco.MjModel | None = None, render_mode: str | None = None):
+                 model: mujoco.MjModel | None = None, render_mode: str | None = None, impairment: Impairment | None = None):
         self.reference, self.config, self.render_mode = reference, config, render_mode
         check_mount_reach(reference, config)
-        self.model = model if model is not None else task_scene(reference.object_name, config)
+        self.model = model if model is not None else task_scene(reference.object_name, config, impairment)
         self._physics = None
         if config.physics_perturbation > 0:
             self.model = copy.copy(self.model)  # drawn each episode: never the shared scene
@@ -112,7 +115,8 @@ class TrackingEnv(gym.Env):
         self._keypoint_buffer = np.empty((len(FINGERTIP_SITES) + 1, 3))
         self._feedforward = None
         if config.feedforward == "cmc":
-            self._feedforward = ComputedMuscleControl(self.model, config.feedforward_cmc, self.dt)
+            self._feedforward = ComputedMuscleControl(self.model, config.feedforward_cmc, self.dt,
+                                                      muscle_factors(self.model, impairment))
             self._reference_touches = reference_contact_steps(reference, self.dt)
             self._squeeze = squeeze_offsets(self.model, config.feedforward_squeeze_rad)
         self._object_weight_n = float(self.model.body_subtreemass[self._index.object_root] * -self.model.opt.gravity[2])

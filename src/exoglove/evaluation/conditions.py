@@ -19,7 +19,6 @@ import numpy as np
 from exoglove.errors import UserError
 from exoglove.envs.glove import GloveEnv
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.tasks.config import task_scene
 from exoglove.evaluation.recovery import recovery
 from exoglove.files import atomic_path, write_json
 from exoglove.envs.trials import Policy, TrialResult, evaluation_config, play
@@ -64,8 +63,7 @@ def load_glove_run(glove_run: str | Path, which: str = "final") -> GloveRun:
     glove_policy, glove_steps, glove_model = load_run_policy(glove_run, which)
     setups = {
         "healthy": lambda: (TrackingEnv(reference, task), hand_policy),
-        "impaired": lambda: (TrackingEnv(reference, task, model=task_scene(reference.object_name, task, config.impairment)),
-                             hand_policy),
+        "impaired": lambda: (TrackingEnv(reference, task, impairment=config.impairment), hand_policy),
         "assisted": lambda: (GloveEnv(reference, task, hand_policy, config.impairment, config.glove), glove_policy),
     }
     return GloveRun(config, reference, setups, glove_steps, glove_model)

@@ -4,6 +4,7 @@ before the first stage starts (nothing is written when they fail)."""
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal
 from pathlib import Path
 
 from exoglove.config import from_dict
@@ -74,6 +75,9 @@ class PipelineConfig:
     """The glove design."""
     glove_effort_weight: float = TASKS["residual"].glove.effort_weight
     """The glove stage's reward per newton of summed cable force."""
+    glove_hand_cmc_strength: Literal["scene", "healthy"] = TASKS["residual"].glove.hand_cmc_strength
+    """The muscle strength the frozen hand's CMC plans with in the glove stage and the impaired conditions
+    (``exoglove.training.tasks.GloveTask.hand_cmc_strength``)."""
     tracking: TrackingConfig = TASKS["residual"].tracking
     """The task of the manipulation, transfer and glove stages and of the evaluation; the prior's is the
     same with ``PRIOR_TASK`` (R_demo only, random phases, 3% observation noise)."""
@@ -153,7 +157,8 @@ def with_task(config: PipelineConfig, task: str) -> PipelineConfig:
     spec = TASKS[task]
     return dataclasses.replace(config, task=task, tracking=spec.tracking, ppo=spec.settings.ppo,
                                reference_variants=spec.settings.reference_variants, glove=spec.glove.glove,
-                               glove_effort_weight=spec.glove.effort_weight, glove_ppo=spec.glove.settings.ppo)
+                               glove_effort_weight=spec.glove.effort_weight, glove_ppo=spec.glove.settings.ppo,
+                               glove_hand_cmc_strength=spec.glove.hand_cmc_strength)
 
 
 _PAPER_OBJECTS = ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")

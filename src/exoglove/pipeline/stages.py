@@ -161,7 +161,8 @@ def stage_run_config(config: PipelineConfig, stage: str, references: list[Path],
     spec = STAGES[stage]
     tracking = spec.tracking(config.tracking)
     if stage == "glove":
-        tracking = GloveTask(config.glove, config.glove_effort_weight).tracking(tracking)
+        tracking = GloveTask(config.glove, config.glove_effort_weight,
+                             hand_cmc_strength=config.glove_hand_cmc_strength).tracking(tracking)
     task = TASKS[config.task]
     as_registered = (stage == "manipulation" and tracking == task.tracking and config.ppo == task.settings.ppo
                      and config.reference_variants == task.settings.reference_variants)

@@ -19,7 +19,11 @@ on the dorsal side (the line of EPL), routed like the finger cables from the wri
 from the wrist strap to the head of the thumb metacarpal on the side that extends the CMC joint (EPL's
 moment there); and ``forearm_pronation``, a sleeve cable from a strap below the elbow (on the ulna) to
 one around the radius a few centimetres further down, a quarter turn round the forearm, so that its
-pull pronates the forearm as pronator teres does (the one extra cable with a moment on the forearm).
+pull pronates the forearm as pronator teres does (the one extra cable with a moment on the forearm); and
+``wrist_ulnar_flexion``, from a strap on the distal forearm over the pisiform to the base of the fifth
+metacarpal along the line of flexor carpi ulnaris (the MyoHand's own FCU path sites, distal of the elbow),
+so that its pull flexes the wrist and deviates it toward the ulna (the one extra cable with a moment on the
+wrist).
 
 Assumptions: the glove is massless and adds no contact geometry (fabric is thin next to the
 fingers' collision capsules); sheath friction is a constant tendon friction loss (default 0.5 N) and
@@ -44,8 +48,9 @@ GLOVE_ACTUATORS = ("glove_contraction", "glove_extension", "glove_thumb")
 #: The paper's glove's tendons.
 GLOVE_TENDONS = ("glove_contraction_cable", "glove_extension_cable", "glove_thumb_cable")
 #: Cables a design may add, each with its own actuator ``glove_<cable>`` after the paper's three.
-ExtraCable = Literal["thumb_flexion", "thumb_extension", "thumb_cmc_extension", "forearm_pronation"]
-EXTRA_CABLES: tuple[ExtraCable, ...] = ("thumb_flexion", "thumb_extension", "thumb_cmc_extension", "forearm_pronation")
+ExtraCable = Literal["thumb_flexion", "thumb_extension", "thumb_cmc_extension", "forearm_pronation", "wrist_ulnar_flexion"]
+EXTRA_CABLES: tuple[ExtraCable, ...] = ("thumb_flexion", "thumb_extension", "thumb_cmc_extension", "forearm_pronation",
+                                        "wrist_ulnar_flexion")
 #: Every actuator a glove design can have, in action order.
 ALL_GLOVE_ACTUATORS = GLOVE_ACTUATORS + tuple(f"glove_{cable}" for cable in EXTRA_CABLES)
 #: Per finger: metacarpal, phalanges, fingertip site, MCP flexion joint.
@@ -239,6 +244,8 @@ def add_glove(spec: mujoco.MjSpec, config: GloveConfig = GloveConfig()) -> None:
         cable = name.removeprefix("glove_")
         if cable == "forearm_pronation":
             route, rgba = _pronation_sites(spec, hand), _GLOVE_RGBA["thumb"]
+        elif cable == "wrist_ulnar_flexion":
+            route, rgba = _wrist_flexion_sites(spec, hand), _GLOVE_RGBA["palmar"]
         elif cable == "thumb_cmc_extension":
             route, rgba = roots["dorsal"][:1] + _thumb_cmc_sites(spec, hand, config), _GLOVE_RGBA["dorsal"]
         else:
@@ -263,6 +270,23 @@ def _thumb_cmc_sites(spec: mujoco.MjSpec, hand: _Hand, config: GloveConfig) -> l
     offset = config.sheath_offset_m * side / np.linalg.norm(side)
     return [_add_site(spec, hand, "firstmc", "glove_thumb_cmc_joint", base + offset, _GLOVE_RGBA["dorsal"]),
             _add_site(spec, hand, "firstmc", "glove_thumb_cmc_head", head + offset, _GLOVE_RGBA["dorsal"])]
+
+
+#: The wrist cable's route: FCU's path sites from the distal forearm down (its origin on the humerus is
+#: above the elbow, where a glove ends).
+_WRIST_FLEXION_SITES = ("FCU-P3", "FCU-P4", "FCU-P5")
+
+
+def _wrist_flexion_sites(spec: mujoco.MjSpec, hand: _Hand) -> list[str]:
+    """The wrist cable's strap on the distal forearm, its sheath over the pisiform and its end on the fifth
+    metacarpal's base: where flexor carpi ulnaris runs (its moment: wrist flexion with ulnar deviation)."""
+    model, data = hand.model, hand.data
+    sites = []
+    for name in _WRIST_FLEXION_SITES:
+        i = model.site(name).id
+        body = model.body(model.site_bodyid[i]).name
+        sites.append(_add_site(spec, hand, body, f"glove_wrist_{body}", data.site_xpos[i].copy(), _GLOVE_RGBA["palmar"]))
+    return sites
 
 
 def _pronation_sites(spec: mujoco.MjSpec, hand: _Hand) -> list[str]:

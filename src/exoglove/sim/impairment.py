@@ -12,6 +12,7 @@ from pathlib import Path
 from collections.abc import Mapping
 
 import mujoco
+import numpy as np
 
 from exoglove.errors import UserError
 
@@ -114,6 +115,15 @@ def load_impairment(name_or_file: str) -> Impairment:
         return Impairment.from_mapping(values)
     except ImpairmentError as error:
         raise ImpairmentError(f"{path}: {error}") from None
+
+
+def muscle_factors(model: mujoco.MjModel, impairment: Impairment | None) -> np.ndarray:
+    """The impairment's factor of each of ``model``'s muscles, in actuator order (ones for ``None``)."""
+    muscles = np.flatnonzero(model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE)
+    if impairment is None:
+        return np.ones(len(muscles))
+    factors = impairment.factors()
+    return np.array([factors[model.actuator(i).name] for i in muscles])
 
 
 def apply_impairment(spec: mujoco.MjSpec, impairment: Impairment) -> None:

@@ -23,6 +23,7 @@ unmet: ``unmet_torque_nm`` reports it. This is the controller of the muscle-leve
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal
 
 import mujoco
 import numpy as np
@@ -51,6 +52,11 @@ class CMCConfig:
     """Damping of the wrist joints."""
     activation_cost: float = 1e-4
     """λ: weight of ‖a‖² (the muscles' effort), against the torque error weighted 1/Kp."""
+    strength: Literal["scene", "healthy"] = "scene"
+    """The muscle strength CMC plans with on an impaired hand: the scene's own (a controller that knows the
+    weakness and raises its excitations against it) or the healthy hand's (the healthy hand's controller,
+    frozen, on the weakened muscles: what the glove stage's hand is when the weakness is the glove's to
+    give back)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,9 +88,13 @@ class ComputedMuscleControl:
         model: The scene (healthy or impaired: the muscle model is read from it).
         config: Gains and regularisation.
         control_dt_s: The control step the excitation is held for.
+        muscle_factors: Each muscle's active force in ``model`` relative to the healthy hand's (the
+            impairment's factors, in actuator order; ``exoglove.sim.impairment.muscle_factors``): with
+            ``config.strength == "healthy"`` CMC plans with the healthy forces.
     """
 
-    def __init__(self, model: mujoco.MjModel, config: CMCConfig = CMCConfig(), control_dt_s: float = 0.02):
+    def __init__(self, model: mujoco.MjModel, config: CMCConfig = CMCConfig(), control_dt_s: float = 0.02,
+                 muscle_factors: np.ndarray | None = None):
         self.model, self.config, self.dt = model, config, control_dt_s
         self.muscles = np.flatnonzero(model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE)
         self.act_index = model.actuator_actadr[self.muscles]
@@ -98,6 +108,9 @@ class ComputedMuscleControl:
         """The desired hand torque the last solution could not supply."""
         self.last_activation = np.zeros(len(self.muscles))
         """The activation the last solution asks for by the end of the control step."""
+        healthy = config.strength == "healthy" and muscle_factors is not None
+        self.planned_strength = 1.0 / np.asarray(muscle_factors) if healthy else np.ones(len(self.muscles))
+        """Each muscle's active force as CMC plans with it, relative to the model's."""
 
     def linear_forces(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(G, b): muscle force = G · activation + b at the current state (N; MuJoCo's sign: pulling is negative)."""
@@ -122,6 +135,7 @@ class ComputedMuscleControl:
         ``mj_forward``)."""
         tau = self.desired_torque(data, q_ref, qvel_ref)
         gain, bias = self.linear_forces(data)
+        gain = gain * self.planned_strength
         moment = actuator_moments(self.model, data, self._moment)[self.muscles][:, HAND_DOFS].T  # (23, 39): joint torque per unit muscle force
         weight = 1.0 / self.kp
         rows = weight[:, None] * moment * gain[None, :]

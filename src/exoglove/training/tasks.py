@@ -35,10 +35,15 @@ class GloveTask:
     """``RewardConfig.glove_effort_weight``: reward per newton of summed cable force (negative: a cost)."""
     settings: TrainingSettings = STAGES["glove"].settings
     """How the glove learns."""
+    hand_cmc_strength: Literal["scene", "healthy"] = "healthy"
+    """``CMCConfig.strength`` of the frozen hand's CMC feed-forward on the impaired hand (a hand without one
+    ignores it): ``healthy``, the healthy hand's controller unaware of the weakness, leaves all of the lost
+    strength to the glove; ``scene`` (the committed gloves until session 17) plans with the weakened muscles."""
 
     def tracking(self, hand: TrackingConfig) -> TrackingConfig:
-        """The glove stage's task: the hand's, with this glove's effort term."""
-        return dataclasses.replace(hand, rewards=dataclasses.replace(hand.rewards, glove_effort_weight=self.effort_weight))
+        """The glove stage's task: the hand's, with this glove's effort term and the strength its CMC plans with."""
+        return dataclasses.replace(hand, rewards=dataclasses.replace(hand.rewards, glove_effort_weight=self.effort_weight),
+                                   feedforward_cmc=dataclasses.replace(hand.feedforward_cmc, strength=self.hand_cmc_strength))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,7 +72,9 @@ TASKS: dict[str, Task] = {
                      TrainingSettings(ppo=PPOConfig(learning_rate=3e-4, log_std_init=-2.0), eval_every=100_000,
                                       eval_trials=3, checkpoint_every=50_000),
                      # the committed gloves': the paper's cables plus thumb CMC extension (what the sarcopenic grasp
-                     # loses; the paper's design alone gives 59.3 / 15.1 on the sugar box), 0.003 per N of effort
+                     # loses; the paper's design alone gives 59.3 / 15.1 on the sugar box), 0.003 per N of effort; the
+                     # frozen hand's CMC plans with the healthy muscles (the committed sugar and tomato gloves, trained
+                     # with CMC planning on the weakened ones, give 100 / 100 under it too: BENCHMARKS.md, session 17)
                      GloveTask(GloveConfig(extra_cables=("thumb_cmc_extension",), extra_cable_force_limit_n=50.0), -0.003,
                                TrainingSettings(ppo=PPOConfig(learning_rate=3e-4), eval_every=60_000, eval_trials=3,
                                                 checkpoint_every=60_000))),
