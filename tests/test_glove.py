@@ -151,32 +151,23 @@ def test_extra_cables_pull_like_the_muscles_they_stand_in_for():
         GloveConfig(extra_cables=("wrist",))
 
 
-def test_the_pronation_cable_pronates_the_relaxed_forearm():
-    """Physics, muscles relaxed: pulling the sleeve cable turns the forearm the way pronator teres does."""
-    model = build_scene(None, None, GloveConfig(extra_cables=("forearm_pronation",), extra_cable_force_limit_n=50))
-    angle = {}
-    for command in (0.0, 1.0):
-        data = mujoco.MjData(model)
-        data.ctrl[model.actuator("glove_forearm_pronation").id] = command
-        mujoco.mj_step(model, data, nstep=100)
-        angle[command] = data.qpos[model.jnt_qposadr[model.joint("pro_sup").id]]
-    pronator = _moment_arms(model, ["PT"], ["pro_sup"])[0, 0]
-    assert -np.sign(pronator) * (angle[1.0] - angle[0.0]) > 0.05  # a pull (dL < 0) turns the joint against dL/dq
-
-
-def test_the_wrist_cable_flexes_the_relaxed_wrist_toward_the_ulna():
-    """Physics, muscles relaxed: pulling the wrist cable flexes the wrist and deviates it the way flexor carpi
-    ulnaris does (by more than 0.2 and 0.05 rad in 0.2 s at 50 N), and an idle cable leaves it where it hangs."""
-    model = build_scene(None, None, GloveConfig(extra_cables=("wrist_ulnar_flexion",), extra_cable_force_limit_n=50))
+@pytest.mark.parametrize("cable, muscle, joints, least_rad", [
+    ("forearm_pronation", "PT", ("pro_sup",), (0.05,)),
+    ("wrist_ulnar_flexion", "FCU", ("flexion", "deviation"), (0.2, 0.05)),
+])
+def test_the_forearm_and_wrist_cables_turn_the_relaxed_joints_as_their_muscles_do(cable, muscle, joints, least_rad):
+    """Physics, muscles relaxed, 0.2 s at 50 N: pulling the sleeve cable turns the forearm the way pronator teres
+    does; pulling the wrist cable flexes the wrist and deviates it toward the ulna as flexor carpi ulnaris does."""
+    model = build_scene(None, None, GloveConfig(extra_cables=(cable,), extra_cable_force_limit_n=50))
     angles = {}
     for command in (0.0, 1.0):
         data = mujoco.MjData(model)
-        data.ctrl[model.actuator("glove_wrist_ulnar_flexion").id] = command
+        data.ctrl[model.actuator(f"glove_{cable}").id] = command
         mujoco.mj_step(model, data, nstep=100)
-        angles[command] = np.array([data.qpos[model.jnt_qposadr[model.joint(j).id]] for j in ("flexion", "deviation")])
-    turned = angles[1.0] - angles[0.0]
-    arms = _moment_arms(model, ["FCU"], ["flexion", "deviation"])[0]
-    assert -np.sign(arms[0]) * turned[0] > 0.2 and -np.sign(arms[1]) * turned[1] > 0.05
+        angles[command] = np.array([data.qpos[model.jnt_qposadr[model.joint(j).id]] for j in joints])
+    arms = _moment_arms(model, [muscle], list(joints))[0]
+    # a pull (dL < 0) turns each joint against dL/dq
+    assert np.all(-np.sign(arms) * (angles[1.0] - angles[0.0]) > np.array(least_rad))
 
 
 def test_a_glove_env_with_extra_cables_has_one_action_per_cable_and_reports_each_force():
