@@ -311,6 +311,24 @@ def test_the_synthetic_demo_grasp_passes_the_check_once_made_executable(tmp_path
     assert torque_pd(executable)["lift_success_rate"] >= 0.8
 
 
+def test_the_shipped_demo_grasp_is_executable_under_the_searchs_perturbations():
+    """The demo's reference as the package ships it (the default settings' grasp made on the developers' machine)
+    passes the check on every machine: penetration within 3 mm, replay and torque PD carry the can, and the replay
+    still carries it with the can 20% heavier and the friction 20% lower."""
+    from exoglove.envs.perturbations import perturbed_model
+    from exoglove.references.motion import ReferenceMotion
+    from exoglove.references.synthetic import shipped_grasp
+    from exoglove.training.tasks import TASKS
+
+    reference = ReferenceMotion.load(shipped_grasp("005_tomato_soup_can"))
+    task = oracle_task(TASKS["residual"].tracking)  # the demo's scene
+    assert measure_penetration(reference).max_m <= MAX_PENETRATION_M
+    assert replay(reference, task)["lift_success_rate"] >= 0.9
+    assert torque_pd(reference, config=task)["lift_success_rate"] >= 0.8
+    harder = perturbed_model(reference.object_name, task, mass_scale=1.2, friction_scale=0.8)
+    assert replay(reference, task, model=harder)["lift_success_rate"] >= 0.9
+
+
 def test_an_approach_lifted_clear_of_the_table_keeps_the_forearm_on_its_reference(paper_sequences, tmp_path):
     """The chef can's keypoint-IK approach brushes the table (between frames 0 and 2); the contact
     turns the forearm (pro_sup 0.3 -> 2.3 rad, no supinator turns it back) and the grasp is lost.

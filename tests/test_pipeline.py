@@ -72,6 +72,11 @@ def test_every_artifact_is_written(tiny_run):
     assert config["tracking"]["feedforward"] == "cmc" and config["tracking"]["mount"] == "positioner"
     assert config["init_from"] is None  # manipulation_from_prior: false (its own ppo: no task name)
     assert json.loads((tiny_run / "glove/005_tomato_soup_can/config.json").read_text())["tracking"]["rewards"]["glove_effort_weight"] == -0.003
+    # the synthetic grasp the package ships made executable is the one the run trains on, byte for byte
+    from exoglove.references.synthetic import shipped_grasp
+    power = shipped_grasp("005_tomato_soup_can")
+    assert (tiny_run / "references" / power.name).read_bytes() == power.read_bytes()
+    assert stages["references"]["fields"]["inputs"].startswith("synthetic, unseen precision grasp, shipped ")
 
 
 def test_unchanged_stages_are_skipped(tiny_run):

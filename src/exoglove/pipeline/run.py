@@ -137,11 +137,18 @@ def _prior_references(config: PipelineConfig, references: dict[str, list[Path]])
 
 
 def _stage_references(stages: Stages, config: PipelineConfig, out: Path) -> dict[str, list[Path]]:
+    from exoglove.references.synthetic import shipped_grasp
+
     folder = out / "references"
     objects = tuple(dict.fromkeys(config.objects + config.prior_objects))
     unseen = ", unseen precision grasp" * config.runs_transfer  # Fig. 5's reference
-    inputs = f"synthetic{unseen}" if config.references == "synthetic" else file_digest(reference_files(config))
     settings = load_grasp_settings(config.grasp_settings) if config.grasp_settings is not None else None
+    synthetic = [(name, "power") for name in objects] + [(config.objects[0], "precision")] * config.runs_transfer
+    # the default grasp solve's shipped results, where the package has them (exoglove.references.synthetic.SHIPPED_GRASPS)
+    shipped = {unit: shipped_grasp(*unit) for unit in synthetic
+               if config.executable_grasps and not config.grasp_search and settings is None and shipped_grasp(*unit)}
+    inputs = (f"synthetic{unseen}" + "".join(f", shipped {file_digest([path])}" for path in shipped.values())
+              if config.references == "synthetic" else file_digest(reference_files(config)))
     table = {"common": settings.common, "sequences": settings.sequences} if settings else None
     fields = {"inputs": inputs, "objects": objects, "executable_grasps": config.executable_grasps, "grasp_settings": table,
               "grasp_search": config.grasp_search}
@@ -163,11 +170,15 @@ def _stage_references(stages: Stages, config: PipelineConfig, out: Path) -> dict
             grasp = settings_stage(GraspConfig(), settings)
         shutil.rmtree(folder, ignore_errors=True)
         if config.references == "synthetic":
-            for name, kind in [(name, "power") for name in objects] + [(config.objects[0], "precision")] * config.runs_transfer:
-                reference = synthesize(name, kind)
+            for name, kind in synthetic:
                 target = folder / ("unseen/" if kind == "precision" else "") / f"{name}-synthetic-{kind}.npz"
-                (grasp(reference) if grasp else reference).save(target)
-            return {"files": len(list(folder.glob("*.npz")))}
+                if (name, kind) in shipped:
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(shipped[name, kind], target)
+                else:
+                    reference = synthesize(name, kind)
+                    (grasp(reference) if grasp else reference).save(target)
+            return {"files": len(list(folder.glob("*.npz"))), "shipped": sorted(path.name for path in shipped.values())}
         results, skipped = import_references(reference_files(config), folder, progress=False, grasp=grasp)
         if not results:
             raise UserError(f"references: nothing imported from {config.references}: {import_summary(results, skipped)}")

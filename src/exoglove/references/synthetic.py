@@ -7,6 +7,8 @@ size; the MyoHand then follows them through the same retargeting as recorded mot
 
 from __future__ import annotations
 
+from importlib import resources
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -110,3 +112,16 @@ def synthesize(object_name: str, grasp: Grasp = "power",
                config: RetargetConfig = RetargetConfig()) -> ReferenceMotion:
     """A synthetic :class:`ReferenceMotion` for ``object_name``: the scripted grasp, retargeted."""
     return retarget(synthesize_demonstration(object_name, grasp), config)
+
+
+#: Synthetic grasps shipped made executable (``exoglove.data``): what :func:`synthesize` and the default grasp settings
+#: (``exoglove.references.grasp.GraspConfig()``) made on the developers' machine, the demo's reference. The solve turns
+#: another CPU's rounding into another grasp (this one: 3.0 mm deep here, 73% of the lift replayed on another machine),
+#: so the demo ships the grasp its budget was sized on.
+SHIPPED_GRASPS = {("005_tomato_soup_can", "power"): "005_tomato_soup_can-synthetic-power.npz"}
+
+
+def shipped_grasp(object_name: str, grasp: Grasp = "power") -> Path | None:
+    """The shipped executable synthetic grasp of ``object_name`` (:data:`SHIPPED_GRASPS`), or ``None``."""
+    name = SHIPPED_GRASPS.get((object_name, grasp))
+    return Path(str(resources.files("exoglove.data").joinpath(name))) if name else None
