@@ -124,7 +124,9 @@ def test_train_glove_takes_the_hand_runs_task_with_its_own_effort_weight(tmp_pat
 
     hand_task = RunFolder(hand).load_config().tracking
     assert glove.tracking.rewards.glove_effort_weight == -0.01 and hand_task.rewards.glove_effort_weight == 0.0
-    assert dataclasses.replace(glove.tracking, rewards=hand_task.rewards) == hand_task
+    # the frozen hand's CMC plans with the healthy muscles on the impaired hand (the glove stage's default)
+    assert glove.tracking.feedforward_cmc.strength == "healthy" and hand_task.feedforward_cmc.strength == "scene"
+    assert dataclasses.replace(glove.tracking, rewards=hand_task.rewards, feedforward_cmc=hand_task.feedforward_cmc) == hand_task
     assert glove.hand_run == str(hand.resolve()) and glove.impairment.name == "sarcopenia"
 
 

@@ -164,16 +164,17 @@ def with_task(config: PipelineConfig, task: str) -> PipelineConfig:
 _PAPER_OBJECTS = ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
 #: ``demo``: the method (the residual task) on the synthetic tomato-can grasp, offline, sized to lift within 10 minutes
 #: on 2 cores: from scratch, 16 environments, the object assist withdrawn over 75k env steps and the task's lr 3e-4
-#: lift that can by ~150k env steps (at lr 1e-4: ~300k; BENCHMARKS.md, session 15); the glove keeps a token budget
-#: (it learns nothing in it) and Fig. 5 is left out (with the prior it needs: in 10 minutes they learn nothing; a
-#: YAML file's ``transfer_steps: 4096`` brings them back).
+#: lift that can by ~150k env steps (at lr 1e-4: ~300k; BENCHMARKS.md, session 15: 93.8–100% lift phase at 150k on
+#: three seeds), on the grasp the package ships (``exoglove.references.synthetic.SHIPPED_GRASPS``); the glove keeps a
+#: token budget of one update (it learns nothing in it) and Fig. 5 is left out (with the prior it needs: in 10
+#: minutes they learn nothing; a YAML file's ``transfer_steps: 4096`` brings them back).
 #: ``paper``: the method trained under the perturbations a real grasp meets (re-solved grasps included), on the paper's objects of the
 #: subject-01 recordings, with budgets sized for a 2-core machine (BENCHMARKS.md: 0.3–0.7M env steps lifted
 #: the committed sequences). ``paper-faithful``: the paper's own set-up (its task, TCDM's learner, 26M env steps
 #: per stage, the three-cable glove), the documented comparison; both search the references' grasps.
 PRESETS = {
     "demo": PipelineConfig(
-        transfer_steps=0, manipulation_steps=163_840, manipulation_from_prior=False, n_envs=16,
+        transfer_steps=0, manipulation_steps=147_456, glove_steps=4_096, manipulation_from_prior=False, n_envs=16,
         tracking=dataclasses.replace(TASKS["residual"].tracking, curriculum=dataclasses.replace(
             TASKS["residual"].tracking.curriculum, duration_steps=75_000))),
     "paper": with_task(PipelineConfig(
