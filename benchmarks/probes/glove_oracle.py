@@ -18,7 +18,7 @@ active force, so at any state the torque it took away equals the weakened muscle
     .venv/bin/python benchmarks/probes/glove_oracle.py GLOVE_RUN [--restore wrist thumb] [--weaken OP]
         [--ideal pro_sup wrist thumb ...] [--ideal pro_sup+ cmc_flexion-]
         [--extra-cables thumb_cmc_extension forearm_pronation] [--extra-cable-force-limit-n 20]
-        [--match pro_sup wrist thumb] [--trials 3]
+        [--match pro_sup wrist thumb] [--cmc-strength scene|healthy] [--trials 3]
 
 Prints Markdown rows: oracle, joints or glove design, success and lift-phase success (%), mean cable
 force (N).
@@ -28,6 +28,13 @@ the finger flexors are not what the grasp loses (at half strength alone they lea
 wrist and thumb groups take it (restoring wrist + thumb: 100% / 100%); the lost torque on the thumb's CMC
 flexion joint alone, its extension sign only, gives it back; and a ``thumb_cmc_extension`` cable commanded by
 the cables oracle gives 100% / 100% (27 N mean summed pull) where the paper's three cables give 53.7% / 3.4%.
+
+Found (session 17, BENCHMARKS.md): the ideal oracle is exact only when the hand's CMC feed-forward plans with the
+healthy muscles (``--cmc-strength healthy``, the glove stage's default since): planning with the weakened ones, CMC
+already compensates and the lost torque added on top over-compensates (chef can: 23.3 / 0 against 100 / 100). On the
+chef can 141754 it needs the wrist (flexion +, deviation −), the thumb's CMC and the index and middle fingers' every
+joint, MCP abduction − included; the cables oracle finds no lift with the paper's three + thumb CMC extension, nor
+with the ``wrist_ulnar_flexion`` cable added.
 """
 
 import dataclasses
