@@ -24,7 +24,7 @@ from pathlib import Path
 from exoglove.envs.grasp_search import perturbations
 from exoglove.envs.perturbations import perturbed_model
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.envs.trials import RATES, evaluation_config, run_trials, summarize
+from exoglove.envs.trials import RATES, evaluation_config, in_processes, run_trials, summarize
 from exoglove.envs.variants import KEYPOINT_JITTER_M, rebuilt_reference
 from exoglove.files import write_json
 from exoglove.references.grasp_config import GraspSearchConfig
@@ -52,21 +52,28 @@ def _environment(reference: ReferenceMotion, config, perturbation: str) -> Track
     return TrackingEnv(rebuilt_reference(reference), task)
 
 
+def _perturbed_row(run_dir: str, which: str, path: str, perturbation: str, trials: int) -> dict:
+    """The run's policy on one reference under one perturbation (what :func:`in_processes`' workers call)."""
+    config = RunFolder(run_dir).load_config()
+    policy = load_run_policy(run_dir, which)[0]
+    summary = summarize(run_trials(_environment(ReferenceMotion.load(path), config, perturbation), policy, trials))
+    return {key: summary[key] for key in RATES} | {"physics_diverged": summary["physics_diverged"]}
+
+
 def evaluate_robustness(run_dir: str | Path, trials: int = 30, which: str = "final") -> dict:
     """Success and lift-phase success (2.5 cm and 1 cm) of the run's policy on each of its references under each
-    of :data:`PERTURBATIONS`; written to ``RUN_DIR/robustness.json``."""
+    of :data:`PERTURBATIONS`, one (reference, perturbation) per worker process at a time (``in_processes``: each
+    row's trials are its seeds', so the result does not depend on the split); written to ``RUN_DIR/robustness.json``."""
     folder = RunFolder(run_dir)
     config = folder.load_config()
-    policy, env_steps, model = load_run_policy(folder.path, which)
+    _, env_steps, model = load_run_policy(folder.path, which)
+    calls = [(str(folder.path), which, path, perturbation, trials) for path in config.references for perturbation in PERTURBATIONS]
+    rows = iter(in_processes(_perturbed_row, calls))
     references = []
     for path in config.references:
         reference = ReferenceMotion.load(path)
-        rows = {}
-        for perturbation in PERTURBATIONS:
-            env = _environment(reference, config, perturbation)
-            summary = summarize(run_trials(env, policy, trials))
-            rows[perturbation] = {key: summary[key] for key in RATES} | {"physics_diverged": summary["physics_diverged"]}
-        references.append({"object": reference.object_name, "reference": reference.name, "perturbations": rows})
+        references.append({"object": reference.object_name, "reference": reference.name,
+                           "perturbations": {perturbation: next(rows) for perturbation in PERTURBATIONS}})
     result = {"model": model, "env_steps": env_steps, "trials": trials, "references": references,
               "settings": {"physical": {name: dataclasses.asdict(p) for name, p in PHYSICAL.items()},
                            "observation_noise": OBSERVATION_NOISE, "keypoint_jitter_m": KEYPOINT_JITTER_M}}
