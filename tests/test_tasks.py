@@ -42,8 +42,11 @@ def test_flags_beside_a_task_change_only_their_fields():
     ("manipulation/002_master_chef_can/002_master_chef_can-20200709_141754", "residual-robust", ["--duration-steps", "1", "--eval-every", "50000"]),
     # trained before the task's lr became 3e-4 (session 16)
     ("manipulation-nominal/005_tomato_soup_can", "residual", ["--learning-rate", "1e-4"]),
-    ("manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-perturbed",
+    ("manipulation-single-grasp/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-perturbed",
      ["--duration-steps", "1", "--learning-rate", "1e-4"]),
+    # fine-tuned from it on its reference and three re-solves (session 16)
+    ("manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-robust",
+     ["--duration-steps", "1", "--eval-every", "50000"]),
 ])
 def test_a_named_task_alone_reproduces_the_committed_policys_config(tmp_path, folder, task, flags):
     """``exoglove train manipulation --task NAME --references FILE`` with no other flag (the chef can) or only the
@@ -68,9 +71,8 @@ def test_a_named_task_alone_reproduces_the_committed_policys_config(tmp_path, fo
 
 def test_the_hand_runs_task_alone_reproduces_the_committed_tomato_gloves_config(tmp_path):
     """``exoglove train glove --hand RUN --steps N`` with no other flag takes the glove design, effort term,
-    learner and the hand's CMC planning of the hand run's named task; with ``--hand-cmc-strength scene`` (CMC
-    planning with the weakened muscles, before session 17) it is the run config the committed tomato-can glove
-    was trained with."""
+    learner and the hand's CMC planning (with the healthy muscles) of the hand run's named task: the run config the
+    committed tomato-can glove was trained with."""
     import json
     from pathlib import Path
 
@@ -84,9 +86,9 @@ def test_the_hand_runs_task_alone_reproduces_the_committed_tomato_gloves_config(
     committed = RunConfig.from_dict(json.loads((glove / "config.json").read_text()))
     args = ["train", "glove", "--hand", str(root / committed.hand_run), "--steps", str(committed.steps), "--out", str(tmp_path / "glove")]
     parse = lambda args: tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
-    assert parse(args).tracking.feedforward_cmc.strength == "healthy"
-    args += ["--hand-cmc-strength", "scene"]
     resolved = parse(args)
+    assert resolved.tracking.feedforward_cmc.strength == "healthy"
+    assert parse(args + ["--hand-cmc-strength", "scene"]).tracking.feedforward_cmc.strength == "scene"
     assert resolved.glove == committed.glove and resolved.glove.extra_cables == ("thumb_cmc_extension",)
     assert resolved.tracking == committed.tracking and resolved.tracking.rewards.glove_effort_weight == -0.003
     assert resolved.settings() == committed.settings() and resolved.impairment == committed.impairment
