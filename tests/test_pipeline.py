@@ -71,7 +71,9 @@ def test_every_artifact_is_written(tiny_run):
     config = json.loads((tiny_run / "manipulation/005_tomato_soup_can/config.json").read_text())
     assert config["tracking"]["feedforward"] == "cmc" and config["tracking"]["mount"] == "positioner"
     assert config["init_from"] is None  # manipulation_from_prior: false (its own ppo: no task name)
-    assert json.loads((tiny_run / "glove/005_tomato_soup_can/config.json").read_text())["tracking"]["rewards"]["glove_effort_weight"] == -0.003
+    glove_tracking = json.loads((tiny_run / "glove/005_tomato_soup_can/config.json").read_text())["tracking"]
+    assert glove_tracking["rewards"]["glove_effort_weight"] == -0.003
+    assert glove_tracking["feedforward_cmc"]["strength"] == "healthy"  # the frozen hand plans with the healthy muscles
     # the synthetic grasp the package ships made executable is the one the run trains on, byte for byte
     from exoglove.references.synthetic import shipped_grasp
     power = shipped_grasp("005_tomato_soup_can")
