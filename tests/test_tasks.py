@@ -38,8 +38,11 @@ def test_flags_beside_a_task_change_only_their_fields():
 
 @pytest.mark.parametrize("folder, task, flags", [
     ("manipulation-single-grasp/002_master_chef_can/002_master_chef_can-20200709_141754", "residual-perturbed", []),
-    # fine-tuned from it on its reference and three re-solves (the assist withdrawn at once)
-    ("manipulation/002_master_chef_can/002_master_chef_can-20200709_141754", "residual-robust", ["--duration-steps", "1", "--eval-every", "50000"]),
+    # fine-tuned from it on its reference and three re-solves (the assist withdrawn at once), then on six
+    ("manipulation-three-re-solves/002_master_chef_can/002_master_chef_can-20200709_141754", "residual-robust",
+     ["--duration-steps", "1", "--eval-every", "50000"]),
+    ("manipulation/002_master_chef_can/002_master_chef_can-20200709_141754", "residual-robust",
+     ["--duration-steps", "1", "--eval-every", "50000", "--reference-variants", "6"]),
     # trained before the task's lr became 3e-4 (session 16)
     ("manipulation-nominal/005_tomato_soup_can", "residual", ["--learning-rate", "1e-4"]),
     ("manipulation-single-grasp/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-perturbed",
