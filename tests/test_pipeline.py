@@ -309,7 +309,7 @@ def test_the_paper_preset_runs_the_method_and_paper_faithful_the_papers_setup():
     method = load_config("paper")
     assert method.task == "residual-robust" and method.tracking == TASKS["residual-robust"].tracking
     assert method.ppo == TASKS["residual-robust"].settings.ppo and method.glove == TASKS["residual-robust"].glove.glove
-    assert method.reference_variants == TASKS["residual-robust"].settings.reference_variants == 3
+    assert method.reference_variants == TASKS["residual-robust"].settings.reference_variants == 6
     assert method.glove_hand_cmc_strength == TASKS["residual-robust"].glove.hand_cmc_strength == "healthy"
     assert method.grasp_search and method.objects == ("002_master_chef_can", "004_sugar_box", "005_tomato_soup_can")
     assert method.manipulation_steps <= 1_000_000 and method.trials == 30

@@ -179,7 +179,7 @@ PRESETS = {
             TASKS["residual"].tracking.curriculum, duration_steps=75_000))),
     "paper": with_task(PipelineConfig(
         name="paper", objects=_PAPER_OBJECTS, references="../shared/data/dexycb-subject01", grasp_search=True,
-        sequences_per_object=None, prior_objects=PAPER_OBJECTS, prior_steps=1_000_000, manipulation_steps=600_000, glove_steps=150_000,
+        sequences_per_object=None, prior_objects=PAPER_OBJECTS, prior_steps=800_000, manipulation_steps=600_000, glove_steps=150_000,
         transfer_steps=150_000, trials=30, n_envs=16, checkpoint_every=50_000, eval_every=25_000, small_budget=False),
         "residual-robust"),
     "paper-faithful": dataclasses.replace(with_task(PipelineConfig(

@@ -86,13 +86,14 @@ TASKS["residual-perturbed"] = Task(
     dataclasses.replace(TASKS["residual"].tracking, physics_perturbation=GraspSearchConfig().mass_change,  # = its friction change
                         obs_noise_std=PRIOR_TASK["obs_noise_std"]),
     TASKS["residual"].settings, TASKS["residual"].glove)
-#: And on three re-solves of each reference beside it (the grasps another machine's import makes; session 16: chef
-#: 141754 fine-tuned on them holds its can on an unseen re-solve in 75.9% of the lift phase, against 8.5%).
+#: And on six re-solves of each reference beside it (the grasps another machine's import makes; chef 141754 fine-tuned
+#: on three holds its can on an unseen re-solve in 75.9% of the lift phase, against 8.5% (session 16); 200k env steps
+#: more on six: 100% under every perturbation, on three: 73.3–100, 90.1 on the re-solve (session 17)).
 TASKS["residual-robust"] = Task(
-    "the perturbed residual task trained also on three executable re-solves of each reference from 10 µm-jittered "
+    "the perturbed residual task trained also on six executable re-solves of each reference from 10 µm-jittered "
     "keypoints (TrainingSettings.reference_variants)",
     TASKS["residual-perturbed"].tracking,
-    dataclasses.replace(TASKS["residual-perturbed"].settings, reference_variants=3), TASKS["residual"].glove)
+    dataclasses.replace(TASKS["residual-perturbed"].settings, reference_variants=6), TASKS["residual"].glove)
 
 
 def overlay(base: Any, given: Any, default: Any) -> Any:
