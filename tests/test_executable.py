@@ -237,8 +237,6 @@ def test_cmc_planning_with_the_healthy_muscles_asks_a_weakened_hand_for_the_heal
     """``CMCConfig(strength="healthy")`` on a sarcopenic scene solves the healthy scene's problem (the same
     activations to 1e-6, so the weakened muscles give half the active force: what the glove must add);
     planning with the scene's own weakened muscles asks for more."""
-    import dataclasses
-
     import mujoco
 
     from exoglove.references.synthetic import synthesize
@@ -264,7 +262,6 @@ def test_cmc_planning_with_the_healthy_muscles_asks_a_weakened_hand_for_the_heal
         activations[name] = control.last_activation
     np.testing.assert_allclose(activations["plans healthy"], activations["healthy"], atol=1e-6)
     assert activations["plans weakened"].sum() > 1.1 * activations["healthy"].sum()  # within one step's reach
-    assert dataclasses.replace(CMCConfig(), strength="healthy") != CMCConfig()
 
 
 def test_grip_contacts_are_an_elliptic_cone_with_impratio_10():

@@ -145,8 +145,8 @@ def _stage_references(stages: Stages, config: PipelineConfig, out: Path) -> dict
     settings = load_grasp_settings(config.grasp_settings) if config.grasp_settings is not None else None
     synthetic = [(name, "power") for name in objects] + [(config.objects[0], "precision")] * config.runs_transfer
     # the default grasp solve's shipped results, where the package has them (exoglove.references.synthetic.SHIPPED_GRASPS)
-    shipped = {unit: shipped_grasp(*unit) for unit in synthetic
-               if config.executable_grasps and not config.grasp_search and settings is None and shipped_grasp(*unit)}
+    default_solve = config.references == "synthetic" and config.executable_grasps and not config.grasp_search and settings is None
+    shipped = {unit: path for unit in synthetic if default_solve and (path := shipped_grasp(*unit))}
     inputs = (f"synthetic{unseen}" + "".join(f", shipped {file_digest([path])}" for path in shipped.values())
               if config.references == "synthetic" else file_digest(reference_files(config)))
     table = {"common": settings.common, "sequences": settings.sequences} if settings else None
