@@ -103,7 +103,7 @@ def test_an_invalid_reference_leaves_nothing_and_the_retry_works(tmp_path, tomat
     ({"trials": 0}, "trials must be >= 1, got 0"),
     ({"ppo": {"learning_rate": -1.0}}, "learning_rate must be > 0"),
     ({"tracking": {"success_threshold": 0.01}}, "tracking.success_threshold: unknown key"),
-    ({"tracking": {"success_threshold_m": "near"}}, "tracking.success_threshold_m: 'near' is not valid"),
+    ({"tracking": {"success_threshold_m": "near"}}, "tracking.score.success_threshold_m: 'near' is not valid"),
 ])
 def test_bad_pipeline_config_fields_are_named_before_anything_is_written(tmp_path, values, fragment):
     config = tmp_path / "c.yaml"
@@ -115,11 +115,11 @@ def test_bad_pipeline_config_fields_are_named_before_anything_is_written(tmp_pat
 
 @pytest.mark.parametrize("values, fragment", [
     ({"grasp_settings": "checked", "tracking": {"mount_reach": "model"}},
-     "grasp_settings checked: common solves grasps for mount_reach 'actuators' but tracking.mount_reach is 'model'"),
+     "grasp_settings checked: common solves grasps for mount_reach 'actuators' but tracking.scene.mount_reach is 'model'"),
     ({"grasp_settings": "no-such-table"}, "--grasp-settings: 'no-such-table' is neither 'checked' nor a JSON file"),
     ({"grasp_settings": "checked", "executable_grasps": False}, "grasp_settings needs executable_grasps: true"),
     ({"task": "paper", "grasp_search": True},  # the paper's task keeps myodm's reach
-     "grasp_search solves grasps for mount_reach 'actuators' but tracking.mount_reach is 'model'"),
+     "grasp_search solves grasps for mount_reach 'actuators' but tracking.scene.mount_reach is 'model'"),
     ({"grasp_search": True, "grasp_settings": "checked", "tracking": {"mount_reach": "actuators"}},
      "grasp_search needs executable_grasps: true and no grasp_settings"),
 ])

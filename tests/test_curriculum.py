@@ -36,7 +36,7 @@ def test_help_is_withdrawn_linearly_and_the_threshold_tightens():
 
 
 def test_assist_force_cancels_the_weight_and_pulls_toward_the_reference(reference):
-    env = TrackingEnv(reference, TrackingConfig(curriculum=ASSIST))
+    env = TrackingEnv(reference, TrackingConfig().with_fields(curriculum=ASSIST))
     env.reset(seed=0)
     index = env.scene_index
     weight_n = env.model.body_subtreemass[index.object_root] * 9.81
@@ -50,7 +50,7 @@ def test_assist_force_cancels_the_weight_and_pulls_toward_the_reference(referenc
 
 
 def _passive_lift_success(reference, curriculum: CurriculumConfig) -> float:
-    env = TrackingEnv(reference, TrackingConfig(curriculum=curriculum))
+    env = TrackingEnv(reference, TrackingConfig().with_fields(curriculum=curriculum))
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape)
     action[6:] = -1.0  # muscles relaxed: the hand does not hold the object
@@ -68,7 +68,7 @@ def test_full_assist_carries_the_object_along_the_reference_without_the_hand(ref
 
 
 def test_batched_vec_env_applies_the_assist_force_like_sequential_stepping(reference):
-    fns = [functools.partial(TrackingEnv, reference, TrackingConfig(curriculum=ASSIST))] * 2
+    fns = [functools.partial(TrackingEnv, reference, TrackingConfig().with_fields(curriculum=ASSIST))] * 2
     actions = np.random.default_rng(0).uniform(-1, 1, (2, 45)).astype(np.float32)
     sequential, batched = DummyVecEnv(fns), BatchedTrackingVecEnv(fns, n_threads=2)
     for vec in (sequential, batched):
@@ -81,7 +81,7 @@ def test_batched_vec_env_applies_the_assist_force_like_sequential_stepping(refer
 
 
 def test_evaluation_never_assists():
-    task = evaluation_config(TrackingConfig(curriculum=ASSIST))
+    task = evaluation_config(TrackingConfig().with_fields(curriculum=ASSIST))
     assert task.curriculum == CurriculumConfig()
 
 
@@ -90,7 +90,7 @@ def test_training_callback_sets_each_rollouts_strength(reference):
     from exoglove.training.ppo import PPOConfig, make_ppo
     from exoglove.training.train import CurriculumCallback
 
-    vec = normalized(make_vec_env(tracking_env_fns([reference], TrackingConfig(curriculum=ASSIST), 2), seed=0))
+    vec = normalized(make_vec_env(tracking_env_fns([reference], TrackingConfig().with_fields(curriculum=ASSIST), 2), seed=0))
     model = make_ppo(vec, PPOConfig(steps_per_update=128, batch_size=64, n_epochs=1), seed=0)
     model.learn(256, callback=CurriculumCallback())
     # the second rollout started after 128 steps of the 1000-step curriculum

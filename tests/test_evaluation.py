@@ -54,12 +54,12 @@ def test_zero_action_floor_equals_a_zero_action_rollout_and_never_lifts(evaluate
 def test_a_feedforward_task_has_the_hand_at_rest_as_its_extra_floor(reference, evaluated):
     """With the CMC feed-forward, action 0 is the feed-forward alone; ``no_feedforward`` is action 0 with it
     off — the plain task's zero action, trial for trial. A glove's floor is its idle glove only."""
-    residual = TrackingEnv(reference, evaluation_config(TrackingConfig(feedforward="cmc")))
+    residual = TrackingEnv(reference, evaluation_config(TrackingConfig().with_fields(feedforward="cmc")))
     measured = floors(residual, trials=1)
     assert measured["no_feedforward"] == floors(evaluated, trials=1)["zero_action"]
     assert measured["zero_action"] != measured["no_feedforward"]  # the feed-forward moves the hand
     assert evaluated.at_rest() is None
-    glove = GloveEnv(reference, TrackingConfig(feedforward="cmc"), lambda observation: np.zeros(45, np.float32), SARCOPENIA)
+    glove = GloveEnv(reference, TrackingConfig().with_fields(feedforward="cmc"), lambda observation: np.zeros(45, np.float32), SARCOPENIA)
     assert glove.at_rest() is None
 
 
@@ -91,7 +91,7 @@ def test_success_at_1cm_is_the_same_count_at_tcdms_threshold_and_never_above_the
 
 def test_series_cover_the_whole_reference_after_an_early_termination(reference):
     # a 1 mm object-error limit terminates every trial as soon as the reference object starts to move
-    env = TrackingEnv(reference, evaluation_config(TrackingConfig(terminate_object_error_m=0.001)))
+    env = TrackingEnv(reference, evaluation_config(TrackingConfig().with_fields(terminate_object_error_m=0.001)))
     results = run_trials(env, zero_action(env), 3)
     planned = env.schedule.steps - 1
     for result in results:
@@ -163,7 +163,7 @@ def test_clearly_above_needs_the_margin_and_two_standard_errors():
 
 
 def test_glove_at_zero_action_leaves_the_impaired_hand_unchanged(reference):
-    task = dataclasses.replace(evaluation_config(TrackingConfig()), episode_steps=25)
+    task = evaluation_config(TrackingConfig()).with_fields(episode_steps=25)
     hand_policy = lambda observation: np.clip(np.sin(observation[:45]), -1, 1).astype(np.float32)  # noqa: E731
     impaired = TrackingEnv(reference, task, model=shared_scene(OBJECT, SARCOPENIA))
     idle_glove = GloveEnv(reference, task, hand_policy, SARCOPENIA, GloveConfig(sheath_friction_n=0.0))

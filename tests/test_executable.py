@@ -59,7 +59,7 @@ def test_replay_oracle_carries_a_checked_reference_and_drops_a_penetrating_one(r
     from exoglove.tasks.config import TrackingConfig
 
     # on the actuated mount too (the positioner's damper once made the kinematic hand jump between poses)
-    assert replay(executable.reference, TrackingConfig(mount_reach="actuators"))["lift_success_rate"] >= 0.9
+    assert replay(executable.reference, TrackingConfig().with_fields(mount_reach="actuators"))["lift_success_rate"] >= 0.9
     assert dropped["lift_success_rate"] <= 0.1
     assert not carried["physics_diverged"]
 
@@ -119,7 +119,7 @@ def test_residual_control_adds_the_policys_muscle_actions_to_the_cmc_feed_forwar
     from exoglove.tasks.config import TrackingConfig
 
     _, executable = retargeted
-    env = TrackingEnv(executable.reference, dataclasses.replace(TASK, feedforward="cmc"))
+    env = TrackingEnv(executable.reference, TASK.with_fields(feedforward="cmc"))
     env.reset(seed=0)
     for _ in range(45):  # into the grasp, where the feed-forward squeezes
         env.step(np.zeros(45))
@@ -132,8 +132,8 @@ def test_residual_control_adds_the_policys_muscle_actions_to_the_cmc_feed_forwar
 
 def test_oracle_task_has_no_terminations_and_no_noise():
     task = oracle_task()
-    assert task.terminate_object_error_m is None and task.terminate_wrist_object_m is None
-    assert task.obs_noise_std == 0.0 and task.start == "first_frame"
+    assert task.termination.terminate_object_error_m is None and task.termination.terminate_wrist_object_m is None
+    assert task.observation.obs_noise_std == 0.0 and task.episode.start == "first_frame"
 
 
 def test_penetration_matches_a_hand_computed_contact(retargeted):
@@ -195,7 +195,7 @@ def test_cmc_tracks_a_free_hand_closing_far_better_than_no_excitation():
     from exoglove.tasks.config import TrackingConfig
 
     reference = _free_hand_flexion()
-    tracked = cmc(reference, task=TrackingConfig(feedforward_cmc=CMCConfig()))["hand_joint_error_rad"]  # kp 5
+    tracked = cmc(reference, task=TrackingConfig().with_fields(feedforward_cmc=CMCConfig()))["hand_joint_error_rad"]  # kp 5
 
     def no_excitation(data, step, target, velocity):
         data.ctrl[:6], data.ctrl[6:] = target[:6], 0.0
@@ -287,8 +287,8 @@ def test_with_grip_contacts_the_chef_can_grasp_no_longer_slips(paper_sequences, 
     grasp = from_dict(GraspConfig, CANDIDATES[2], base=METHOD_GRASP)
     for reference in (plain.reference, jittered(plain.reference, 5, 1e-5)):
         executable = make_executable(reference, grasp)
-        slips = replay(executable, TrackingConfig(mount_reach="actuators"))
-        grips = replay(executable, TrackingConfig(mount_reach="actuators", contact="grip"))
+        slips = replay(executable, TrackingConfig().with_fields(mount_reach="actuators"))
+        grips = replay(executable, TrackingConfig().with_fields(mount_reach="actuators", contact="grip"))
         assert slips["lift_success_rate"] < 0.3
         assert grips["lift_success_rate"] >= 0.9 and grips["object_error_max_m"] < 0.025
 
@@ -338,7 +338,7 @@ def test_an_approach_lifted_clear_of_the_table_keeps_the_forearm_on_its_referenc
     assert lift[-1] == 0.0 and lift[start:].max() > 0.02 and np.all(lift[start:] >= 0.0)
     full = np.arange(start, len(approach) - 1 - 2 * int(config.approach_lift_smoothing_frames))
     assert min(builder.table_distance_m(f, approach[f]) for f in full) >= 0.019
-    task = TrackingConfig(mount="positioner", contact="grip")
+    task = TrackingConfig().with_fields(mount="positioner", contact="grip")
     fingers = ("thumb", "index", "middle", "ring", "little")
     brushing = cmc(make_executable(plain.reference), task=task, ideal_joint_groups=fingers)
     lifted = cmc(make_executable(plain.reference, config), task=task, ideal_joint_groups=fingers)
@@ -356,7 +356,7 @@ def test_a_closing_from_the_pregrasp_posture_does_not_knock_the_can_away(paper_s
 
     [source] = [p for p in paper_sequences if "141841" in p.name]
     [plain], _ = import_references([source], tmp_path, progress=False)
-    task = TrackingConfig(mount="positioner", contact="grip", mount_reach="actuators")
+    task = TrackingConfig().with_fields(mount="positioner", contact="grip", mount_reach="actuators")
     base = GraspConfig(approach_lift_clearance_m=0.02, mount_reach="actuators")
 
     def closing_steps_m(reference):

@@ -224,7 +224,7 @@ def test_the_effort_term_charges_the_summed_cable_force_and_each_cable_is_report
     action = np.array([1.0, -1.0, 0.5], dtype=np.float32)
     steps = {}
     for weight in (0.0, -0.01):
-        task = TrackingConfig(rewards=dataclasses.replace(RewardConfig(), glove_effort_weight=weight))
+        task = TrackingConfig().with_fields(rewards=dataclasses.replace(RewardConfig(), glove_effort_weight=weight))
         env = GloveEnv(reference, task, hand_policy, SARCOPENIA)
         env.reset(seed=0)
         steps[weight] = env.step(action)

@@ -39,7 +39,7 @@ def reference():
 @pytest.fixture(scope="module")
 def parity(reference):
     """The same small actions played on the MJX task (batch 2) and the CPU env, in float64."""
-    config = TrackingConfig(collision="mjx", frame_skip=2, episode_steps=PARITY_STEPS)
+    config = TrackingConfig().with_fields(collision="mjx", frame_skip=2, episode_steps=PARITY_STEPS)
     actions = np.random.default_rng(0).uniform(-0.3, 0.3, (PARITY_STEPS, 2, 45))
     with jax.enable_x64(True):
         env = MjxTrackingEnv(reference, config)
@@ -64,9 +64,9 @@ def test_the_mjx_task_matches_the_cpu_env_over_an_episode(parity):
     assert mjx_record["reward"].std() > 0  # the actions moved the hand: the rewards are not a constant
 
 
-@pytest.mark.parametrize("field, value", [("feedforward", "cmc"), ("muscle_action", "synergy"),
-                                          ("collision", "mujoco")])
-def test_the_mjx_task_refuses_what_it_cannot_run_naming_the_field(reference, field, value):
-    config = TrackingConfig(**{"collision": "mjx", field: value})
-    with pytest.raises(UserError, match=rf"^TrackingConfig\.{field}='{value}' is not supported by the MJX backend; valid: "):
+@pytest.mark.parametrize("part, field, value", [("action", "feedforward", "cmc"), ("action", "muscle_action", "synergy"),
+                                                ("scene", "collision", "mujoco")])
+def test_the_mjx_task_refuses_what_it_cannot_run_naming_the_field(reference, part, field, value):
+    config = TrackingConfig().with_fields(**{"collision": "mjx", field: value})
+    with pytest.raises(UserError, match=rf"^TrackingConfig\.{part}\.{field}='{value}' is not supported by the MJX backend; valid: "):
         MjxTrackingEnv(reference, config)

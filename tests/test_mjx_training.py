@@ -27,7 +27,7 @@ def reference():
 
 def test_a_brax_smoke_run_writes_a_run_folder_that_evaluate_runs(reference, tmp_path, capsys):
     path = reference.save(tmp_path / "reference.npz")
-    tracking = TrackingConfig(collision="mjx", frame_skip=1, episode_steps=8)
+    tracking = TrackingConfig().with_fields(collision="mjx", frame_skip=1, episode_steps=8)
     settings = TrainingSettings(ppo=PPOConfig(net_arch=(16, 8)), eval_trials=1)
     config = STAGES["manipulation"].run_config([path], steps=40, settings=settings, tracking=tracking)
     brax = BraxPPOConfig(num_envs=4, batch_size=4, num_minibatches=1, unroll_length=5, num_updates_per_batch=1,
@@ -61,6 +61,6 @@ def test_training_on_mjx_refuses_the_cpu_collision_geometry_in_one_line(referenc
         main(["train", "manipulation", "--references", str(path), "--steps", "10", "--out", str(tmp_path / "run"),
               "--backend", "mjx"])
     assert exit_info.value.code == 2
-    assert capsys.readouterr().err == ("exoglove: error: TrackingConfig.collision='mujoco' is not supported by the MJX "
+    assert capsys.readouterr().err == ("exoglove: error: TrackingConfig.scene.collision='mujoco' is not supported by the MJX "
                                        "backend; valid: 'mjx' (MJX has no ellipsoid–box or cylinder–box collision)\n")
     assert not (tmp_path / "run").exists()

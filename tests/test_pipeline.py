@@ -69,11 +69,11 @@ def test_every_artifact_is_written(tiny_run):
     # the demo's task is the method's (the residual task) and its glove the method's four-cable design
     assert "glove: contraction and extension on index + middle (40 / 40 N), thumb opposition (10 N) + thumb cmc extension (50 N)" in report
     config = json.loads((tiny_run / "manipulation/005_tomato_soup_can/config.json").read_text())
-    assert config["tracking"]["feedforward"] == "cmc" and config["tracking"]["mount"] == "positioner"
+    assert config["tracking"]["action"]["feedforward"] == "cmc" and config["tracking"]["scene"]["mount"] == "positioner"
     assert config["init_from"] is None  # manipulation_from_prior: false (its own ppo: no task name)
     glove_tracking = json.loads((tiny_run / "glove/005_tomato_soup_can/config.json").read_text())["tracking"]
     assert glove_tracking["rewards"]["glove_effort_weight"] == -0.003
-    assert glove_tracking["feedforward_cmc"]["strength"] == "healthy"  # the frozen hand plans with the healthy muscles
+    assert glove_tracking["action"]["feedforward_cmc"]["strength"] == "healthy"  # the frozen hand plans with the healthy muscles
     # the synthetic grasp the package ships made executable is the one the run trains on, byte for byte
     from exoglove.references.synthetic import shipped_grasp
     power = shipped_grasp("005_tomato_soup_can")
@@ -151,7 +151,7 @@ def test_a_training_stage_key_covers_its_whole_config_and_its_upstream(tmp_path)
     changes = {
         "ppo": dataclasses.replace(config, ppo=PPOConfig(learning_rate=1e-3, steps_per_update=2048)),
         "n_envs": dataclasses.replace(config, n_envs=4),
-        "tracking": dataclasses.replace(config, tracking=dataclasses.replace(config.tracking, success_threshold_m=0.01)),
+        "tracking": dataclasses.replace(config, tracking=config.tracking.with_fields(success_threshold_m=0.01)),
         "eval_every": dataclasses.replace(config, eval_every=256),
     }
     for field, changed in changes.items():
@@ -180,7 +180,7 @@ DOWNSTREAM = {f"evaluation/{TOMATO}", "report"}
 @pytest.mark.parametrize("changes, expected, reason_stage, reason", [
     ({}, set(), None, None),
     ({"ppo": {**TINY["ppo"], "learning_rate": 1e-3}}, TRAINING | DOWNSTREAM, "transfer/scratch", "ppo.learning_rate"),
-    ({"tracking": {"success_threshold_m": 0.02}}, TRAINING | DOWNSTREAM, "prior", "tracking.success_threshold_m"),
+    ({"tracking": {"success_threshold_m": 0.02}}, TRAINING | DOWNSTREAM, "prior", "tracking.score.success_threshold_m"),
     ({"seed": 1}, TRAINING | DOWNSTREAM, "prior", "seed"),
     ({"glove": {"contraction_force_limit_n": 30}}, {"impairment", f"glove/{TOMATO}"} | DOWNSTREAM,
      f"glove/{TOMATO}", "glove.contraction_force_limit_n"),
@@ -318,12 +318,12 @@ def test_the_paper_preset_runs_the_method_and_paper_faithful_the_papers_setup():
     assert config.manipulation_steps == config.glove_steps == config.prior_steps == 26_000_000 and config.trials == 30
     assert config.ppo == PPOConfig() and config.ppo.learning_rate == 1e-5
     task = config.tracking
-    assert (task.feedforward, task.muscle_action, task.demo_targets, task.start) == ("none", "raw", "human", "first_frame")
-    assert (task.mount, task.contact, task.collision) == ("actuated", "myodm", "mujoco")
+    assert (task.action.feedforward, task.action.muscle_action, task.rewards.demo_targets, task.episode.start) == ("none", "raw", "human", "first_frame")
+    assert (task.scene.mount, task.scene.contact, task.scene.collision) == ("actuated", "myodm", "mujoco")
     # the one documented departure: the references' grasps are searched (docs/guide.md, "Automatic grasp search"),
     # solved for the mount's actuator ranges (myodm's ARTz ±0.1 m cannot lift the objects 18–27 cm)
     assert config.executable_grasps and config.grasp_search and config.grasp_settings is None
-    assert task.mount_reach == "actuators"
+    assert task.scene.mount_reach == "actuators"
     assert task.curriculum.object_assist == 0.0 and task.curriculum.final_terminate_object_error_m is None
     rewards = task.rewards
     assert not rewards.object_reward_needs_contact and not rewards.lift_bonus_needs_lift_off

@@ -77,7 +77,7 @@ def test_zero_action_follows_a_recorded_reach_with_the_wrist(paper_sequences):
     from exoglove.tasks.config import TrackingConfig
 
     tomato = next(p for p in paper_sequences if "005_tomato" in p.name)
-    env = TrackingEnv(retarget(load_vividex(tomato)), TrackingConfig(terminate_object_error_m=None,
+    env = TrackingEnv(retarget(load_vividex(tomato)), TrackingConfig().with_fields(terminate_object_error_m=None,
                                                                       terminate_wrist_object_m=None))
     env.reset(seed=0)
     wrist_errors = []
@@ -94,7 +94,7 @@ def _mount_lag_m(mount: str) -> float:
     from exoglove.references.synthetic import synthesize
     from exoglove.tasks.config import TrackingConfig
 
-    env = TrackingEnv(synthesize("005_tomato_soup_can"), oracle_task(TrackingConfig(mount=mount)))
+    env = TrackingEnv(synthesize("005_tomato_soup_can"), oracle_task(TrackingConfig().with_fields(mount=mount)))
     env.reset(seed=0)
     lag, done = [], False
     while not done:
@@ -161,7 +161,7 @@ def grip_task():
     from exoglove.tasks.cmc import CMCConfig
     from exoglove.tasks.config import TrackingConfig
 
-    return TrackingConfig(mount="positioner", contact="grip", arm_offset_scale=0.02, feedforward="cmc",
+    return TrackingConfig().with_fields(mount="positioner", contact="grip", arm_offset_scale=0.02, feedforward="cmc",
                           feedforward_cmc=CMCConfig(finger_kp=10.0, finger_kd=0.04), demo_targets="reference_hand",
                           terminate_object_error_m=None, terminate_wrist_object_m=None)
 
@@ -173,7 +173,7 @@ def test_the_solver_tolerance_option_changes_the_compiled_model_and_the_default_
     plain = build_scene("005_tomato_soup_can")
     assert plain.opt.tolerance == build_scene("005_tomato_soup_can", physics=PhysicsConfig()).opt.tolerance == 1e-8
     assert build_scene("005_tomato_soup_can", physics=PhysicsConfig(solver_tolerance=1e-6)).opt.tolerance == 1e-6
-    task = TrackingConfig(physics=PhysicsConfig(solver_tolerance=1e-6))
+    task = TrackingConfig().with_fields(physics=PhysicsConfig(solver_tolerance=1e-6))
     assert task_scene("005_tomato_soup_can", task).opt.tolerance == 1e-6  # the environments' scene has it
     assert task_scene("005_tomato_soup_can", TrackingConfig()).opt.tolerance == 1e-8
 
@@ -186,7 +186,7 @@ def test_a_looser_solver_tolerance_keeps_a_grasp_rollout_within_5_mm(grip_task):
 
     reference = synthesize("005_tomato_soup_can")
     before, before_info, digits = _rollout(grip_task, reference)
-    after, after_info, _ = _rollout(dataclasses.replace(grip_task, physics=PhysicsConfig(solver_tolerance=1e-6)), reference)
+    after, after_info, _ = _rollout(grip_task.with_fields(physics=PhysicsConfig(solver_tolerance=1e-6)), reference)
     deviation_m = np.linalg.norm(after - before, axis=1)
     assert digits >= 2 and before[:, 2].max() - before[0, 2] > 0.003  # the feed-forward grasps and moves the can
     assert len(after) == len(before) == reference.frames

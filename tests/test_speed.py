@@ -33,8 +33,8 @@ def test_raw_physics_replays_the_tasks_own_episodes(env):
     for action in actions[10:]:
         env.step(action)
     alone, pair = mujoco.MjData(env.model), [mujoco.MjData(env.model) for _ in range(2)]
-    assert _step_raw(env.model, [alone], episodes, env.config.frame_skip) == 12
-    assert _step_raw(env.model, pair, episodes, env.config.frame_skip) == 24
+    assert _step_raw(env.model, [alone], episodes, env.config.action.frame_skip) == 12
+    assert _step_raw(env.model, pair, episodes, env.config.action.frame_skip) == 24
     assert np.abs(alone.qpos - start_qpos).max() > 1e-4  # it moved
     np.testing.assert_array_equal(alone.qpos, env.data.qpos)
     for data in pair:

@@ -92,7 +92,7 @@ def _set(values, path, new_value):
 def test_the_pipeline_takes_each_stages_task_and_learner_from_the_registry(reference):
     config = PRESETS["demo"]
     prior = stage_run_config(config, "prior", [reference], 512)
-    assert prior.tracking == dataclasses.replace(config.tracking, **PRIOR_TASK)
+    assert prior.tracking == config.tracking.with_fields(**PRIOR_TASK)
     assert prior.settings() == TrainingSettings(ppo=config.ppo, n_envs=config.n_envs, seed=config.seed,
                                                 checkpoint_every=config.checkpoint_every, eval_every=config.eval_every)
     assert stage_run_config(config, "manipulation", [reference], 512).tracking == config.tracking
@@ -125,8 +125,8 @@ def test_train_glove_takes_the_hand_runs_task_with_its_own_effort_weight(tmp_pat
     hand_task = RunFolder(hand).load_config().tracking
     assert glove.tracking.rewards.glove_effort_weight == -0.01 and hand_task.rewards.glove_effort_weight == 0.0
     # the frozen hand's CMC plans with the healthy muscles on the impaired hand (the glove stage's default)
-    assert glove.tracking.feedforward_cmc.strength == "healthy" and hand_task.feedforward_cmc.strength == "scene"
-    assert dataclasses.replace(glove.tracking, rewards=hand_task.rewards, feedforward_cmc=hand_task.feedforward_cmc) == hand_task
+    assert glove.tracking.action.feedforward_cmc.strength == "healthy" and hand_task.action.feedforward_cmc.strength == "scene"
+    assert glove.tracking.with_fields(rewards=hand_task.rewards, feedforward_cmc=hand_task.action.feedforward_cmc) == hand_task
     assert glove.hand_run == str(hand.resolve()) and glove.impairment.name == "sarcopenia"
 
 

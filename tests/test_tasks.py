@@ -14,10 +14,10 @@ from exoglove.training.tasks import TASKS, TaskName, overlay, task_run_settings
 def test_every_named_task_is_registered_once_and_the_residual_is_the_method_that_lifts():
     assert set(typing.get_args(TaskName)) == set(TASKS)
     residual = TASKS["residual"].tracking
-    assert (residual.feedforward, residual.mount, residual.contact, residual.mount_reach) == ("cmc", "positioner", "grip", "actuators")
-    assert (residual.arm_offset_scale, residual.demo_targets, residual.curriculum.object_assist) == (0.02, "reference_hand", 1.0)
+    assert (residual.action.feedforward, residual.scene.mount, residual.scene.contact, residual.scene.mount_reach) == ("cmc", "positioner", "grip", "actuators")
+    assert (residual.action.arm_offset_scale, residual.rewards.demo_targets, residual.curriculum.object_assist) == (0.02, "reference_hand", 1.0)
     assert TASKS["residual"].settings.ppo.learning_rate == 3e-4 and TASKS["residual"].settings.ppo.log_std_init == -2.0
-    assert TASKS["paper"].tracking == STAGES["manipulation"].tracking() and TASKS["paper"].tracking.feedforward == "none"
+    assert TASKS["paper"].tracking == STAGES["manipulation"].tracking() and TASKS["paper"].tracking.action.feedforward == "none"
 
 
 def test_flags_beside_a_task_change_only_their_fields():
@@ -25,15 +25,15 @@ def test_flags_beside_a_task_change_only_their_fields():
     # no flag: the task as registered
     assert task_run_settings("residual", default_tracking, default_settings) == (TASKS["residual"].tracking, TASKS["residual"].settings)
     # one nested flag each: that field changes, the task's other values (nested ones too) stay
-    given = dataclasses.replace(default_tracking, curriculum=dataclasses.replace(default_tracking.curriculum, duration_steps=150_000),
+    given = default_tracking.with_fields(curriculum=dataclasses.replace(default_tracking.curriculum, duration_steps=150_000),
                                 obs_noise_std=0.03)
     settings = dataclasses.replace(default_settings, ppo=dataclasses.replace(default_settings.ppo, n_epochs=10))
     tracking, training = task_run_settings("residual", given, settings)
     assert tracking.curriculum.duration_steps == 150_000 and tracking.curriculum.object_assist == 1.0
-    assert tracking.obs_noise_std == 0.03 and tracking.feedforward == "cmc" and tracking.mount == "positioner"
+    assert tracking.observation.obs_noise_std == 0.03 and tracking.action.feedforward == "cmc" and tracking.scene.mount == "positioner"
     assert training.ppo.n_epochs == 10 and training.ppo.learning_rate == 3e-4 and training.eval_every == 100_000
     assert overlay(TrainingSettings(seed=3), TrainingSettings(), TrainingSettings()).seed == 3
-    assert overlay(TrackingConfig(), TrackingConfig(frame_skip=5), TrackingConfig()).frame_skip == 5
+    assert overlay(TrackingConfig(), TrackingConfig().with_fields(frame_skip=5), TrackingConfig()).action.frame_skip == 5
 
 
 @pytest.mark.parametrize("folder, task, flags", [
@@ -90,8 +90,8 @@ def test_the_hand_runs_task_alone_reproduces_the_committed_tomato_gloves_config(
     args = ["train", "glove", "--hand", str(root / committed.hand_run), "--steps", str(committed.steps), "--out", str(tmp_path / "glove")]
     parse = lambda args: tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
     resolved = parse(args)
-    assert resolved.tracking.feedforward_cmc.strength == "healthy"
-    assert parse(args + ["--hand-cmc-strength", "scene"]).tracking.feedforward_cmc.strength == "scene"
+    assert resolved.tracking.action.feedforward_cmc.strength == "healthy"
+    assert parse(args + ["--hand-cmc-strength", "scene"]).tracking.action.feedforward_cmc.strength == "scene"
     assert resolved.glove == committed.glove and resolved.glove.extra_cables == ("thumb_cmc_extension",)
     assert resolved.tracking == committed.tracking and resolved.tracking.rewards.glove_effort_weight == -0.003
     assert resolved.settings() == committed.settings() and resolved.impairment == committed.impairment
@@ -112,10 +112,10 @@ def test_the_perturbed_residual_task_draws_each_episodes_mass_and_friction_and_e
     from exoglove.tasks.config import task_scene
 
     task = TASKS["residual-perturbed"].tracking
-    assert task.physics_perturbation == 0.2 and task.obs_noise_std == 0.03
+    assert task.episode.physics_perturbation == 0.2 and task.observation.obs_noise_std == 0.03
     from exoglove.references.grasp_config import GraspSearchConfig
-    assert task.physics_perturbation == GraspSearchConfig().mass_change == GraspSearchConfig().friction_change
-    assert dataclasses.replace(task, physics_perturbation=0.0, obs_noise_std=0.0) == TASKS["residual"].tracking
+    assert task.episode.physics_perturbation == GraspSearchConfig().mass_change == GraspSearchConfig().friction_change
+    assert task.with_fields(physics_perturbation=0.0, obs_noise_std=0.0) == TASKS["residual"].tracking
     reference = synthesize("005_tomato_soup_can")
     shared = task_scene(reference.object_name, task)
     nominal_mass, nominal_friction = shared.body_mass.copy(), shared.geom_friction.copy()
@@ -133,7 +133,7 @@ def test_the_perturbed_residual_task_draws_each_episodes_mass_and_friction_and_e
     assert env.model.body_mass[body] == again  # the same seed draws the same physics
     # the shared scene every other environment builds from is never changed
     assert np.array_equal(shared.body_mass, nominal_mass) and np.array_equal(shared.geom_friction, nominal_friction)
-    assert evaluation_config(task).physics_perturbation == 0.0 and TrackingEnv(reference, evaluation_config(task)).model is shared
+    assert evaluation_config(task).episode.physics_perturbation == 0.0 and TrackingEnv(reference, evaluation_config(task)).model is shared
 
 
 def test_the_bench_train_command_offers_every_benchmark_task():
@@ -163,9 +163,31 @@ def test_train_prior_with_a_task_is_the_paper_pipelines_prior_stage(tmp_path):
     resolved = tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
     pipeline = stage_run_config(load_config("paper"), "prior", [reference], 1000)
     assert resolved.tracking == pipeline.tracking
-    assert (resolved.tracking.mode, resolved.tracking.feedforward, resolved.tracking.start) == ("prior", "cmc", "random_phase")
-    assert resolved.tracking.physics_perturbation == 0.2 and resolved.ppo == pipeline.ppo == TASKS["residual-perturbed"].settings.ppo
+    assert (resolved.tracking.mode, resolved.tracking.action.feedforward, resolved.tracking.episode.start) == ("prior", "cmc", "random_phase")
+    assert resolved.tracking.episode.physics_perturbation == 0.2 and resolved.ppo == pipeline.ppo == TASKS["residual-perturbed"].settings.ppo
     # a flag beside the task changes its one field
     flagged = tyro.cli(cli.Command, args=args + ["--obs-noise-std", "0.05"],
                        config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
-    assert flagged.tracking == dataclasses.replace(pipeline.tracking, obs_noise_std=0.05)
+    assert flagged.tracking == pipeline.tracking.with_fields(obs_noise_std=0.05)
+
+
+def test_the_task_is_composed_of_parts_set_by_field_name_and_a_flat_config_of_before_them_loads():
+    from exoglove.config import from_dict, to_dict
+    from exoglove.errors import UserError
+
+    config = TrackingConfig().with_fields(mode="prior", mount="positioner", feedforward="cmc", demo_targets="reference_hand",
+                                          demo_weight=2.0, success_threshold_m=0.01, object_assist=1.0, episode_steps=7)
+    assert (config.mode, config.scene.mount, config.action.feedforward, config.rewards.demo_targets) == \
+        ("prior", "positioner", "cmc", "reference_hand")
+    assert (config.rewards.demo_weight, config.score.success_threshold_m, config.curriculum.object_assist,
+            config.episode.episode_steps) == (2.0, 0.01, 1.0, 7)
+    assert config.action.frame_skip == TrackingConfig().action.frame_skip  # the parts' other fields stay
+    # the run configs written before the parts (every field at the top level) read into them
+    flat = {"mode": "prior", "mount": "positioner", "feedforward": "cmc", "demo_targets": "reference_hand",
+            "rewards": {"demo_weight": 2.0}, "success_threshold_m": 0.01, "curriculum": {"object_assist": 1.0},
+            "episode_steps": 7}
+    assert from_dict(TrackingConfig, flat) == config == from_dict(TrackingConfig, to_dict(config))
+    with pytest.raises(UserError, match="TrackingConfig has no field 'mounts'"):
+        TrackingConfig().with_fields(mounts="positioner")
+    with pytest.raises(UserError, match="tracking.scene.mount: 'wall' is not valid"):
+        from_dict(TrackingConfig, {"mount": "wall"}, "tracking")

@@ -75,7 +75,7 @@ def test_all_21_dexycb_joints_make_a_63_value_reference_block(reference):
 
 
 def test_muscle_and_arm_action_mapping(reference):
-    env = TrackingEnv(reference, TrackingConfig(arm_action="absolute"))
+    env = TrackingEnv(reference, TrackingConfig().with_fields(arm_action="absolute"))
     env.reset(seed=0)
     action = np.zeros(45, dtype=np.float32)
     action[0], action[1], action[6], action[7] = 1.0, -0.25, -1.0, 1.0
@@ -91,7 +91,7 @@ def test_muscle_and_arm_action_mapping(reference):
     offsets.apply_action(action)
     expected = offsets.schedule.hand_qpos[1, :6] + action[:6]
     np.testing.assert_allclose(offsets.data.ctrl[:6], np.clip(expected, *offsets.model.actuator_ctrlrange[:6].T))
-    fine = TrackingEnv(reference, TrackingConfig(arm_offset_scale=0.02))
+    fine = TrackingEnv(reference, TrackingConfig().with_fields(arm_offset_scale=0.02))
     fine.reset(seed=0)
     fine.apply_action(action)
     np.testing.assert_allclose(fine.data.ctrl[:6], offsets.schedule.hand_qpos[1, :6] + 0.02 * action[:6])
@@ -125,7 +125,7 @@ def test_reset_on_the_reference_gives_the_retargeting_error_and_object_success(e
 
 
 def test_reference_hand_targets_make_the_reference_pose_score_a_perfect_demo_reward(reference):
-    env = TrackingEnv(reference, TrackingConfig(demo_targets="reference_hand"))
+    env = TrackingEnv(reference, TrackingConfig().with_fields(demo_targets="reference_hand"))
     assert reference.retarget_error_m.max() > 0.005  # the human keypoints are elsewhere
     for step in (0, env.schedule.steps // 2, env.schedule.steps - 1):
         env.set_reference_state(step)
@@ -179,10 +179,10 @@ def test_wrist_termination_waits_for_the_reference_hand(env):
 
 
 def test_start_options(reference):
-    pregrasp = TrackingEnv(reference, TrackingConfig(start="pregrasp"))
+    pregrasp = TrackingEnv(reference, TrackingConfig().with_fields(start="pregrasp"))
     _, info = pregrasp.reset(seed=0)
     assert info["reference_step"] == pregrasp.schedule.pregrasp_step > 0
-    phases = TrackingEnv(reference, TrackingConfig(start="random_phase"))
+    phases = TrackingEnv(reference, TrackingConfig().with_fields(start="random_phase"))
     starts = {phases.reset(seed=seed)[1]["reference_step"] for seed in range(8)}
     assert len(starts) > 1 and max(starts) <= phases.schedule.steps - 10
     step = max(starts)
@@ -190,12 +190,12 @@ def test_start_options(reference):
 
 
 def test_episode_ends_with_the_reference_or_holds_the_last_frame(reference):
-    config = TrackingConfig(terminate_object_error_m=None, terminate_wrist_object_m=None)
+    config = TrackingConfig().with_fields(terminate_object_error_m=None, terminate_wrist_object_m=None)
     env = TrackingEnv(reference, config)
     env.reset(seed=0, options={"start_step": env.schedule.steps - 3})
     truncations = [env.step(np.zeros(45, np.float32))[3] for _ in range(2)]
     assert truncations == [False, True]
-    held = TrackingEnv(reference, dataclasses.replace(config, episode_steps=5))
+    held = TrackingEnv(reference, config.with_fields(episode_steps=5))
     held.reset(seed=0, options={"start_step": held.schedule.steps - 2})
     for _ in range(4):
         *_, truncated, info = held.step(np.zeros(45, np.float32))
@@ -260,7 +260,7 @@ def test_contact_measurements_and_the_contact_gated_reward_options():
     reference = make_executable(synthesize(OBJECT))
     grasp = reference.provenance["executable_grasp"]["grasp_frame"]
     gated = RewardConfig(object_reward_needs_contact=True, contact_bonus_weight=0.5, lift_bonus_needs_lift_off=True)
-    env = TrackingEnv(reference, TrackingConfig(rewards=gated))
+    env = TrackingEnv(reference, TrackingConfig().with_fields(rewards=gated))
     env.reset(seed=0)
     for _ in range(3):  # the can settles onto the table (it starts exactly touching: no contact yet)
         env.step(np.zeros(45, dtype=np.float32))
@@ -292,7 +292,7 @@ def test_synergy_actions_drive_the_muscles_through_myosuites_pretrained_sar(refe
 
     from exoglove.envs.synergies import SAR_FILES, sar_folder
 
-    env = TrackingEnv(reference, TrackingConfig(muscle_action="synergy", synergy_phi=0.66))
+    env = TrackingEnv(reference, TrackingConfig().with_fields(muscle_action="synergy", synergy_phi=0.66))
     assert env.action_space.shape == (65,)
     scaler, ica, pca = (joblib.load(sar_folder() / name) for name in SAR_FILES)
     rng = np.random.default_rng(1)
@@ -303,7 +303,7 @@ def test_synergy_actions_drive_the_muscles_through_myosuites_pretrained_sar(refe
     env.apply_action(action)
     muscles = env.model.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE
     np.testing.assert_allclose(env.data.ctrl[muscles], 1 / (1 + np.exp(-5 * (blended - 0.5))), atol=1e-12)
-    raw = TrackingEnv(reference, TrackingConfig(muscle_action="synergy", synergy_phi=0.0))
+    raw = TrackingEnv(reference, TrackingConfig().with_fields(muscle_action="synergy", synergy_phi=0.0))
     raw.reset(seed=0)
     raw.apply_action(action)
     plain = TrackingEnv(reference)
@@ -330,9 +330,9 @@ def test_a_reference_solved_for_the_wider_mount_is_refused_on_the_narrower_one(r
                                                           "executable_grasp": {"mount_reach": "actuators"}})
     with pytest.raises(UserError, match=r"^[^\n]*--mount-reach actuators$"):
         TrackingEnv(solved, TrackingConfig())
-    env = TrackingEnv(solved, TrackingConfig(mount_reach="actuators"))
+    env = TrackingEnv(solved, TrackingConfig().with_fields(mount_reach="actuators"))
     assert env.model.joint("ARTz").range[1] == pytest.approx(0.3)
-    assert TrackingEnv(reference, TrackingConfig(mount_reach="actuators")).model.joint("ARTz").range[1] == pytest.approx(0.3)
+    assert TrackingEnv(reference, TrackingConfig().with_fields(mount_reach="actuators")).model.joint("ARTz").range[1] == pytest.approx(0.3)
 
 
 def test_the_feed_forward_step_is_one_mj_step_per_substep_with_cmcs_controls(reference):
@@ -353,7 +353,7 @@ def test_the_feed_forward_step_is_one_mj_step_per_substep_with_cmcs_controls(ref
         env.advance_physics()
         assert not env.take_physics_result()
         env.count_step()
-        mujoco.mj_step(env.model, plain, nstep=env.config.frame_skip)
+        mujoco.mj_step(env.model, plain, nstep=env.config.action.frame_skip)
         np.testing.assert_array_equal(env.data.qpos, plain.qpos)
         np.testing.assert_array_equal(env.data.act, plain.act)
     assert env.data.ctrl[6:45].max() > 0.05  # CMC drove the muscles

@@ -25,16 +25,16 @@ TOLERANCE = 1e-9
 #: Every option of the task half of the step, and short episodes so that the auto-reset runs.
 CONFIGS = {
     "prior": prior_config(episode_steps=5),
-    "gated_terms": TrackingConfig(rewards=RewardConfig(object_reward_needs_contact=True, contact_bonus_weight=0.5,
+    "gated_terms": TrackingConfig().with_fields(rewards=RewardConfig(object_reward_needs_contact=True, contact_bonus_weight=0.5,
                                                        lift_bonus_needs_lift_off=True),
                                   start="pregrasp", reset_noise_std=0.05, episode_steps=6, hold_last_frame=False),
-    "myosuite_rotation": TrackingConfig(rewards=RewardConfig(rotation_error="myosuite", wrist_object_weight=1.0),
+    "myosuite_rotation": TrackingConfig().with_fields(rewards=RewardConfig(rotation_error="myosuite", wrist_object_weight=1.0),
                                         object_target="reference_position", arm_action="absolute", start="random_phase"),
-    "terminations": TrackingConfig(terminate_wrist_object_m=0.02, terminate_object_error_m=0.004, start="pregrasp"),
-    "assist_curriculum": TrackingConfig(curriculum=CurriculumConfig(object_assist=1.0, duration_steps=100,
+    "terminations": TrackingConfig().with_fields(terminate_wrist_object_m=0.02, terminate_object_error_m=0.004, start="pregrasp"),
+    "assist_curriculum": TrackingConfig().with_fields(curriculum=CurriculumConfig(object_assist=1.0, duration_steps=100,
                                                                     final_terminate_object_error_m=0.05),
                                         start="random_phase"),
-    "synergies_reference_hand": TrackingConfig(muscle_action="synergy", demo_targets="reference_hand",
+    "synergies_reference_hand": TrackingConfig().with_fields(muscle_action="synergy", demo_targets="reference_hand",
                                                mount="positioner", contact="grip", obs_noise_std=0.01),
 }
 #: Terms each configuration's seeded run makes nonzero somewhere (so that their equality is tested).
@@ -94,16 +94,16 @@ def test_batched_steps_equal_the_sequential_env_for_every_task_option(reference,
         vec.env_method("set_training_steps", 10 * step)
 
     hook = curriculum if config.curriculum.active else None
-    batched, episode_ends, nonzero = run_side_by_side(fns, 12, 65 if config.muscle_action == "synergy" else 45, hook)
+    batched, episode_ends, nonzero = run_side_by_side(fns, 12, 65 if config.action.muscle_action == "synergy" else 45, hook)
     assert batched.batched
     assert EXERCISED[name] <= nonzero
-    if config.episode_steps or name == "terminations":
+    if config.episode.episode_steps or name == "terminations":
         assert episode_ends >= 3  # the auto-reset and terminal observations were compared too
 
 
 def test_batched_steps_equal_the_sequential_env_with_two_objects_and_the_feedforward(reference):
     other = synthesize("006_mustard_bottle")
-    config = TrackingConfig(feedforward="cmc", mount="positioner", contact="grip", episode_steps=3)
+    config = TrackingConfig().with_fields(feedforward="cmc", mount="positioner", contact="grip", episode_steps=3)
     fns = [functools.partial(TrackingEnv, motion, config) for motion in (reference, other, reference)]
     batched, *_ = run_side_by_side(fns, 4)
     assert batched.batched
@@ -145,7 +145,7 @@ def test_glove_environments_step_batched_with_one_hand_policy_call_per_chunk(ref
     """The glove task on the batched path (one frozen-hand evaluation per chunk, the glove's forces and effort term
     per environment) gives what each environment's own step gives; a hand policy without ``batch`` is called per
     environment, still on the batched path."""
-    config = TrackingConfig(episode_steps=4, rewards=RewardConfig(glove_effort_weight=-0.01))
+    config = TrackingConfig().with_fields(episode_steps=4, rewards=RewardConfig(glove_effort_weight=-0.01))
     elementwise = _ElementwiseHand()
     for hand in (elementwise, lambda observation: np.full(45, 0.2, dtype=np.float32)):
         fns = [functools.partial(GloveEnv, reference, config, hand, SARCOPENIA)] * 5
@@ -156,7 +156,7 @@ def test_glove_environments_step_batched_with_one_hand_policy_call_per_chunk(ref
 
 
 def test_wrapped_or_mixed_environments_step_one_by_one_with_the_same_results(reference):
-    monitored = [lambda: Monitor(TrackingEnv(reference, TrackingConfig(episode_steps=4)))] * 2
+    monitored = [lambda: Monitor(TrackingEnv(reference, TrackingConfig().with_fields(episode_steps=4)))] * 2
     mixed = [functools.partial(TrackingEnv, reference, config) for config in (TrackingConfig(), prior_config())]
     for fns, action_dim in ((monitored, 45), (mixed, 45)):
         batched, *_ = run_side_by_side(fns, 5, action_dim)

@@ -66,7 +66,7 @@ class Args:
 
 def _task(reference: ReferenceMotion) -> TrackingConfig:
     reach = reference.provenance.get("executable_grasp", {}).get("mount_reach", "model")
-    return dataclasses.replace(TASKS["residual"].tracking, mount_reach=reach)
+    return TASKS["residual"].tracking.with_fields(mount_reach=reach)
 
 
 def trace(reference: ReferenceMotion, every: int) -> None:
@@ -95,7 +95,7 @@ def reach(reference: ReferenceMotion, args: Args) -> None:
     task = _task(reference)
     model = task_scene(reference.object_name, task)
     data = mujoco.MjData(model)
-    control = ComputedMuscleControl(model, task.feedforward_cmc, model.opt.timestep * task.frame_skip)
+    control = ComputedMuscleControl(model, task.action.feedforward_cmc, model.opt.timestep * task.action.frame_skip)
     away = model.jnt_qposadr[model.joint(OBJECT_JOINTS[0]).id]
     joints = [model.joint(j).id for j in HAND_JOINT_GROUPS["thumb"]]
     qpos, dofs = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
@@ -108,7 +108,7 @@ def reach(reference: ReferenceMotion, args: Args) -> None:
             data.qpos[away:away + 3] = AWAY_M
             mujoco.mj_forward(model, data)
             data.ctrl[control.muscles] = control.excitations(data, target, np.zeros_like(target))
-            mujoco.mj_step(model, data, nstep=task.frame_skip)
+            mujoco.mj_step(model, data, nstep=task.action.frame_skip)
         return data.qpos[qpos].copy()
 
     data.qpos[:HAND_QPOS_DIM] = start

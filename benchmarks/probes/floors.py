@@ -56,7 +56,7 @@ def reference_floors(path: str | Path, trials: int, task: TrackingConfig = Track
 
 
 def main(args: Args) -> None:
-    task = TrackingConfig(mount=args.mount, contact=args.contact)
+    task = TrackingConfig().with_fields(mount=args.mount, contact=args.contact)
     rows = [reference_floors(path, args.trials, task) for path in args.references]
     if args.json:
         print(json.dumps(rows, indent=2))

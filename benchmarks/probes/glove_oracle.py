@@ -145,7 +145,7 @@ def main(args: Args) -> None:
     config, hand = run.config, load_run_policy(run.config.hand_run)[0]
     task = evaluation_config(config.tracking)
     if args.cmc_strength is not None:
-        task = dataclasses.replace(task, feedforward_cmc=dataclasses.replace(task.feedforward_cmc, strength=args.cmc_strength))
+        task = task.with_fields(feedforward_cmc=dataclasses.replace(task.action.feedforward_cmc, strength=args.cmc_strength))
     print("| oracle | muscles / joints / design | success | lift-phase | cable force (N) |\n| --- | --- | --- | --- | --- |")
     factor = config.impairment.everything
     for label, rows, impairment in (("restore", args.restore, lambda ms: Impairment("restore", factor, muscles=tuple((m, 1.0) for m in ms))),

@@ -55,7 +55,7 @@ class Args:
     """Folder to save each row's reference in."""
     oracles: tuple[Literal["replay", "torque_pd", "cmc"], ...] = ("cmc",)
     """Oracles that score each grasp (keys of ``ORACLES``)."""
-    mount_reach: MountReach = TrackingConfig().mount_reach
+    mount_reach: MountReach = TrackingConfig().scene.mount_reach
     """TrackingConfig.mount_reach and GraspConfig.mount_reach."""
     pregrasp_blend_frames: int = GraspConfig().pregrasp_blend_frames
     """GraspConfig.pregrasp_blend_frames."""
@@ -71,7 +71,7 @@ def main(args: Args) -> None:
     search = json.loads(args.search)
     SEARCH.update({field: [tuple(v) if isinstance(v, list) else v for v in values] for field, values in search.items()})
     plain = ReferenceMotion.load(args.reference)
-    task = TrackingConfig(mount="positioner", contact="grip", mount_reach=args.mount_reach)
+    task = TrackingConfig().with_fields(mount="positioner", contact="grip", mount_reach=args.mount_reach)
     print("| # | " + " | ".join(SEARCH) + " | keypoint error median / p95 (cm) | penetration max (mm) | "
           + " | ".join(f"{name} success / lift-phase" for name in args.oracles) + " |")
     print("| --- " * (len(SEARCH) + 3 + len(args.oracles)) + "|")

@@ -63,7 +63,7 @@ def main(args: Args) -> None:
         rows.append(f"| {step} | {data.qpos[qpos]:.3f} | {target[qpos]:.3f} | " + " | ".join(f"{f:.2f}" for f in forces)
                     + f" | {contacts} |")
 
-    result = cmc(reference, task=TrackingConfig(mount="positioner", contact="grip"), ideal_joint_groups=args.ideal,
+    result = cmc(reference, task=TrackingConfig().with_fields(mount="positioner", contact="grip"), ideal_joint_groups=args.ideal,
                  observe=observe)
     print(f"success {100 * result['success_rate']:.1f}%, lift-phase {100 * (result['lift_success_rate'] or 0):.1f}%; "
           f"ideal torque on: {' + '.join(args.ideal) or 'none'}\n")

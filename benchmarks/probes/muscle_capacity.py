@@ -54,7 +54,7 @@ def main(args: Args) -> None:
 
     def observe(model, data, step, target):
         if step in args.steps:
-            control = ComputedMuscleControl(model, task.feedforward_cmc)
+            control = ComputedMuscleControl(model, task.action.feedforward_cmc)
             low, high = torque_range(control, model, data)
             desired = control.desired_torque(data, target, np.zeros_like(target))
             error = target[HAND_DOFS] - data.qpos[HAND_DOFS]

@@ -28,7 +28,7 @@ from exoglove.sim.scene import MountReach
 from exoglove.tasks.config import TrackingConfig
 
 #: The residual policies' scene, whose feed-forward gives the defaults.
-BASE = TrackingConfig(mount="positioner", contact="grip")
+BASE = TrackingConfig().with_fields(mount="positioner", contact="grip")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,20 +37,20 @@ class Args:
     """Reference npz file."""
     groups: tuple[str, ...] = ("pro_sup", "wrist", "thumb", "index", "middle")
     """Joint groups whose every subset is given ideal torque."""
-    finger_kp: float = BASE.feedforward_cmc.finger_kp
+    finger_kp: float = BASE.action.feedforward_cmc.finger_kp
     """CMC's finger PD stiffness."""
-    finger_kd: float = BASE.feedforward_cmc.finger_kd
+    finger_kd: float = BASE.action.feedforward_cmc.finger_kd
     """CMC's finger PD damping."""
-    squeeze_rad: float = BASE.feedforward_squeeze_rad
+    squeeze_rad: float = BASE.action.feedforward_squeeze_rad
     """The feed-forward's squeeze (rad)."""
-    mount_reach: MountReach = BASE.mount_reach
+    mount_reach: MountReach = BASE.scene.mount_reach
     """TrackingConfig.mount_reach (the reference's import setting)."""
 
 
 def main(args: Args) -> None:
     reference = ReferenceMotion.load(args.reference)
-    gains = dataclasses.replace(BASE.feedforward_cmc, finger_kp=args.finger_kp, finger_kd=args.finger_kd)
-    task = dataclasses.replace(BASE, feedforward_cmc=gains, feedforward_squeeze_rad=args.squeeze_rad, mount_reach=args.mount_reach)
+    gains = dataclasses.replace(BASE.action.feedforward_cmc, finger_kp=args.finger_kp, finger_kd=args.finger_kd)
+    task = BASE.with_fields(feedforward_cmc=gains, feedforward_squeeze_rad=args.squeeze_rad, mount_reach=args.mount_reach)
     print("| ideal torque on | success | lift-phase |\n| --- | --- | --- |")
     for size in range(len(args.groups) + 1):
         for groups in itertools.combinations(args.groups, size):

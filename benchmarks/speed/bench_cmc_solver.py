@@ -37,13 +37,13 @@ class Args:
 
 def _record_problems(reference: ReferenceMotion, steps: int) -> list[tuple]:
     """CMC's QP at each of the CMC oracle's first ``steps`` states (toward the step's target, at rest)."""
-    task = TrackingConfig(mount="positioner", contact="grip", feedforward="cmc",
+    task = TrackingConfig().with_fields(mount="positioner", contact="grip", feedforward="cmc",
                           mount_reach=reference.provenance.get("executable_grasp", {}).get("mount_reach", "model"))
     problems, control = [], {}
 
     def observe(model, data, step, target):
         if step < steps:  # the state the step's solve saw (the oracle's own instance is private to it)
-            solver = control.setdefault("cmc", cmc.ComputedMuscleControl(model, task.feedforward_cmc, model.opt.timestep * task.frame_skip))
+            solver = control.setdefault("cmc", cmc.ComputedMuscleControl(model, task.action.feedforward_cmc, model.opt.timestep * task.action.frame_skip))
             qp = solver.problem(data, target, np.zeros_like(target))
             problems.append((qp.hessian, qp.linear, qp.high, qp.low))
 

@@ -26,7 +26,7 @@ def main() -> None:
     env.reset(seed=0)
     for _ in range(40):  # into the grasp: contacts in the state
         env.step(np.zeros(45, np.float32))
-    model, skip = env.model, env.config.frame_skip
+    model, skip = env.model, env.config.action.frame_skip
     state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
     mujoco.mj_getState(model, env.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     data = mujoco.MjData(model)

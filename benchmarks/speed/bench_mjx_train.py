@@ -43,7 +43,7 @@ class Args:
 
 def main(args: Args) -> None:
     reference = ReferenceMotion.load(args.reference)
-    tracking = TrackingConfig(collision="mjx")
+    tracking = TrackingConfig().with_fields(collision="mjx")
     config = STAGES["manipulation"].run_config([args.reference], args.steps, tracking=tracking)
     brax = BraxPPOConfig(num_envs=args.num_envs, num_evals=args.num_evals)
     env = MjxTrackingEnv(reference, tracking)

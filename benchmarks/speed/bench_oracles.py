@@ -35,7 +35,7 @@ class Args:
 
 def _oracle_seconds(reference: ReferenceMotion, contact: str) -> float:
     start = time.perf_counter()
-    torque_pd(reference, config=TrackingConfig(contact=contact))
+    torque_pd(reference, config=TrackingConfig().with_fields(contact=contact))
     return time.perf_counter() - start
 
 

@@ -78,13 +78,13 @@ def main(args: Args) -> None:
     tracking = RunFolder(args.run_dir).load_config().tracking
     reference, synthetic = ReferenceMotion.load(args.reference), synthesize("005_tomato_soup_can")
     policy = load_run_policy(args.run_dir)[0]
-    grasp = {name: TrackingEnv(reference, evaluation_config(dataclasses.replace(tracking, physics=physics)))
+    grasp = {name: TrackingEnv(reference, evaluation_config(tracking.with_fields(physics=physics)))
              for name, physics in VARIANTS.items()}
     bench = {name: TrackingEnv(synthetic, prior_config(physics=physics)) for name, physics in VARIANTS.items()}
     if args.exclude_pairs:
         pairs = json.loads(args.exclude_pairs.read_text().splitlines()[-1])["hand_self_pairs_never_in_contact_bodies"]
         for envs, task, motion in ((grasp, evaluation_config(tracking), reference), (bench, prior_config(), synthetic)):
-            spec = build_scene_spec(motion.object_name, mount=task.mount, contact=task.contact, collision=task.collision)
+            spec = build_scene_spec(motion.object_name, mount=task.scene.mount, contact=task.scene.contact, collision=task.scene.collision)
             for body1, body2 in pairs:
                 spec.add_exclude(bodyname1=body1, bodyname2=body2)
             envs["exclude_never_in_contact"] = TrackingEnv(motion, task, model=spec.compile())

@@ -87,7 +87,7 @@ def raw_physics(env) -> dict:
         mujoco.mj_forward(env.model, data)
         for ctrl in controls:
             data.ctrl[:] = ctrl
-            mujoco.mj_step(env.model, data, nstep=env.config.frame_skip)
+            mujoco.mj_step(env.model, data, nstep=env.config.action.frame_skip)
             _take(data, totals)
             contacts.append(data.ncon)
     return {"us_per_mj_step": _per_step_us(totals), "contacts_per_step": float(np.mean(contacts))}

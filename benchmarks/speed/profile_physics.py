@@ -125,7 +125,7 @@ def profile_timers(env: TrackingEnv, policies: dict, trials: int) -> dict:
         result[phase] = {"physics_steps": steps[phase], "us_per_step": {k: 1e6 * v for k, v in per_step_s.items()},
                          "share_of_step": {k: v / per_step_s["step"] for k, v in per_step_s.items()},
                          # solver_niter is the last substep's; sampled once per control step
-                         "solver_iterations_last_substep_mean": iterations[phase] * env.config.frame_skip / steps[phase]}
+                         "solver_iterations_last_substep_mean": iterations[phase] * env.config.action.frame_skip / steps[phase]}
     return result
 
 
@@ -182,9 +182,9 @@ def hand_self_pairs(model: mujoco.MjModel) -> list[tuple[int, int]]:
 
 def main(args: Args) -> None:
     tracking = RunFolder(args.run_dir).load_config().tracking
-    physics = tracking.physics if args.solver_tolerance is None else \
-        dataclasses.replace(tracking.physics, solver_tolerance=args.solver_tolerance)
-    tracking = dataclasses.replace(tracking, physics=physics)
+    physics = tracking.scene.physics if args.solver_tolerance is None else \
+        dataclasses.replace(tracking.scene.physics, solver_tolerance=args.solver_tolerance)
+    tracking = tracking.with_fields(physics=physics)
     references = [ReferenceMotion.load(path) for path in args.reference]
     env = TrackingEnv(references[0], evaluation_config(tracking))
     policies = {"zero_action": zero_action(env)}

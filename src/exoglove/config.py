@@ -3,7 +3,8 @@
 Each value is checked against the field's annotation (bool, int, float, str, ``None`` unions,
 ``Literal``, ``tuple[X, ...]``, fixed tuples, paths and nested dataclasses); an unknown key or a
 wrong type raises :class:`ConfigError` naming the key path (e.g. ``glove.bogus``) and what is valid.
-Range checks stay in each dataclass's ``__post_init__``; their errors are given the path too.
+Range checks stay in each dataclass's ``__post_init__``; their errors are given the path too. A dataclass whose
+layout changed reads its older mappings through its static ``migrate_fields(values) -> values``.
 """
 
 from __future__ import annotations
@@ -129,6 +130,8 @@ def _from_dict(cls: type[T], values: Any, where: str, base: T | None) -> T:
     label = where or f"the {cls.__name__} mapping"
     if not isinstance(values, Mapping):
         raise ConfigError(f"{label}: expected a mapping of {cls.__name__} fields, got {values!r}")
+    if hasattr(cls, "migrate_fields"):  # a layout the class once had, read into today's
+        values = cls.migrate_fields(values)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(values) - set(fields))
     if unknown:

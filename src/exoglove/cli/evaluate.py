@@ -25,7 +25,7 @@ def _physics_over_run(run_dir: Path, options: PhysicsConfig) -> PhysicsConfig | 
                if getattr(options, f.name) != getattr(default, f.name)}
     if not changed:
         return None
-    return dataclasses.replace(RunFolder(run_dir).load_config().tracking.physics, **changed)
+    return dataclasses.replace(RunFolder(run_dir).load_config().tracking.scene.physics, **changed)
 
 
 @dataclasses.dataclass(frozen=True)

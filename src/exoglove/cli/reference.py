@@ -140,8 +140,8 @@ class ReferenceCheck:
         from exoglove.references.importing import reference_files
         from exoglove.references.motion import ReferenceMotion
 
-        scene = TASKS[self.task].tracking  # the solver flags a person typed laid over the task's physics
-        task = dataclasses.replace(scene, physics=overlay(scene.physics, self.physics, PhysicsConfig()))
+        task = TASKS[self.task].tracking  # the solver flags a person typed laid over the task's physics
+        task = task.with_fields(physics=overlay(task.scene.physics, self.physics, PhysicsConfig()))
         for path in reference_files(self.files):
             result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad, task)
             if self.json:

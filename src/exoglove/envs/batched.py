@@ -107,8 +107,8 @@ def finish_steps(envs: Sequence[TrackingEnv]) -> tuple[np.ndarray, np.ndarray, n
     m = batch.measurement(envs)
     terminated = np.zeros(len(envs), dtype=bool)
     if config.mode != "prior":
-        far_object = None if config.terminate_object_error_m is None else batch.terminate_object_error_m
-        failed = myodex_failure(m, batch.reference_wrist_object_m, far_object, config.terminate_wrist_object_m)
+        far_object = None if config.termination.terminate_object_error_m is None else batch.terminate_object_error_m
+        failed = myodex_failure(m, batch.reference_wrist_object_m, far_object, config.termination.terminate_wrist_object_m)
         terminated |= failed & ~batch.diverged
     remaining = np.maximum(batch.planned_steps - batch.episode_step, 0)
     terms = weighted_reward_terms(weights, m, _reward_rotation(m, weights), batch.lift_z_m, terminated, remaining)
@@ -150,7 +150,7 @@ def _infos(envs: Sequence[TrackingEnv], batch: _Gathered, m: Measurement,
 
 def _observations(envs: Sequence[TrackingEnv], batch: _Gathered) -> np.ndarray:
     """The observations, as ``TrackingEnv._observation`` (each environment's own noise stream)."""
-    observation, noise_std = batch.observation, envs[0].config.obs_noise_std
+    observation, noise_std = batch.observation, envs[0].config.observation.obs_noise_std
     if noise_std > 0:
         noise = np.array([env.np_random.standard_normal(_KINEMATICS) for env in envs])
         observation[:, :_KINEMATICS] *= 1.0 + noise_std * noise

@@ -23,7 +23,7 @@ def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.0
             "contacts_per_step": penetration.contacts_per_step,
             "retarget_error_m": {"median": float(np.median(reference.retarget_error_m)),
                                  "p95": float(np.percentile(reference.retarget_error_m, 95))},
-            "task": {"mount": task.mount, "mount_reach": task.mount_reach, "contact": task.contact, "collision": task.collision},
+            "task": {name: getattr(task.scene, name) for name in ("mount", "mount_reach", "contact", "collision")},
             "grasp_search": reference.provenance.get("grasp_search"),
             "oracles": {"replay": replay(reference, task), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad, task),
                         "cmc": cmc(reference, task=task), "cmc_sarcopenia": cmc(reference, SARCOPENIA, task=task)}}

@@ -77,7 +77,7 @@ CANDIDATES: tuple[dict, ...] = (
 def method_task(mount_reach: str = METHOD_GRASP.mount_reach) -> TrackingConfig:
     """The scene the residual policies train on (:data:`~exoglove.tasks.config.RESIDUAL_SCENE`) with the
     grasp's mount reach: what the search scores a grasp on."""
-    return TrackingConfig(**{**RESIDUAL_SCENE, "mount_reach": mount_reach})
+    return TrackingConfig(scene=dataclasses.replace(RESIDUAL_SCENE, mount_reach=mount_reach))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -33,7 +33,7 @@ def _reference(path: Path | None):
     return ReferenceMotion.load(path) if path is not None else synthesize(OBJECT)
 
 
-def parity(steps: int, seed: int = 0, config: TrackingConfig = TrackingConfig(collision="mjx"),
+def parity(steps: int, seed: int = 0, config: TrackingConfig = TrackingConfig().with_fields(collision="mjx"),
            reference: Path | None = None) -> dict:
     """Largest absolute differences between the MJX task (float64) and the CPU env over ``steps``
     control steps from the reference state, for three action sequences played side by side: zero
@@ -46,7 +46,7 @@ def parity(steps: int, seed: int = 0, config: TrackingConfig = TrackingConfig(co
 
     from exoglove.envs.mjx_tracking import MjxTrackingEnv, cpu_rollout, rollout
 
-    config = dataclasses.replace(config, episode_steps=steps)
+    config = config.with_fields(episode_steps=steps)
     with jax.enable_x64(True):
         env = MjxTrackingEnv(_reference(reference), config)
         actions = np.random.default_rng(seed).uniform(-PARITY_ACTION, PARITY_ACTION, (steps, 3, env.action_size))
@@ -62,7 +62,7 @@ def parity(steps: int, seed: int = 0, config: TrackingConfig = TrackingConfig(co
             "parity_steps": steps}
 
 
-def throughput(batch_size: int, steps: int, seed: int = 0, config: TrackingConfig = TrackingConfig(collision="mjx"),
+def throughput(batch_size: int, steps: int, seed: int = 0, config: TrackingConfig = TrackingConfig().with_fields(collision="mjx"),
                reference: Path | None = None) -> dict:
     """Env steps/s of the batched MJX task at ``batch_size`` over ``steps`` control steps."""
     import jax
@@ -86,7 +86,7 @@ def throughput(batch_size: int, steps: int, seed: int = 0, config: TrackingConfi
     jax.block_until_ready(state)
     elapsed_s = time.perf_counter() - start
     return {"batch_size": batch_size, "env_steps_per_s": batch_size * steps / elapsed_s,
-            "physics_steps_per_s": batch_size * steps * config.frame_skip / elapsed_s,
+            "physics_steps_per_s": batch_size * steps * config.action.frame_skip / elapsed_s,
             "compile_s": compile_s, "reset_s": reset_s, "steps": steps,
             "diverged": int(np.asarray(state.metrics["physics_diverged"]).sum())}
 
@@ -101,7 +101,7 @@ def benchmark_mjx(batch_sizes: Sequence[int] = (8,), steps: int = 5, parity_step
               "versions": {name: metadata.version(name) for name in ("jax", "mujoco", "mujoco-mjx")},
               "machine": platform.processor() or platform.machine(),
               "reference": str(reference) if reference else f"synthetic {OBJECT}",
-              "frame_skip": TrackingConfig().frame_skip}
+              "frame_skip": TrackingConfig().action.frame_skip}
     result.update(parity(parity_steps, seed, reference=reference))
     result["throughput"] = [throughput(batch, steps, seed, reference=reference) for batch in batch_sizes]
     return result

@@ -9,7 +9,7 @@ state is ``mjx.Data`` plus the episode counters (:class:`TaskState`), both in Br
 "non-finite or beyond MuJoCo's ``mjMAXVAL``" (MJX has no warnings), after which the state is reset to
 the model's default pose, the step earns nothing and the episode ends, as on the CPU.
 
-It needs the ``mjx`` collision geometry (``TrackingConfig.collision``) and supports the plain
+It needs the ``mjx`` collision geometry (``TrackingConfig.scene.collision``) and supports the plain
 muscle-action task; :data:`UNSUPPORTED` lists what it refuses (:func:`check_mjx_config`).
 """
 
@@ -60,11 +60,11 @@ MAX_STATE_VALUE = 1e10
 
 #: TrackingConfig settings the MJX task does not run: field → (test of the value, what is valid).
 UNSUPPORTED = {
-    "collision": (lambda c: c.collision != "mjx", "'mjx' (MJX has no ellipsoid–box or cylinder–box collision)"),
-    "feedforward": (lambda c: c.feedforward != "none", "'none' (no CMC feed-forward on MJX)"),
-    "muscle_action": (lambda c: c.muscle_action != "raw", "'raw' (no synergies on MJX)"),
+    "scene.collision": (lambda c: c.scene.collision != "mjx", "'mjx' (MJX has no ellipsoid–box or cylinder–box collision)"),
+    "action.feedforward": (lambda c: c.action.feedforward != "none", "'none' (no CMC feed-forward on MJX)"),
+    "action.muscle_action": (lambda c: c.action.muscle_action != "raw", "'raw' (no synergies on MJX)"),
     "curriculum": (lambda c: c.curriculum.active, "the default CurriculumConfig() (no curriculum on MJX)"),
-    "physics_perturbation": (lambda c: c.physics_perturbation != 0, "0 (one model for every MJX world)"),
+    "episode.physics_perturbation": (lambda c: c.episode.physics_perturbation != 0, "0 (one model for every MJX world)"),
     "rewards.rotation_error": (lambda c: c.rewards.rotation_error != "geodesic", "'geodesic'"),
     "rewards.object_reward_needs_contact": (lambda c: c.rewards.object_reward_needs_contact, "False (no contact terms on MJX)"),
     "rewards.contact_bonus_weight": (lambda c: c.rewards.contact_bonus_weight != 0, "0 (no contact terms on MJX)"),
@@ -129,7 +129,7 @@ class MjxTrackingEnv(Env):
         model: Compiled scene (default: the task's shared scene, as for the CPU env).
     """
 
-    def __init__(self, reference: ReferenceMotion, config: TrackingConfig = TrackingConfig(collision="mjx"),
+    def __init__(self, reference: ReferenceMotion, config: TrackingConfig = TrackingConfig().with_fields(collision="mjx"),
                  model: mujoco.MjModel | None = None):
         check_mjx_config(config)
         self.config = config
@@ -172,16 +172,16 @@ class MjxTrackingEnv(Env):
     @property
     def max_episode_steps(self) -> int:
         """The longest episode the task can have (Brax's ``episode_length``)."""
-        return self.config.episode_steps or max(self._steps - 1, 1)
+        return self.config.episode.episode_steps or max(self._steps - 1, 1)
 
     def reset(self, rng: jax.Array) -> State:
         """Start an episode at the config's start step (reference state initialisation)."""
         rng, start_rng, noise_rng = jax.random.split(rng, 3)
         step = self._start_step(start_rng)
         data = self.reference_state(step)
-        if self.config.reset_noise_std > 0:
+        if self.config.episode.reset_noise_std > 0:
             hand = slice(self._index.position_count, HAND_QPOS_DIM)
-            noise = self.config.reset_noise_std * jax.random.normal(noise_rng, (HAND_QPOS_DIM - self._index.position_count,))
+            noise = self.config.episode.reset_noise_std * jax.random.normal(noise_rng, (HAND_QPOS_DIM - self._index.position_count,))
             data = mjx.kinematics(self.model, data.replace(qpos=data.qpos.at[hand].add(noise)))
         planned = self._planned_steps(step)
         zero = jnp.zeros((), dtype=data.qpos.dtype)
@@ -198,7 +198,7 @@ class MjxTrackingEnv(Env):
         guard, termination, reward terms and metrics of the CPU env."""
         task = state.pipeline_state
         data = self.apply_action(task, action)
-        data = jax.lax.fori_loop(0, self.config.frame_skip, lambda _, d: _like(mjx.step(self.model, d), d), data)
+        data = jax.lax.fori_loop(0, self.config.action.frame_skip, lambda _, d: _like(mjx.step(self.model, d), d), data)
         diverged = self.diverged(data)
         data = mjx.kinematics(self.model, _where(diverged, self._reset_data, data))
         task = task.replace(data=data, step=task.step + 1, episode_step=task.episode_step + 1)
@@ -219,10 +219,10 @@ class MjxTrackingEnv(Env):
     # -- the task ---------------------------------------------------------------------------------
 
     def _start_step(self, rng: jax.Array) -> jax.Array:
-        if self.config.start == "pregrasp":
+        if self.config.episode.start == "pregrasp":
             return jnp.int32(self.cpu_env.schedule.pregrasp_step)
-        if self.config.start == "random_phase":
-            latest = max(self._steps - self.config.min_episode_steps, 0)
+        if self.config.episode.start == "random_phase":
+            latest = max(self._steps - self.config.episode.min_episode_steps, 0)
             return jax.random.randint(rng, (), 0, latest + 1, dtype=jnp.int32)
         return jnp.int32(0)
 
@@ -239,8 +239,8 @@ class MjxTrackingEnv(Env):
         return mjx.kinematics(self.model, self._reset_data.replace(qpos=qpos, ctrl=ctrl))
 
     def _planned_steps(self, start: jax.Array) -> jax.Array:
-        if self.config.episode_steps:
-            return jnp.int32(self.config.episode_steps)
+        if self.config.episode.episode_steps:
+            return jnp.int32(self.config.episode.episode_steps)
         return jnp.maximum(self._steps - 1 - start, 1).astype(jnp.int32)
 
     def _planned_lift_steps(self, start: jax.Array, planned: jax.Array) -> jax.Array:
@@ -258,9 +258,9 @@ class MjxTrackingEnv(Env):
         index, data = self._index, task.data
         a = jnp.clip(action, -1.0, 1.0).astype(data.ctrl.dtype)
         arm = a[self._arm]
-        if self.config.arm_action == "reference_offset":
+        if self.config.action.arm_action == "reference_offset":
             next_step = jnp.minimum(task.step + 1, self._steps - 1)
-            arm = self.config.arm_offset_scale * arm + self._targets["hand_qpos"][next_step, :index.position_count]
+            arm = self.config.action.arm_offset_scale * arm + self._targets["hand_qpos"][next_step, :index.position_count]
         ctrl = data.ctrl.at[self._arm].set(jnp.clip(arm, index.position_low, index.position_high))
         ctrl = ctrl.at[self._muscles].set(1.0 / (1.0 + jnp.exp(-5.0 * (a[self._muscles] - 0.5))))
         return data.replace(ctrl=ctrl)
@@ -290,7 +290,7 @@ class MjxTrackingEnv(Env):
         """MyoDex's failure conditions (manipulation mode), as the CPU env's ``terminated``."""
         if self.config.mode == "prior":
             return jnp.bool_(False)
-        far_object, far_wrist = self.config.terminate_object_error_m, self.config.terminate_wrist_object_m
+        far_object, far_wrist = self.config.termination.terminate_object_error_m, self.config.termination.terminate_wrist_object_m
         lost = m["object_error_m"] >= far_object if far_object is not None else jnp.bool_(False)
         reference_near = self._targets["reference_wrist_object_m"][self._reference_step(task)] < (far_wrist or 0.0)
         away = (m["wrist_object_m"] >= far_wrist) & reference_near if far_wrist is not None else jnp.bool_(False)
@@ -313,10 +313,10 @@ class MjxTrackingEnv(Env):
     def _metrics(self, task: TaskState, m: dict[str, jax.Array], terms: dict[str, jax.Array]) -> tuple[dict, TaskState]:
         config, k = self.config, self._reference_step(task)
         error = m["object_error_m"]
-        success = error <= config.success_threshold_m
+        success = error <= config.score.success_threshold_m
         lift_phase = self._targets["lift_phase"][k]
         accumulated = task.accumulated_error_m + error + jnp.where(
-            error > config.accumulated_error_threshold_m, config.accumulated_error_penalty_m, 0.0)
+            error > config.score.accumulated_error_threshold_m, config.score.accumulated_error_penalty_m, 0.0)
         task = task.replace(successes=task.successes + success, lift_successes=task.lift_successes + (success & lift_phase),
                             accumulated_error_m=accumulated)
         data = task.data
@@ -343,10 +343,10 @@ class MjxTrackingEnv(Env):
 
     def _out_of_time(self, task: TaskState) -> jax.Array:
         reference_over = task.step >= self._steps - 1
-        limit = self.config.episode_steps
+        limit = self.config.episode.episode_steps
         if limit is None:
             return reference_over
-        return (task.episode_step >= limit) | (reference_over & (not self.config.hold_last_frame))
+        return (task.episode_step >= limit) | (reference_over & (not self.config.episode.hold_last_frame))
 
     def _observation(self, task: TaskState) -> tuple[jax.Array, TaskState]:
         data, k = task.data, self._reference_step(task)
@@ -354,9 +354,9 @@ class MjxTrackingEnv(Env):
             data.qpos[:HAND_QPOS_DIM], data.qvel[:HAND_QPOS_DIM], data.xipos[self._index.object_com],
             data.qpos[self._object_rotation], data.qvel[self._object_translation],
         ])
-        if self.config.obs_noise_std > 0:
+        if self.config.observation.obs_noise_std > 0:
             rng, noise_rng = jax.random.split(task.rng)
-            kinematics = kinematics * (1.0 + self.config.obs_noise_std * jax.random.normal(noise_rng, kinematics.shape))
+            kinematics = kinematics * (1.0 + self.config.observation.obs_noise_std * jax.random.normal(noise_rng, kinematics.shape))
             task = task.replace(rng=rng)
         observation = jnp.concatenate([kinematics, self._targets["time_encoding"][k],
                                        self._targets["keypoints_m"][k].ravel()])

@@ -48,8 +48,7 @@ MOUNT_AND_WRIST_DOFS = len(ARM_JOINTS) + 3
 def oracle_task(config: TrackingConfig = TrackingConfig()) -> TrackingConfig:
     """The task an oracle is scored on: ``config`` as evaluated, without the trials' reset noise and
     without terminations."""
-    return dataclasses.replace(evaluation_config(config, reset_noise_std=0.0),
-                               terminate_object_error_m=None, terminate_wrist_object_m=None)
+    return evaluation_config(config, reset_noise_std=0.0).with_fields(terminate_object_error_m=None, terminate_wrist_object_m=None)
 
 
 def kinematic_model(model: mujoco.MjModel, dofs: int) -> mujoco.MjModel:
@@ -72,7 +71,7 @@ def run_oracle(reference: ReferenceMotion, model: mujoco.MjModel, substep: Subst
     largest object error and the wrist's tracking error."""
     env = TrackingEnv(reference, oracle_task(config), model=model)
     env.reset(seed=0)
-    sim, schedule, skip = mujoco.MjData(model), env.schedule, config.frame_skip
+    sim, schedule, skip = mujoco.MjData(model), env.schedule, config.action.frame_skip
     state_size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     state = np.empty(state_size)
     done, info, errors, wrist, joints = False, {}, [], [], []
@@ -123,7 +122,7 @@ def replay(reference: ReferenceMotion, config: TrackingConfig = TrackingConfig()
 
 def contact_steps(reference: ReferenceMotion, config: TrackingConfig = TrackingConfig()) -> np.ndarray:
     """Per control step of ``config``'s task, whether the reference hand touches the object."""
-    return reference_contact_steps(reference, task_scene(reference.object_name, config).opt.timestep * config.frame_skip)
+    return reference_contact_steps(reference, task_scene(reference.object_name, config).opt.timestep * config.action.frame_skip)
 
 
 def torque_pd(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squeeze_rad: float = 0.1,
@@ -150,9 +149,9 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: 
         observe: Callable[[mujoco.MjModel, mujoco.MjData, int, np.ndarray], None] | None = None,
         controller: type[ComputedMuscleControl] = ComputedMuscleControl) -> dict:
     """The muscle-level oracle: computed muscle control with the task's feed-forward settings
-    (``task.feedforward_cmc``, ``task.feedforward_squeeze_rad`` while the reference touches the
+    (``task.action.feedforward_cmc``, ``task.action.feedforward_squeeze_rad`` while the reference touches the
     object: what residual control's action 0 does) drives the hand, healthy or weakened by
-    ``impairment``, along ``reference`` with the object present; the arm mount (``task.mount``, as in
+    ``impairment``, along ``reference`` with the object present; the arm mount (``task.scene.mount``, as in
     the environment) follows the reference on its actuators.
 
     ``ideal_joint_groups`` (names of :data:`~exoglove.sim.scene.HAND_JOINT_GROUPS`) finds the level
@@ -165,9 +164,10 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: 
     step, after the solve, with the state the step starts from (forces of its last ``mj_forward``).
     ``controller``: the CMC class (a variant of it, for probes that compare formulations)."""
     model = task_scene(reference.object_name, task, impairment)
-    control = controller(model, task.feedforward_cmc, model.opt.timestep * task.frame_skip, muscle_factors(model, impairment))
+    action = task.action
+    control = controller(model, action.feedforward_cmc, model.opt.timestep * action.frame_skip, muscle_factors(model, impairment))
     touches = reference_contact_steps(reference, control.dt)
-    squeeze = squeeze_offsets(model, task.feedforward_squeeze_rad)
+    squeeze = squeeze_offsets(model, task.action.feedforward_squeeze_rad)
     ideal = hand_joint_dofs(model, ideal_joint_groups)
     arm, unmet = len(ARM_JOINTS), []
     held = {"step": None}
@@ -189,7 +189,7 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: 
 
     result = run_oracle(reference, model, substep, task)
     return {**result, "impairment": impairment.name if impairment else "healthy",
-            "kp": task.feedforward_cmc.finger_kp, "squeeze_rad": task.feedforward_squeeze_rad,
+            "kp": task.action.feedforward_cmc.finger_kp, "squeeze_rad": task.action.feedforward_squeeze_rad,
             "ideal_joint_groups": list(ideal_joint_groups),
             "unmet_torque_nm_median": float(np.median(unmet)) if unmet else 0.0}
 

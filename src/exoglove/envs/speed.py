@@ -108,7 +108,7 @@ def raw_physics_rate(env: TrackingEnv, episodes: list[tuple[np.ndarray, np.ndarr
     ``episodes`` (:func:`task_episodes`: its starts, its controls)."""
     data = mujoco.MjData(env.model)
     start = time.perf_counter()
-    steps = _step_raw(env.model, [data], episodes, env.config.frame_skip)
+    steps = _step_raw(env.model, [data], episodes, env.config.action.frame_skip)
     return steps / (time.perf_counter() - start)
 
 
@@ -119,7 +119,7 @@ def parallel_raw_physics_rate(env: TrackingEnv, episodes: list[tuple[np.ndarray,
     (``mj_step`` releases the GIL): ``n_threads`` = cores with one ``MjData`` each is what the machine's
     cores give raw physics when all are busy (shared caches and memory bandwidth, turbo, hyperthreads);
     more ``MjData`` per thread adds the cost of their cache misses, as a vec env's thread has."""
-    model, frame_skip = env.model, env.config.frame_skip
+    model, frame_skip = env.model, env.config.action.frame_skip
     groups = [[mujoco.MjData(model) for _ in range(datas_per_thread)] for _ in range(n_threads)]
     start_line, failures = threading.Barrier(n_threads + 1), []
 

@@ -65,7 +65,7 @@ class TrackingEnv(gym.Env):
         reference: The motion to follow.
         config: Task settings.
         model: Compiled scene; by default the shared scene of ``reference.object_name`` with
-            ``config.mount`` (never modified), weakened by ``impairment``.
+            ``config.scene.mount`` (never modified), weakened by ``impairment``.
         impairment: The muscle weakness of the scene (``model``'s, when given): what a CMC feed-forward that
             plans with the healthy muscles (``CMCConfig.strength``) undoes.
     """
@@ -78,20 +78,20 @@ class TrackingEnv(gym.Env):
         check_mount_reach(reference, config)
         self.model = model if model is not None else task_scene(reference.object_name, config, impairment)
         self._physics = None
-        if config.physics_perturbation > 0:
+        if config.episode.physics_perturbation > 0:
             self.model = copy.copy(self.model)  # drawn each episode: never the shared scene
             self._physics = ObjectPhysics(self.model, reference.object_name)
         self.data = mujoco.MjData(self.model)
         self._index = SceneIndex(self.model, reference.object_name)
-        self.schedule: ReferenceSchedule = schedule_reference(reference, self.model.opt.timestep * config.frame_skip)
-        if config.demo_targets == "reference_hand":
+        self.schedule: ReferenceSchedule = schedule_reference(reference, self.model.opt.timestep * config.action.frame_skip)
+        if config.rewards.demo_targets == "reference_hand":
             self.schedule = dataclasses.replace(self.schedule, tracked_m=self._hand_keypoints_m(self.schedule.hand_qpos))
-        self._target_com_m = target_coms(self.schedule, config.object_target, self._index.com_offset_m)
+        self._target_com_m = target_coms(self.schedule, config.score.object_target, self._index.com_offset_m)
         self._object_qpos = object_qpos(self.schedule.object_pos_m, self.schedule.object_quat_wxyz)
         self._reference_wrist_object_m = np.linalg.norm(self.schedule.tracked_m[:, 0] - self._target_com_m, axis=1)
-        self.lift_phase = np.linalg.norm(self._target_com_m - self._target_com_m[0], axis=1) > config.success_threshold_m
+        self.lift_phase = np.linalg.norm(self._target_com_m - self._target_com_m[0], axis=1) > config.score.success_threshold_m
         """Per reference step: the reference object is more than the success threshold from its start."""
-        self._time_encoding = positional_encoding(self.schedule.steps, config.time_encoding_dim)
+        self._time_encoding = positional_encoding(self.schedule.steps, config.observation.time_encoding_dim)
         self.reward_weights: RewardConfig = task_rewards(config)
         """The reward constants in effect (the prior's turn the object terms off)."""
         self.lift_z_m = self._index.resting_com_z_m + config.rewards.lift_height_m
@@ -101,12 +101,12 @@ class TrackingEnv(gym.Env):
         self.needs_contacts = bool(weights.object_reward_needs_contact or weights.contact_bonus_weight
                                    or weights.lift_bonus_needs_lift_off)
         """Whether the reward reads the contacts (:meth:`contacts`) each step."""
-        obs_dim = 2 * HAND_QPOS_DIM + 9 + config.time_encoding_dim + 3 * len(reference.keypoint_names)
+        obs_dim = 2 * HAND_QPOS_DIM + 9 + config.observation.time_encoding_dim + 3 * len(reference.keypoint_names)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
-        synergies = len(synergy_map()[0]) if config.muscle_action == "synergy" else 0
+        synergies = len(synergy_map()[0]) if config.action.muscle_action == "synergy" else 0
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self._index.hand_actuators + synergies,), np.float32)
         self._step = self._episode_step = 0
-        self._score = EpisodeScore(config)
+        self._score = EpisodeScore(config.score)
         self.planned_reference_steps = np.zeros(1, dtype=int)
         """The reference step of every step the current episode would have (lost steps included)."""
         self._pending_divergence: bool | None = None
@@ -114,11 +114,11 @@ class TrackingEnv(gym.Env):
         """Whether :meth:`apply_action` began the coming physics step (``mj_step1``, for the CMC feed-forward)."""
         self._keypoint_buffer = np.empty((len(FINGERTIP_SITES) + 1, 3))
         self._feedforward = None
-        if config.feedforward == "cmc":
-            self._feedforward = ComputedMuscleControl(self.model, config.feedforward_cmc, self.dt,
+        if config.action.feedforward == "cmc":
+            self._feedforward = ComputedMuscleControl(self.model, config.action.feedforward_cmc, self.dt,
                                                       muscle_factors(self.model, impairment))
             self._reference_touches = reference_contact_steps(reference, self.dt)
-            self._squeeze = squeeze_offsets(self.model, config.feedforward_squeeze_rad)
+            self._squeeze = squeeze_offsets(self.model, config.action.feedforward_squeeze_rad)
         self._object_weight_n = float(self.model.body_subtreemass[self._index.object_root] * -self.model.opt.gravity[2])
         self.set_training_steps(0)
 
@@ -128,7 +128,8 @@ class TrackingEnv(gym.Env):
         curriculum = self.config.curriculum
         self.assist_strength = curriculum.assist_strength(env_steps)
         """Current strength of the object-assist controller (0: off)."""
-        self.terminate_object_error_m = curriculum.terminate_object_error_m(self.config.terminate_object_error_m, env_steps)
+        task_threshold_m = self.config.termination.terminate_object_error_m
+        self.terminate_object_error_m = curriculum.terminate_object_error_m(task_threshold_m, env_steps)
         """Current object-error termination threshold (m; ``None``: none)."""
 
     def _hand_keypoints_m(self, hand_qpos: np.ndarray) -> np.ndarray:
@@ -195,10 +196,10 @@ class TrackingEnv(gym.Env):
     def _start_step(self, options: dict | None) -> int:
         if options and "start_step" in options:
             return int(np.clip(options["start_step"], 0, self.schedule.steps - 1))
-        if self.config.start == "pregrasp":
+        if self.config.episode.start == "pregrasp":
             return self.schedule.pregrasp_step
-        if self.config.start == "random_phase":
-            latest = max(self.schedule.steps - self.config.min_episode_steps, 0)
+        if self.config.episode.start == "random_phase":
+            latest = max(self.schedule.steps - self.config.episode.min_episode_steps, 0)
             return int(self.np_random.integers(0, latest + 1))
         return 0
 
@@ -217,17 +218,18 @@ class TrackingEnv(gym.Env):
         """Start an episode; ``options={"start_step": k}`` starts at reference step ``k``."""
         super().reset(seed=seed)
         if self._physics is not None:
-            p = self.config.physics_perturbation
+            p = self.config.episode.physics_perturbation
             self._physics.scale(*self.np_random.uniform(1 - p, 1 + p, 2))
         self.set_reference_state(self._start_step(options))
-        if self.config.reset_noise_std > 0:
+        if self.config.episode.reset_noise_std > 0:
             hand = slice(self._index.position_count, HAND_QPOS_DIM)
-            self.data.qpos[hand] += self.config.reset_noise_std * self.np_random.standard_normal(HAND_QPOS_DIM - self._index.position_count)
+            noise = self.np_random.standard_normal(HAND_QPOS_DIM - self._index.position_count)
+            self.data.qpos[hand] += self.config.episode.reset_noise_std * noise
             mujoco.mj_forward(self.model, self.data)
         self._episode_step = 0
-        planned = self.config.episode_steps or max(self.schedule.steps - 1 - self._step, 1)
+        planned = self.config.episode.episode_steps or max(self.schedule.steps - 1 - self._step, 1)
         self.planned_reference_steps = np.minimum(self._step + np.arange(1, planned + 1), self.schedule.steps - 1)
-        self._score = EpisodeScore(self.config, planned, int(self.lift_phase[self.planned_reference_steps].sum()))
+        self._score = EpisodeScore(self.config.score, planned, int(self.lift_phase[self.planned_reference_steps].sum()))
         return self._observation(), {"reference_step": self._step}
 
     def measure(self) -> Measurement:
@@ -261,7 +263,7 @@ class TrackingEnv(gym.Env):
         if self.config.mode == "prior":
             return False
         return bool(myodex_failure(measurement, self._reference_wrist_object_m[self._reference_step()],
-                                   self.terminate_object_error_m, self.config.terminate_wrist_object_m))
+                                   self.terminate_object_error_m, self.config.termination.terminate_wrist_object_m))
 
     def reward_terms(self, measurement: Measurement, terminated: bool) -> dict[str, float]:
         """Each weighted reward term at ``measurement``; the reward is their sum."""
@@ -279,19 +281,19 @@ class TrackingEnv(gym.Env):
         a = np.clip(action, -1.0, 1.0)
         index, ctrl = self._index, self.data.ctrl
         arm = a[index.position_actuators]
-        if self.config.arm_action == "reference_offset":
-            arm = self.config.arm_offset_scale * arm + \
+        if self.config.action.arm_action == "reference_offset":
+            arm = self.config.action.arm_offset_scale * arm + \
                 self.schedule.hand_qpos[min(self._step + 1, self.schedule.steps - 1), :index.position_count]
         ctrl[index.position_actuators] = np.clip(arm, index.position_low, index.position_high)
         muscles = a[index.muscles]
-        if self.config.muscle_action == "synergy":
-            muscles = blend_muscle_actions(a[index.hand_actuators:], muscles, self.config.synergy_phi)
+        if self.config.action.muscle_action == "synergy":
+            muscles = blend_muscle_actions(a[index.hand_actuators:], muscles, self.config.action.synergy_phi)
         if self._feedforward is None:
             ctrl[index.muscles] = 1.0 / (1.0 + np.exp(-5.0 * (muscles - 0.5)))
         else:
             mujoco.mj_step1(self.model, self.data)  # what CMC reads; advance_physics finishes this physics step
             self._first_substep_begun = True
-            ctrl[index.muscles] = np.clip(self._cmc_excitations() + self.config.residual_scale * muscles, 0.0, 1.0)
+            ctrl[index.muscles] = np.clip(self._cmc_excitations() + self.config.action.residual_scale * muscles, 0.0, 1.0)
         if self.config.curriculum.object_assist > 0:  # also once withdrawn: the force is then zero
             self.data.xfrc_applied[index.object_com, :3] = self.assist_force_n()
 
@@ -328,7 +330,7 @@ class TrackingEnv(gym.Env):
         """
         time_before, self._first_substep_begun = self.data.time, False
         mujoco.mj_setState(self.model, self.data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        self._settle(self._guard.diverged(time_before, self.config.frame_skip, stepped_here=False))
+        self._settle(self._guard.diverged(time_before, self.config.action.frame_skip, stepped_here=False))
 
     def advance_physics(self) -> None:
         """The physics of the coming control step (after :meth:`apply_action`): ``frame_skip`` steps
@@ -340,14 +342,14 @@ class TrackingEnv(gym.Env):
         at once (:class:`exoglove.envs.vector.BatchedTrackingVecEnv`).
         """
         time_before = self.data.time
-        steps = self.config.frame_skip
+        steps = self.config.action.frame_skip
         if self._first_substep_begun:  # apply_action ran mj_step1 for CMC: the first step's second half, then the rest
             self._first_substep_begun = False
             mujoco.mj_step2(self.model, self.data)
             steps -= 1
         if steps:
             mujoco.mj_step(self.model, self.data, nstep=steps)
-        self._settle(self._guard.diverged(time_before, self.config.frame_skip))
+        self._settle(self._guard.diverged(time_before, self.config.action.frame_skip))
 
     def _settle(self, diverged: bool) -> None:
         """After a control step's physics: MuJoCo's default state if it diverged, kinematics."""
@@ -438,9 +440,9 @@ class TrackingEnv(gym.Env):
     def at_rest(self) -> TrackingEnv | None:
         """This task on the same scene with the feed-forward off (action 0 is then the hand at rest:
         :func:`exoglove.envs.trials.floors`' ``no_feedforward``); ``None`` without a feed-forward."""
-        if self.config.feedforward == "none":
+        if self.config.action.feedforward == "none":
             return None
-        return TrackingEnv(self.reference, dataclasses.replace(self.config, feedforward="none"), model=self.model)
+        return TrackingEnv(self.reference, self.config.with_fields(feedforward="none"), model=self.model)
 
     def static_floor(self) -> float:
         """The paper's success rate of an object that never moves over the current episode: the share
@@ -458,8 +460,8 @@ class TrackingEnv(gym.Env):
             data.qpos[:HAND_QPOS_DIM], data.qvel[:HAND_QPOS_DIM], data.xipos[index.object_com],
             data.qpos[index.object_rotation_qpos], data.qvel[index.object_translation_dof],
         ])
-        if self.config.obs_noise_std > 0:
-            kinematics *= 1.0 + self.config.obs_noise_std * self.np_random.standard_normal(kinematics.shape)
+        if self.config.observation.obs_noise_std > 0:
+            kinematics *= 1.0 + self.config.observation.obs_noise_std * self.np_random.standard_normal(kinematics.shape)
         return np.concatenate([kinematics, self._time_encoding[k], self.schedule.keypoints_m[k].ravel()],
                               dtype=np.float32)
 

@@ -78,8 +78,8 @@ class TrialResult:
 def evaluation_config(config: TrackingConfig, reset_noise_std: float = 0.01) -> TrackingConfig:
     """The task as evaluated: no observation noise, the nominal physics, from the first frame, no curriculum help,
     distinct trials by seed."""
-    return dataclasses.replace(config, obs_noise_std=0.0, physics_perturbation=0.0, start="first_frame",
-                               reset_noise_std=reset_noise_std, curriculum=CurriculumConfig())
+    return config.with_fields(obs_noise_std=0.0, physics_perturbation=0.0, start="first_frame",
+                              reset_noise_std=reset_noise_std, curriculum=CurriculumConfig())
 
 
 def _record(records: dict[str, list[float]], info: dict) -> None:

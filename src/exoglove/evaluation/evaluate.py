@@ -20,7 +20,7 @@ from exoglove.sim.scene import PhysicsConfig
 def run_setups(run_dir: str, which: str, physics: PhysicsConfig | None) -> dict[str, Setup]:
     """The run's policy on each of its references as evaluated, by reference file (what :func:`play`'s workers call)."""
     config = RunFolder(run_dir).load_config()
-    tracking = config.tracking if physics is None else dataclasses.replace(config.tracking, physics=physics)
+    tracking = config.tracking if physics is None else config.tracking.with_fields(physics=physics)
     policy, _, _ = load_run_policy(run_dir, which)
     return {path: functools.partial(_tracking_setup, path, tracking, policy) for path in config.references}
 

@@ -48,7 +48,7 @@ def _environment(reference: ReferenceMotion, config, perturbation: str) -> Track
         return TrackingEnv(reference, task, model=perturbed_model(reference.object_name, task, change.mass_scale,
                                                                   change.friction_scale))
     if perturbation == "observation-noise":
-        return TrackingEnv(reference, dataclasses.replace(task, obs_noise_std=OBSERVATION_NOISE))
+        return TrackingEnv(reference, task.with_fields(obs_noise_std=OBSERVATION_NOISE))
     return TrackingEnv(rebuilt_reference(reference), task)
 
 

@@ -42,11 +42,11 @@ class PipelineConfig:
     """Per-sequence settings of the executable grasps (``checked``: the packaged table under which the
     paper objects' six subject-01 sequences pass ``reference check``, or a JSON file; see
     ``exoglove reference import --grasp-settings``); ``None``: the default settings for every reference.
-    Its mount reach must be the task's (``tracking.mount_reach``)."""
+    Its mount reach must be the task's (``tracking.scene.mount_reach``)."""
     grasp_search: bool = False
     """Search every recording's executable-grasp settings, oracles in the loop, and keep the grasp that
     passes under perturbation (``exoglove.envs.grasp_search``, what ``reference import`` does by default);
-    its grasps are solved for the arm mount's actuator reach, so ``tracking.mount_reach`` must be
+    its grasps are solved for the arm mount's actuator reach, so ``tracking.scene.mount_reach`` must be
     ``actuators``. ``False``: the default settings (or ``grasp_settings``) for every reference."""
     sequences_per_object: int | None = 1
     """How many of each object's references (by file name) the manipulation, glove and evaluation stages train
@@ -186,7 +186,7 @@ PRESETS = {
         name="paper-faithful", objects=_PAPER_OBJECTS, references="../shared/data/dexycb-subject01", grasp_search=True,
         prior_objects=PAPER_OBJECTS, prior_steps=26_000_000, manipulation_steps=26_000_000, glove_steps=26_000_000,
         transfer_steps=5_000_000, trials=30, n_envs=16, checkpoint_every=500_000, eval_every=1_000_000,
-        small_budget=False), "paper"), tracking=TrackingConfig(mount_reach=METHOD_GRASP.mount_reach)),
+        small_budget=False), "paper"), tracking=TrackingConfig().with_fields(mount_reach=METHOD_GRASP.mount_reach)),
 }
 
 
@@ -260,15 +260,15 @@ def _check_grasp_settings(config: PipelineConfig) -> None:
     if not config.executable_grasps:
         raise UserError("grasp_settings needs executable_grasps: true")
     for where, grasp in load_grasp_settings(config.grasp_settings).configs():
-        if grasp.mount_reach != config.tracking.mount_reach:
+        if grasp.mount_reach != config.tracking.scene.mount_reach:
             raise UserError(f"grasp_settings {config.grasp_settings}: {where} solves grasps for mount_reach "
-                            f"{grasp.mount_reach!r} but tracking.mount_reach is {config.tracking.mount_reach!r}; set them alike")
+                            f"{grasp.mount_reach!r} but tracking.scene.mount_reach is {config.tracking.scene.mount_reach!r}; set them alike")
 
 
 def _check_grasp_search(config: PipelineConfig) -> None:
     """Searched grasps need executable grasps, no fixed table, and the task's mount reach to be theirs."""
     if not config.executable_grasps or config.grasp_settings is not None:
         raise UserError("grasp_search needs executable_grasps: true and no grasp_settings (a fixed table is not searched)")
-    if config.tracking.mount_reach != METHOD_GRASP.mount_reach:
-        raise UserError(f"grasp_search solves grasps for mount_reach {METHOD_GRASP.mount_reach!r} but tracking.mount_reach "
-                        f"is {config.tracking.mount_reach!r}; set tracking.mount_reach: {METHOD_GRASP.mount_reach}")
+    if config.tracking.scene.mount_reach != METHOD_GRASP.mount_reach:
+        raise UserError(f"grasp_search solves grasps for mount_reach {METHOD_GRASP.mount_reach!r} but tracking.scene.mount_reach "
+                        f"is {config.tracking.scene.mount_reach!r}; set tracking.scene.mount_reach: {METHOD_GRASP.mount_reach}")

@@ -145,7 +145,7 @@ class ObjectPhysics:
     """Scales the object's mass (and inertia) and every geom's friction of ``model`` (changed in place: give it a
     private copy) from their values when this was made, as another object or another day would: the grasp search
     checks a grasp under it, ``exoglove evaluate --robustness`` a policy, and training may draw it each episode
-    (``TrackingConfig.physics_perturbation``). A contact takes the larger friction of its two geoms, so scaling
+    (``TrackingConfig.episode.physics_perturbation``). A contact takes the larger friction of its two geoms, so scaling
     every geom's scales every contact's."""
 
     def __init__(self, model: mujoco.MjModel, name: str):

@@ -17,7 +17,7 @@ Anderson's CMC, static optimisation per step):
 The arm mount follows the reference on its position actuators, as in the environment with action 0.
 What the muscles cannot supply (e.g. an independent torque per finger joint, supination) stays
 unmet: ``unmet_torque_nm`` reports it. This is the controller of the muscle-level oracle
-(``exoglove.envs.oracles.cmc``) and the feed-forward of residual control (``TrackingConfig.feedforward``).
+(``exoglove.envs.oracles.cmc``) and the feed-forward of residual control (``TrackingConfig.action.feedforward``).
 """
 
 from __future__ import annotations

@@ -40,6 +40,10 @@ class RewardConfig:
     """λ2, weight of R_demo."""
     demo_scale: float = 5.0
     """α2 (1/m): penalty per metre of keypoint error."""
+    demo_targets: Literal["human", "reference_hand"] = "human"
+    """R_demo's keypoint targets: the human's (the paper), or those of the reference's own hand pose
+    (forward kinematics of its ``hand_qpos``: wrist and fingertip sites), which differ from the human's
+    where the reference was made executable (fingers on the object, not inside it)."""
     thumb_tip_weight: float = 2.0
     """w of the thumb tip in R_demo (wrist and other fingertips weigh 1)."""
     wrist_object_weight: float = 0.0

@@ -89,7 +89,7 @@ def positional_encoding(steps: int, dim: int) -> np.ndarray:
 
 
 def target_coms(schedule: ReferenceSchedule, object_target: str, com_offset_m: np.ndarray) -> np.ndarray:
-    """(steps, 3) what the object's centre of mass is compared with per step (``TrackingConfig.object_target``): the
+    """(steps, 3) what the object's centre of mass is compared with per step (``TrackingConfig.score.object_target``): the
     centre of mass the reference body pose implies (``com_offset_m`` from the body origin, in its frame), or the
     reference position itself (``reference_position``)."""
     if object_target == "reference_position":

@@ -6,9 +6,24 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Literal
 
-from exoglove.tasks.config import TrackingConfig
+
+@dataclasses.dataclass(frozen=True)
+class ScoreConfig:
+    """What counts as a successful step, and the accumulated error of the paper's Fig. 7."""
+
+    success_threshold_m: float = 0.025
+    """A step succeeds when the object's centre of mass is this close to its reference (the paper's 2.5 cm;
+    evaluations report 1 cm, TCDM's and ViViDex's, beside it)."""
+    accumulated_error_threshold_m: float = 0.2
+    """Above this object error, the accumulated error of the paper's Fig. 7 adds a penalty."""
+    accumulated_error_penalty_m: float = 1.0
+    """The penalty added per step above the threshold."""
+    object_target: Literal["centre_of_mass", "reference_position"] = "centre_of_mass"
+    """What the reference's object pose is compared with (in the score and in R_obj): the centre of mass the
+    reference body pose implies, or (as MyoSuite's TrackEnv does) the reference position compared directly with
+    the centre of mass."""
 
 
 @dataclasses.dataclass
@@ -16,7 +31,7 @@ class EpisodeScore:
     """The counters of one episode under ``config``; ``planned_steps`` and ``planned_lift_steps`` are the (lift-phase)
     steps it has if it runs to its end."""
 
-    config: TrackingConfig
+    config: ScoreConfig
     planned_steps: int = 1
     planned_lift_steps: int = 1
     successes: int = 0

@@ -74,9 +74,9 @@ def out_of_time(config: TrackingConfig, step: Any, episode_step: Any, reference_
     """Whether an episode at reference ``step`` after ``episode_step`` steps is truncated (one
     environment, or arrays over a batch)."""
     reference_over = np.asarray(step) >= np.asarray(reference_steps) - 1
-    if config.episode_steps is None:
+    if config.episode.episode_steps is None:
         return reference_over
-    return (np.asarray(episode_step) >= config.episode_steps) | (reference_over & (not config.hold_last_frame))
+    return (np.asarray(episode_step) >= config.episode.episode_steps) | (reference_over & (not config.episode.hold_last_frame))
 
 
 def inertia_quat_wxyz(frame: np.ndarray) -> np.ndarray:

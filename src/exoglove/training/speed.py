@@ -42,7 +42,7 @@ def task_setup(task: str, n_envs: int, physics: PhysicsConfig) -> tuple[list, PP
     if task == "prior":
         return tracking_env_fns([synthesize(OBJECT)], prior_config(physics=physics), n_envs), PPOConfig()
     if task == "residual":
-        tracking = dataclasses.replace(TASKS["residual"].tracking, physics=physics)
+        tracking = TASKS["residual"].tracking.with_fields(physics=physics)
         return tracking_env_fns([synthesize(OBJECT)], tracking, n_envs), TASKS["residual"].settings.ppo
     if task != "glove":
         raise UserError(f"unknown benchmark task {task!r}; give one of {', '.join(BENCH_TASKS)}")
@@ -53,7 +53,7 @@ def task_setup(task: str, n_envs: int, physics: PhysicsConfig) -> tuple[list, PP
     hand = RunFolder(GLOVE_HAND).load_config()
     glove = glove_run_settings(hand.task, GloveTask())
     config = STAGES["glove"].run_config(hand.references, 1, dataclasses.replace(glove.settings, n_envs=n_envs),
-                                        dataclasses.replace(glove.tracking(hand.tracking), physics=physics),
+                                        glove.tracking(hand.tracking).with_fields(physics=physics),
                                         hand_run=GLOVE_HAND, impairment=SARCOPENIA, glove=glove.glove)
     env_fns, _ = STAGES["glove"].setup(config)  # the glove stage's own environments
     return env_fns, glove.settings.ppo

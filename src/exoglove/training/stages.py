@@ -71,7 +71,7 @@ class StageSpec:
 
     def tracking(self, base: TrackingConfig = TrackingConfig()) -> TrackingConfig:
         """This stage's task, made from ``base``."""
-        return dataclasses.replace(base, **self.task)
+        return base.with_fields(**self.task)
 
     def run_config(self, references: Sequence[str | Path], steps: int, settings: TrainingSettings | None = None,
                    tracking: TrackingConfig | None = None, **inputs: Any) -> RunConfig:

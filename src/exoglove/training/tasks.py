@@ -42,8 +42,8 @@ class GloveTask:
 
     def tracking(self, hand: TrackingConfig) -> TrackingConfig:
         """The glove stage's task: the hand's, with this glove's effort term and the strength its CMC plans with."""
-        return dataclasses.replace(hand, rewards=dataclasses.replace(hand.rewards, glove_effort_weight=self.effort_weight),
-                                   feedforward_cmc=dataclasses.replace(hand.feedforward_cmc, strength=self.hand_cmc_strength))
+        return hand.with_fields(glove_effort_weight=self.effort_weight,
+                                feedforward_cmc=dataclasses.replace(hand.action.feedforward_cmc, strength=self.hand_cmc_strength))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,8 +65,9 @@ TASKS: dict[str, Task] = {
                      "next reference pose (scale 0.5), arm-mount offsets of 2 cm per unit action, R_demo toward the "
                      "executable reference's own hand, the positioner mount with its actuators' reach, grip contacts, "
                      "an object-assist curriculum withdrawn over 300k env steps; lr 3e-4, initial log-std -2",
-                     TrackingConfig(**RESIDUAL_SCENE, feedforward="cmc", arm_offset_scale=0.02, demo_targets="reference_hand",
-                                    curriculum=CurriculumConfig(object_assist=1.0, duration_steps=300_000)),
+                     TrackingConfig(scene=RESIDUAL_SCENE).with_fields(
+                         feedforward="cmc", arm_offset_scale=0.02, demo_targets="reference_hand",
+                         curriculum=CurriculumConfig(object_assist=1.0, duration_steps=300_000)),
                      # lr 3e-4: the chef can lifted at it (600k) and sat at 3.6% at 1e-4 (900k); the synthetic tomato
                      # can lifts at ~150k instead of ~300k on three seeds (BENCHMARKS.md, session 15)
                      TrainingSettings(ppo=PPOConfig(learning_rate=3e-4, log_std_init=-2.0), eval_every=100_000,
@@ -83,7 +84,7 @@ TASKS: dict[str, Task] = {
 #: and ``evaluate --robustness`` checks (object mass and friction, each ±20%), and the prior's 3% observation noise.
 TASKS["residual-perturbed"] = Task(
     "the residual task with each episode's object mass and friction drawn within ±20% and 3% observation noise",
-    dataclasses.replace(TASKS["residual"].tracking, physics_perturbation=GraspSearchConfig().mass_change,  # = its friction change
+    TASKS["residual"].tracking.with_fields(physics_perturbation=GraspSearchConfig().mass_change,  # = its friction change
                         obs_noise_std=PRIOR_TASK["obs_noise_std"]),
     TASKS["residual"].settings, TASKS["residual"].glove)
 #: And on six re-solves of each reference beside it (the grasps another machine's import makes; chef 141754 fine-tuned
