@@ -47,9 +47,11 @@ def test_flags_beside_a_task_change_only_their_fields():
     ("manipulation-nominal/005_tomato_soup_can", "residual", ["--learning-rate", "1e-4"]),
     ("manipulation-single-grasp/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-perturbed",
      ["--duration-steps", "1", "--learning-rate", "1e-4"]),
-    # fine-tuned from it on its reference and three re-solves (session 16)
-    ("manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-robust",
+    # fine-tuned from it on its reference and three re-solves (session 16), then on six (session 18)
+    ("manipulation-three-re-solves/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-robust",
      ["--duration-steps", "1", "--eval-every", "50000", "--reference-variants", "3"]),
+    ("manipulation/005_tomato_soup_can/005_tomato_soup_can-20200709_142853", "residual-robust",
+     ["--duration-steps", "1", "--eval-every", "50000"]),
 ])
 def test_a_named_task_alone_reproduces_the_committed_policys_config(tmp_path, folder, task, flags):
     """``exoglove train manipulation --task NAME --references FILE`` with no other flag (the chef can) or only the
