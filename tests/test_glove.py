@@ -126,20 +126,23 @@ def _moment_arms(model: mujoco.MjModel, actuators: list[str], joints: list[str])
 def test_extra_cables_pull_like_the_muscles_they_stand_in_for():
     """Each extra cable's moment arm has the sign of its muscle's on the joint it is for (the muscle's
     pull and the cable's then turn the joint the same way), at least 5 mm; the thumb cables leave the wrist
-    alone, the wrist cable the fingers and the forearm; the paper's glove (the default) has none of them."""
+    alone, the wrist cable the fingers and the forearm, the finger cable the wrist; the paper's glove (the default) has
+    none of them."""
     assert glove_actuators(GloveConfig()) == GLOVE_ACTUATORS
     model = build_scene(None, None, GloveConfig(extra_cables=EXTRA_CABLES, extra_cable_force_limit_n=30))
     cables = [f"glove_{c}" for c in EXTRA_CABLES]
-    assert [model.actuator(i).name for i in range(model.nu - 8, model.nu)] == list(GLOVE_ACTUATORS) + cables
-    np.testing.assert_allclose(model.actuator_forcerange[[model.actuator(c).id for c in cables]], [[-30, 0]] * 5)
+    assert [model.actuator(i).name for i in range(model.nu - 9, model.nu)] == list(GLOVE_ACTUATORS) + cables
+    np.testing.assert_allclose(model.actuator_forcerange[[model.actuator(c).id for c in cables]], [[-30, 0]] * 6)
     muscle_for = {"glove_thumb_flexion": [("FPL", "ip_flexion")], "glove_thumb_extension": [("EPL", "ip_flexion")],
                   "glove_thumb_cmc_extension": [("EPL", "cmc_flexion")], "glove_forearm_pronation": [("PT", "pro_sup")],
-                  "glove_wrist_ulnar_flexion": [("FCU", "flexion"), ("FCU", "deviation")]}
+                  "glove_wrist_ulnar_flexion": [("FCU", "flexion"), ("FCU", "deviation")],
+                  "glove_finger_ulnar_deviation": [("UI_UB2", "mcp2_abduction"), ("UI_UB3", "mcp3_abduction")]}
     for cable, pairs in muscle_for.items():
         for muscle, joint in pairs:
             cable_arm, muscle_arm = _moment_arms(model, [cable, muscle], [joint])[:, 0]
-            assert np.sign(cable_arm) == np.sign(muscle_arm) and abs(cable_arm) > 0.005, cable
-    wrist = _moment_arms(model, cables[:3], ["flexion", "deviation", "pro_sup"])
+            branches = len(pairs) if cable == "glove_finger_ulnar_deviation" else 1  # a whiffletree: half the pull each
+            assert np.sign(cable_arm) == np.sign(muscle_arm) and abs(cable_arm) > 0.005 / branches, cable
+    wrist = _moment_arms(model, cables[:3] + ["glove_finger_ulnar_deviation"], ["flexion", "deviation", "pro_sup"])
     np.testing.assert_allclose(wrist, 0.0, atol=1e-9)  # the thumb cables start at the wrist strap, distal to the wrist
     fingers = _moment_arms(model, ["glove_wrist_ulnar_flexion"], ["pro_sup", "cmc_flexion", "mcp2_flexion", "mcp5_flexion"])
     np.testing.assert_allclose(fingers, 0.0, atol=1e-9)  # it ends on the fifth metacarpal's base
@@ -154,10 +157,13 @@ def test_extra_cables_pull_like_the_muscles_they_stand_in_for():
 @pytest.mark.parametrize("cable, muscle, joints, least_rad", [
     ("forearm_pronation", "PT", ("pro_sup",), (0.05,)),
     ("wrist_ulnar_flexion", "FCU", ("flexion", "deviation"), (0.2, 0.05)),
+    ("finger_ulnar_deviation", "UI_UB2", ("mcp2_abduction",), (0.05,)),
+    ("finger_ulnar_deviation", "UI_UB3", ("mcp3_abduction",), (0.05,)),
 ])
-def test_the_forearm_and_wrist_cables_turn_the_relaxed_joints_as_their_muscles_do(cable, muscle, joints, least_rad):
+def test_the_forearm_wrist_and_finger_cables_turn_the_relaxed_joints_as_their_muscles_do(cable, muscle, joints, least_rad):
     """Physics, muscles relaxed, 0.2 s at 50 N: pulling the sleeve cable turns the forearm the way pronator teres
-    does; pulling the wrist cable flexes the wrist and deviates it toward the ulna as flexor carpi ulnaris does."""
+    does; pulling the wrist cable flexes the wrist and deviates it toward the ulna as flexor carpi ulnaris does; pulling
+    the finger cable turns the index and middle fingers' MCP joints toward the ulna as their ulnar interossei do."""
     model = build_scene(None, None, GloveConfig(extra_cables=(cable,), extra_cable_force_limit_n=50))
     angles = {}
     for command in (0.0, 1.0):

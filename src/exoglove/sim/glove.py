@@ -23,7 +23,9 @@ pull pronates the forearm as pronator teres does (the one extra cable with a mom
 ``wrist_ulnar_flexion``, from a strap on the distal forearm over the pisiform to the base of the fifth
 metacarpal along the line of flexor carpi ulnaris (the MyoHand's own FCU path sites, distal of the elbow),
 so that its pull flexes the wrist and deviates it toward the ulna (the one extra cable with a moment on the
-wrist).
+wrist); and ``finger_ulnar_deviation``, from the wrist strap along the ulnar side of each glove finger's metacarpal to
+the middle of its proximal phalanx (a whiffletree as the contraction cable's), so that its pull turns the MCP joints
+toward the ulna as the ulnar interossei do (UI_UB2, UI_UB3: negative ``mcp*_abduction``).
 
 Assumptions: the glove is massless and adds no contact geometry (fabric is thin next to the
 fingers' collision capsules); sheath friction is a constant tendon friction loss (default 0.5 N) and
@@ -48,9 +50,10 @@ GLOVE_ACTUATORS = ("glove_contraction", "glove_extension", "glove_thumb")
 #: The paper's glove's tendons.
 GLOVE_TENDONS = ("glove_contraction_cable", "glove_extension_cable", "glove_thumb_cable")
 #: Cables a design may add, each with its own actuator ``glove_<cable>`` after the paper's three.
-ExtraCable = Literal["thumb_flexion", "thumb_extension", "thumb_cmc_extension", "forearm_pronation", "wrist_ulnar_flexion"]
+ExtraCable = Literal["thumb_flexion", "thumb_extension", "thumb_cmc_extension", "forearm_pronation", "wrist_ulnar_flexion",
+                     "finger_ulnar_deviation"]
 EXTRA_CABLES: tuple[ExtraCable, ...] = ("thumb_flexion", "thumb_extension", "thumb_cmc_extension", "forearm_pronation",
-                                        "wrist_ulnar_flexion")
+                                        "wrist_ulnar_flexion", "finger_ulnar_deviation")
 #: Every actuator a glove design can have, in action order.
 ALL_GLOVE_ACTUATORS = GLOVE_ACTUATORS + tuple(f"glove_{cable}" for cable in EXTRA_CABLES)
 #: Per finger: metacarpal, phalanges, fingertip site, MCP flexion joint.
@@ -153,8 +156,8 @@ class _Hand:
 
 
 def _palmar_direction(hand: _Hand, tip_site: str, joint: str, flexion_rad: float = 0.3) -> np.ndarray:
-    """World direction the fingertip moves when the finger flexes (``joint`` turned by ``flexion_rad``),
-    across the finger's axis."""
+    """World direction the fingertip moves when the finger flexes (``joint`` turned by ``flexion_rad``; for an
+    abduction joint: the side it turns to), across the finger's axis."""
     model, data = hand.model, hand.data
     probe = mujoco.MjData(model)
     probe.qpos[:] = data.qpos
@@ -248,6 +251,11 @@ def add_glove(spec: mujoco.MjSpec, config: GloveConfig = GloveConfig()) -> None:
             route, rgba = _wrist_flexion_sites(spec, hand), _GLOVE_RGBA["palmar"]
         elif cable == "thumb_cmc_extension":
             route, rgba = roots["dorsal"][:1] + _thumb_cmc_sites(spec, hand, config), _GLOVE_RGBA["dorsal"]
+        elif cable == "finger_ulnar_deviation":
+            branches = [_ulnar_sites(spec, hand, finger, config) for finger in config.fingers]
+            _add_cable(spec, f"{name}_cable", branches, roots["palmar"], config, _GLOVE_RGBA["thumb"])
+            _add_pull_actuator(spec, name, f"{name}_cable", config.extra_cable_force_limit_n)
+            continue
         else:
             side = _EXTRA_CABLE_SIDES[cable]
             route, rgba = roots[side] + _finger_sites(spec, hand, "thumb", side, config), _GLOVE_RGBA[side]
@@ -270,6 +278,18 @@ def _thumb_cmc_sites(spec: mujoco.MjSpec, hand: _Hand, config: GloveConfig) -> l
     offset = config.sheath_offset_m * side / np.linalg.norm(side)
     return [_add_site(spec, hand, "firstmc", "glove_thumb_cmc_joint", base + offset, _GLOVE_RGBA["dorsal"]),
             _add_site(spec, hand, "firstmc", "glove_thumb_cmc_head", head + offset, _GLOVE_RGBA["dorsal"])]
+
+
+def _ulnar_sites(spec: mujoco.MjSpec, hand: _Hand, finger: str, config: GloveConfig) -> list[str]:
+    """The finger-ulnar-deviation cable's sheaths on one finger: mid-metacarpal, over the MCP joint and mid-proximal
+    phalanx, on the side the fingertip moves to when the MCP joint turns toward the ulna (negative abduction)."""
+    metacarpal, proximal, middle, _, tip, flexion_joint = _FINGERS[finger]
+    offset = config.sheath_offset_m * _palmar_direction(hand, tip, flexion_joint.replace("flexion", "abduction"), -0.3)
+    base, knuckle, end = (hand.frame(body).pos for body in (metacarpal, proximal, middle))
+    rgba = _GLOVE_RGBA["thumb"]
+    return [_add_site(spec, hand, metacarpal, f"glove_ulnar_{finger}_{metacarpal}", (base + knuckle) / 2 + offset, rgba),
+            _add_site(spec, hand, proximal, f"glove_ulnar_{finger}_{proximal}_joint", knuckle + offset, rgba),
+            _add_site(spec, hand, proximal, f"glove_ulnar_{finger}_{proximal}", (knuckle + end) / 2 + offset, rgba)]
 
 
 #: The wrist cable's route: FCU's path sites from the distal forearm down (its origin on the humerus is
