@@ -97,3 +97,22 @@ def test_training_callback_sets_each_rollouts_strength(reference):
     assert vec.get_attr("assist_strength") == [pytest.approx(1 - 128 / 1000)] * 2
     assert vec.get_attr("terminate_object_error_m") == [pytest.approx(0.25 - 0.2 * 128 / 1000)] * 2
     vec.close()
+
+
+def test_the_start_curriculum_moves_the_start_from_the_pregrasp_frame_back_to_the_first(reference):
+    """Episodes start at the pregrasp frame when training begins, between a step halfway back and the pregrasp frame
+    halfway through, at the task's start (the first frame) once it is done; evaluation starts at the first frame."""
+    curriculum = CurriculumConfig(start_from_pregrasp=True, duration_steps=1000)
+    env = TrackingEnv(reference, TrackingConfig().with_fields(curriculum=curriculum))
+    pregrasp = env.schedule.pregrasp_step
+    assert pregrasp > 10 and curriculum.active
+
+    def starts(env_steps):
+        env.set_training_steps(env_steps)
+        return {env.reset(seed=seed)[1]["reference_step"] for seed in range(12)}
+
+    assert starts(0) == {pregrasp}
+    halfway = starts(500)
+    assert min(halfway) >= round(pregrasp / 2) and max(halfway) <= pregrasp and len(halfway) > 2
+    assert starts(1000) == {0}
+    assert TrackingEnv(reference, evaluation_config(env.config)).reset(seed=0)[1]["reference_step"] == 0

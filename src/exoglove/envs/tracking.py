@@ -131,6 +131,8 @@ class TrackingEnv(gym.Env):
         task_threshold_m = self.config.termination.terminate_object_error_m
         self.terminate_object_error_m = curriculum.terminate_object_error_m(task_threshold_m, env_steps)
         """Current object-error termination threshold (m; ``None``: none)."""
+        self.earliest_start_step = curriculum.earliest_start_step(self.schedule.pregrasp_step, env_steps)
+        """The start curriculum's earliest start step (``None``: the task's start)."""
 
     def _hand_keypoints_m(self, hand_qpos: np.ndarray) -> np.ndarray:
         """(N, 6, 3) wrist and fingertip positions of the hand posed at each row of ``hand_qpos``."""
@@ -196,6 +198,8 @@ class TrackingEnv(gym.Env):
     def _start_step(self, options: dict | None) -> int:
         if options and "start_step" in options:
             return int(np.clip(options["start_step"], 0, self.schedule.steps - 1))
+        if self.earliest_start_step is not None:
+            return int(self.np_random.integers(self.earliest_start_step, self.schedule.pregrasp_step + 1))
         if self.config.episode.start == "pregrasp":
             return self.schedule.pregrasp_step
         if self.config.episode.start == "random_phase":

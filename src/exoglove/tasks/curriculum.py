@@ -1,5 +1,5 @@
-"""Help that is withdrawn over training (issue 12, lever 5): an object-assist controller and a failure
-threshold that tightens.
+"""Help that is withdrawn over training (issue 12, lever 5): an object-assist controller, a failure
+threshold that tightens, and starts that move from the formed grasp back to the first frame.
 
 The object-assist controller is the "virtual object controller" of DexMachina and ManipTrans: a force on
 the object's centre of mass that cancels its weight and pulls it toward the reference with a PD law,
@@ -35,6 +35,11 @@ class CurriculumConfig:
     final_terminate_object_error_m: float | None = None
     """Object-error termination threshold when the curriculum ends; ``None``: the task's threshold
     throughout."""
+    start_from_pregrasp: bool = False
+    """A reverse curriculum on where episodes start (Florensa et al., 2017, "Reverse curriculum generation"): each
+    starts at a step drawn between an earliest one and the reference's pregrasp frame (the hand round the object at
+    rest), the earliest moving from the pregrasp frame back to the first frame over ``duration_steps``; after it, at
+    the task's own start. The policy meets the lift from a formed grasp first and the approach last."""
 
     def __post_init__(self):
         if self.object_assist < 0:
@@ -48,11 +53,18 @@ class CurriculumConfig:
     @property
     def active(self) -> bool:
         """Whether the curriculum changes anything."""
-        return self.object_assist > 0 or self.final_terminate_object_error_m is not None
+        return self.object_assist > 0 or self.final_terminate_object_error_m is not None or self.start_from_pregrasp
 
     def progress(self, env_steps: int) -> float:
         """Share of the curriculum done after ``env_steps`` training steps, in [0, 1]."""
         return min(max(env_steps / self.duration_steps, 0.0), 1.0)
+
+    def earliest_start_step(self, pregrasp_step: int, env_steps: int) -> int | None:
+        """With ``start_from_pregrasp``, the earliest step an episode may start at after ``env_steps`` training steps
+        (it starts between there and ``pregrasp_step``); ``None``: the task's own start (off, or the curriculum done)."""
+        if not self.start_from_pregrasp or self.progress(env_steps) >= 1.0:
+            return None
+        return int(round(pregrasp_step * (1.0 - self.progress(env_steps))))
 
     def assist_strength(self, env_steps: int) -> float:
         """Strength ``s`` of the object-assist controller after ``env_steps`` training steps."""
