@@ -19,7 +19,7 @@ import tyro
 
 from exoglove.envs.oracles import cmc
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.envs.trials import evaluation_config
+from exoglove.envs.trials import evaluation_config, run_trials, zero_action
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.scene import ARM_JOINTS, HAND_QPOS_DIM, shared_scene
 from exoglove.training.tasks import TASKS
@@ -41,15 +41,8 @@ class Args:
 def action_zero(reference: ReferenceMotion, start: str, trials: int) -> tuple[float, float]:
     """Mean success and lift-phase success of CMC alone from ``start``."""
     env = TrackingEnv(reference, evaluation_config(TASKS["residual"].tracking).with_fields(start=start))
-    zero, rates = np.zeros(env.action_space.shape, np.float32), []
-    for seed in range(trials):
-        env.reset(seed=seed)
-        done, info = False, {}
-        while not done:
-            _, _, terminated, truncated, info = env.step(zero)
-            done = terminated or truncated
-        rates.append((info["success_rate"], info["lift_success_rate"]))
-    return tuple(np.nanmean(rates, axis=0))
+    results = run_trials(env, zero_action(env), trials)
+    return tuple(np.nanmean([(r.success_rate, r.lift_success_rate) for r in results], axis=0))
 
 
 def trace_approach(reference: ReferenceMotion) -> None:

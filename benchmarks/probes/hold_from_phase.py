@@ -15,7 +15,7 @@ import numpy as np
 import tyro
 
 from exoglove.envs.tracking import TrackingEnv
-from exoglove.envs.trials import evaluation_config
+from exoglove.envs.trials import evaluation_config, run_trial, zero_action
 from exoglove.references.motion import ReferenceMotion
 from exoglove.training.tasks import TASKS, TaskName
 
@@ -36,12 +36,9 @@ def episodes(env: TrackingEnv, policy, trials: int) -> list[tuple[int, float]]:
     """(start step, lift-phase success of the episode) per trial; NaN where it has no lift step."""
     results = []
     for seed in range(trials):
-        observation, info = env.reset(seed=seed)
-        start, done = info["reference_step"], False
-        while not done:
-            observation, _, terminated, truncated, info = env.step(policy(observation))
-            done = terminated or truncated
-        results.append((start, float(info["lift_success_rate"])))
+        result = run_trial(env, policy, seed)
+        start = int(env.planned_reference_steps[0]) - 1  # the episode's first planned step follows its start
+        results.append((start, result.lift_success_rate))
     return results
 
 
@@ -57,7 +54,7 @@ def main(args: Args) -> None:
     print("| --- | --- | --- | --- | --- | --- |")
     for label, policy in policies.items():
         first = TrackingEnv(reference, task)
-        act = policy or (lambda observation: np.zeros(first.action_space.shape, np.float32))
+        act = policy or zero_action(first)
         from_first = np.nanmean([rate for _, rate in episodes(first, act, min(args.trials, 5))])
         phased = TrackingEnv(reference, task.with_fields(start="random_phase"))
         rows = [(start, rate) for start, rate in episodes(phased, act, args.trials) if phased.lift_phase[start]]

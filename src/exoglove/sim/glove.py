@@ -244,23 +244,27 @@ def add_glove(spec: mujoco.MjSpec, config: GloveConfig = GloveConfig()) -> None:
     _add_pull_actuator(spec, "glove_extension", "glove_extension_cable", config.extension_force_limit_n)
     _add_pull_actuator(spec, "glove_thumb", "glove_thumb_cable", config.thumb_force_limit_n)
     for name in glove_actuators(config)[len(GLOVE_ACTUATORS):]:
-        cable = name.removeprefix("glove_")
-        if cable == "forearm_pronation":
-            route, rgba = _pronation_sites(spec, hand), _GLOVE_RGBA["thumb"]
-        elif cable == "wrist_ulnar_flexion":
-            route, rgba = _wrist_flexion_sites(spec, hand), _GLOVE_RGBA["palmar"]
-        elif cable == "thumb_cmc_extension":
-            route, rgba = roots["dorsal"][:1] + _thumb_cmc_sites(spec, hand, config), _GLOVE_RGBA["dorsal"]
-        elif cable == "finger_ulnar_deviation":
-            branches = [_ulnar_sites(spec, hand, finger, config) for finger in config.fingers]
-            _add_cable(spec, f"{name}_cable", branches, roots["palmar"], config, _GLOVE_RGBA["thumb"])
-            _add_pull_actuator(spec, name, f"{name}_cable", config.extra_cable_force_limit_n)
-            continue
-        else:
-            side = _EXTRA_CABLE_SIDES[cable]
-            route, rgba = roots[side] + _finger_sites(spec, hand, "thumb", side, config), _GLOVE_RGBA[side]
-        _add_cable(spec, f"{name}_cable", [route[1:]], route[:1], config, rgba)
+        root, branches, rgba = _extra_cable_route(spec, hand, name.removeprefix("glove_"), roots, config)
+        _add_cable(spec, f"{name}_cable", branches, root, config, rgba)
         _add_pull_actuator(spec, name, f"{name}_cable", config.extra_cable_force_limit_n)
+
+
+def _extra_cable_route(spec: mujoco.MjSpec, hand: _Hand, cable: str, roots: dict[str, list[str]],
+                       config: GloveConfig) -> tuple[list[str], list[list[str]], list[float]]:
+    """An extra cable's sites (added to ``spec``): its root, its branches (one, or one per glove finger for the
+    finger cable's whiffletree) and its colour."""
+    if cable == "finger_ulnar_deviation":
+        return roots["palmar"], [_ulnar_sites(spec, hand, finger, config) for finger in config.fingers], _GLOVE_RGBA["thumb"]
+    if cable == "forearm_pronation":
+        route, rgba = _pronation_sites(spec, hand), _GLOVE_RGBA["thumb"]
+    elif cable == "wrist_ulnar_flexion":
+        route, rgba = _wrist_flexion_sites(spec, hand), _GLOVE_RGBA["palmar"]
+    elif cable == "thumb_cmc_extension":
+        route, rgba = roots["dorsal"][:1] + _thumb_cmc_sites(spec, hand, config), _GLOVE_RGBA["dorsal"]
+    else:
+        side = _EXTRA_CABLE_SIDES[cable]
+        route, rgba = roots[side] + _finger_sites(spec, hand, "thumb", side, config), _GLOVE_RGBA[side]
+    return route[:1], [route[1:]], rgba
 
 
 def _thumb_cmc_sites(spec: mujoco.MjSpec, hand: _Hand, config: GloveConfig) -> list[str]:

@@ -171,7 +171,7 @@ class TrackingConfig:
         top = {}
         for name, value in fields.items():
             part = _FIELD_PART.get(name)
-            if part is None and name not in _PART_NAMES + ("mode",):
+            if part is None and name not in _TOP_FIELDS:
                 raise UserError(f"TrackingConfig has no field {name!r}")
             if part is None:
                 top[name] = value
@@ -196,7 +196,8 @@ class TrackingConfig:
 
 
 #: The parts of :class:`TrackingConfig` and the part each of their fields belongs to.
-_PART_NAMES = tuple(f.name for f in dataclasses.fields(TrackingConfig) if f.name != "mode")
+_TOP_FIELDS = tuple(f.name for f in dataclasses.fields(TrackingConfig))
+_PART_NAMES = tuple(name for name in _TOP_FIELDS if name != "mode")
 _FIELD_PART = {field.name: part for part in _PART_NAMES
                for field in dataclasses.fields(type(getattr(TrackingConfig(), part)))}
 assert len(_FIELD_PART) == sum(len(dataclasses.fields(type(getattr(TrackingConfig(), part)))) for part in _PART_NAMES), \
