@@ -147,7 +147,7 @@ def torque_pd(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.02, squ
 def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: TrackingConfig = TrackingConfig(),
         ideal_joint_groups: Sequence[str] = (),
         observe: Callable[[mujoco.MjModel, mujoco.MjData, int, np.ndarray], None] | None = None,
-        controller: type[ComputedMuscleControl] = ComputedMuscleControl) -> dict:
+        controller: type[ComputedMuscleControl] = ComputedMuscleControl, model: mujoco.MjModel | None = None) -> dict:
     """The muscle-level oracle: computed muscle control with the task's feed-forward settings
     (``task.action.feedforward_cmc``, ``task.action.feedforward_squeeze_rad`` while the reference touches the
     object: what residual control's action 0 does) drives the hand, healthy or weakened by
@@ -162,8 +162,9 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: 
 
     ``observe(model, data, control_step, target_hand_qpos)``, if given, is called once per control
     step, after the solve, with the state the step starts from (forces of its last ``mj_forward``).
-    ``controller``: the CMC class (a variant of it, for probes that compare formulations)."""
-    model = task_scene(reference.object_name, task, impairment)
+    ``controller``: the CMC class (a variant of it, for probes that compare formulations). ``model``: the scene
+    to run on instead of the task's (e.g. a perturbed copy, ``exoglove.envs.perturbations.perturbed_model``)."""
+    model = model if model is not None else task_scene(reference.object_name, task, impairment)
     action = task.action
     control = controller(model, action.feedforward_cmc, model.opt.timestep * action.frame_skip, muscle_factors(model, impairment))
     touches = reference_contact_steps(reference, control.dt)

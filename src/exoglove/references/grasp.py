@@ -25,7 +25,9 @@ longer than the subject's and six points leave the finger posture open). This st
    the object). With :attr:`GraspConfig.pregrasp_blend_frames`, the approach's last frames are first
    blended onto the pre-grasp posture (the clear posture nearest the touch posture) and each closing
    posture is pulled toward its start instead of the human keypoints, so the hand does not jump where
-   the MyoHand's grasp sits away from the recorded hand. :attr:`GraspConfig.grasp_start_lifts_m`
+   the MyoHand's grasp sits away from the recorded hand. With :attr:`GraspConfig.reach` ``synthesized``
+   the approach is then replaced by a reach to its last posture (:mod:`exoglove.references.reach`).
+   :attr:`GraspConfig.grasp_start_lifts_m`
    also starts the grasp solve with the arm mount raised (clipped to its range).
 5. **Carry** (after ``g``): the hand moves rigidly with the object, i.e. the wrist (``lunate``) pose
    is ``T_obj(t) · T_obj(g)⁻¹ · T_wrist(g)``, solved for the 6 arm-mount joints with the hand joints
@@ -47,10 +49,11 @@ from exoglove.errors import UserError
 from exoglove.references.align import motion_onset_frame
 from exoglove.references.grasp_config import APPROACH_LIFT_STEP_M, TABLE_DISTANCE_RANGE_M, GraspConfig
 from exoglove.references.motion import ReferenceMotion
+from exoglove.references.reach import reach_direction, synthesized_reach
 from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
 from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGER_FLEXION_JOINTS, HAND_QPOS_DIM, WRIST_BODY, MountReach,
-                                 hand_geoms, shared_scene)
+                                 hand_geoms, shared_scene, squeeze_offsets)
 from exoglove.sim.table import settled_pose, table_top_geom
 
 #: The arm-mount joint that moves the hand vertically (a slide along the world's z axis, metres), and
@@ -333,6 +336,20 @@ class ExecutableGrasp:
                 out[frame] = self.posture(frame, out[frame], contact_m=None, anchored=True).x
         return out
 
+    def reach(self, approach: np.ndarray) -> np.ndarray:
+        """The synthesised reach to ``approach``'s last posture (:mod:`exoglove.references.reach`); a frame that
+        comes too close to the object or the table is corrected locally (anchored to the reach)."""
+        config, last = self.config, len(approach) - 1
+        wrist, _ = self._wrist_pose(approach[-1], last)
+        away = reach_direction(wrist, self.reference.object_pos_m[last])
+        opening = -squeeze_offsets(self.scene.model, config.reach_aperture_rad)
+        out = synthesized_reach(approach[-1], len(approach), away, opening, config.reach_distance_m,
+                                config.reach_closing_frames)
+        for frame in range(last):
+            if not self._approach_is_clear(frame, out[frame]):
+                out[frame] = self.posture(frame, out[frame], contact_m=None, anchored=True).x
+        return out
+
     def first_clear_frame(self, approach: np.ndarray) -> int | None:
         """The first approach frame that keeps :attr:`GraspConfig.approach_lift_clearance_m` from the table,
         itself and halfway to the next (``None`` if none does): a recorded hand that starts beside the
@@ -450,6 +467,8 @@ class ExecutableGrasp:
         anchored = config.pregrasp_blend_frames > 0
         if anchored:
             approach = self.onto_pregrasp(approach, touch)
+        if config.reach == "synthesized":
+            approach = self.reach(approach)
         ramp = _cosine_ramp(np.arange(1, config.closing_frames), config.closing_frames)
         closing = [self.posture(approach_end + 1 + i, approach[-1] + s * (touch - approach[-1]),
                                 config.approach_clearance_m + s * (config.touch_m - config.approach_clearance_m), anchored).x

@@ -58,6 +58,18 @@ class GraspConfig:
     the human's hand was. Without it the closing of chef can 141841 jumps the mount 9.7 cm between two
     frames (33 ms) and knocks the can away; sugar box 142553's, 37.5 cm. 0: the recorded approach and
     independently solved closing postures (the references the committed models trained on)."""
+    reach: Literal["recorded", "synthesized"] = "recorded"
+    """The approach before the closing: ``recorded``, the IK frames (corrected where they come too close;
+    the references the committed models trained on); ``synthesized``, a reach to the pre-grasp posture with
+    the fingers opened (:mod:`exoglove.references.reach`; the approach's last posture is where it arrives),
+    a motion the MyoHand's muscles follow where the retargeted one jumps by half a radian between frames."""
+    reach_distance_m: float = 0.06
+    """With ``reach="synthesized"``: how far from its pre-grasp place the hand starts (metres)."""
+    reach_aperture_rad: float = 0.15
+    """With ``reach="synthesized"``: how much further open than the pre-grasp posture each closing joint is
+    on the way (radians)."""
+    reach_closing_frames: int = 6
+    """With ``reach="synthesized"``: frames over which the opened hand closes to the pre-grasp posture."""
     continuity_weight: float = 1.0
     """With :attr:`pregrasp_blend_frames`: weight (per metre or radian) pulling each joint of a pre-grasp,
     closing or squeeze posture toward its interpolated start."""
@@ -160,6 +172,11 @@ class GraspConfig:
                              ("grasp-start-reach", self.grasp_start_reach)):
             if not values or not all(math.isfinite(v) for v in values):
                 raise UserError(f"--{name} (GraspConfig.{name.replace('-', '_')}) needs at least one finite value, got {list(values)}")
+        if not (0 <= self.reach_distance_m < TABLE_DISTANCE_RANGE_M and 0 <= self.reach_aperture_rad <= 1.0
+                and self.reach_closing_frames >= 1):
+            raise UserError("--reach-distance-m, --reach-aperture-rad, --reach-closing-frames (GraspConfig.reach_*) must be "
+                            f"in [0, {TABLE_DISTANCE_RANGE_M}) m, [0, 1] rad and >= 1 frame, got {self.reach_distance_m}, "
+                            f"{self.reach_aperture_rad}, {self.reach_closing_frames}")
         if not self.continuity_weight > 0:
             raise UserError(f"--continuity-weight (GraspConfig.continuity_weight) must be > 0, got {self.continuity_weight}")
         if not self.approach_lift_smoothing_frames > 0:
@@ -169,13 +186,15 @@ class GraspConfig:
 #: The settings every candidate starts from: the arm mount's actuator reach (the references lift the object
 #: 18–27 cm, beyond myodm's ±0.1 m), the approach lifted 2 cm clear of the table, the closing blended from a
 #: pre-grasp posture (what made all six subject-01 paper-object sequences executable on the developers' machine),
-#: and the carried object where the hand can take it.
+#: the carried object where the hand can take it, and the synthesised reach (session 19: computed muscle control
+#: alone lifts ≥ 50% of the lift phase from the first frame on 3 of the 22 development sequences with it, 0 with the
+#: recorded approach; replay and torque PD unchanged or better; BENCHMARKS.md).
 METHOD_GRASP = GraspConfig(mount_reach="actuators", approach_lift_clearance_m=0.02, pregrasp_blend_frames=12,
-                           carry_object_follows_hand=True)
+                           carry_object_follows_hand=True, reach="synthesized")
 
 
 #: Bump when what a searched grasp is changes (candidates, oracles, the solve): cached results and stage keys hold it.
-GRASP_SEARCH_VERSION = 3
+GRASP_SEARCH_VERSION = 4
 
 
 @dataclasses.dataclass(frozen=True)
