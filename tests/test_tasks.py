@@ -36,6 +36,36 @@ def test_flags_beside_a_task_change_only_their_fields():
     assert overlay(TrackingConfig(), TrackingConfig().with_fields(frame_skip=5), TrackingConfig()).action.frame_skip == 5
 
 
+def test_a_typed_flag_overrides_the_task_even_at_the_commands_default(tmp_path):
+    """``--task residual-robust --object-assist 0``: 0 is the plain command's default, and the flag must still take
+    the task's assist (1.0) away; a flag not typed leaves the task's value (session 19: it did not)."""
+    from pathlib import Path
+
+    import tyro
+
+    from exoglove import cli
+    from exoglove.cli.typed import TYPED_FIELDS, typed_fields
+
+    assert {"object_assist", "seed", "hold_last_frame", "no_hold_last_frame"} <= typed_fields(
+        ["train", "--object-assist", "0", "--seed=3", "--no-hold-last-frame"])
+    reference = Path(__file__).resolve().parents[1] / "src/exoglove/data/005_tomato_soup_can-synthetic-power.npz"
+
+    def resolve(*flags):
+        args = ["train", "manipulation", "--task", "residual-robust", "--references", str(reference), "--steps", "1000", "--out",
+                str(tmp_path / "run"), *flags]
+        token = TYPED_FIELDS.set(typed_fields(args))  # what exoglove.cli.main does
+        try:
+            return tyro.cli(cli.Command, args=args, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes)).command.run_config()
+        finally:
+            TYPED_FIELDS.reset(token)
+
+    assert STAGES["manipulation"].tracking().curriculum.object_assist == 0.0
+    assert resolve().tracking.curriculum.object_assist == TASKS["residual-robust"].tracking.curriculum.object_assist == 1.0
+    typed = resolve("--object-assist", "0", "--seed", "0")
+    assert typed.tracking.curriculum.object_assist == 0.0 and typed.seed == 0
+    assert typed.tracking.action == TASKS["residual-robust"].tracking.action  # nothing else of the command's defaults
+
+
 @pytest.mark.parametrize("folder, task, flags", [
     ("manipulation-single-grasp/002_master_chef_can/002_master_chef_can-20200709_141754", "residual-perturbed", []),
     # fine-tuned from it on its reference and three re-solves (the assist withdrawn at once), then on six

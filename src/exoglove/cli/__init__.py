@@ -14,6 +14,7 @@ from exoglove.cli.evaluate import Evaluate, FigureCommands, Run, Sweep
 from exoglove.cli.reference import DataCommands, ReferenceCheck, ReferenceCommands, ReferenceImport
 from exoglove.cli.tools import BenchCommands, BenchTrain, GloveCommands
 from exoglove.cli.train import TrainCommands, TrainGlove, TrainManipulation, TrainPrior
+from exoglove.cli.typed import TYPED_FIELDS, typed_fields
 from exoglove.errors import UserError
 
 __all__ = ["BenchTrain", "Command", "Evaluate", "ReferenceCheck", "ReferenceImport", "Run", "Sweep", "TrainGlove",
@@ -37,6 +38,7 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point of ``exoglove``: a user error (:class:`exoglove.errors.UserError`) prints one line
     and exits with status 2; anything else is a bug and shows its traceback (status 1)."""
     group = tyro.cli(Command, args=argv, config=(tyro.conf.OmitSubcommandPrefixes, tyro.conf.OmitArgPrefixes))
+    TYPED_FIELDS.set(typed_fields(sys.argv[1:] if argv is None else argv))
     command = group
     while hasattr(command, "command"):
         command = command.command

@@ -10,6 +10,7 @@ from typing import Annotated, Literal, Union
 
 import tyro
 
+from exoglove.cli.typed import TYPED_FIELDS
 from exoglove.errors import UserError
 from exoglove.training.tasks import TASKS, TaskName, overlay
 from exoglove.files import check_writable_folder
@@ -141,7 +142,7 @@ class ReferenceCheck:
         from exoglove.references.motion import ReferenceMotion
 
         task = TASKS[self.task].tracking  # the solver flags a person typed laid over the task's physics
-        task = task.with_fields(physics=overlay(task.scene.physics, self.physics, PhysicsConfig()))
+        task = task.with_fields(physics=overlay(task.scene.physics, self.physics, PhysicsConfig(), TYPED_FIELDS.get()))
         for path in reference_files(self.files):
             result = check_reference(ReferenceMotion.load(path), self.kp, self.kd, self.squeeze_rad, task)
             if self.json:

@@ -17,6 +17,7 @@ from exoglove.sim.impairment import load_impairment
 from exoglove.training.mjx_ppo import BraxPPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, TrainingSettings
 from exoglove.training.stages import STAGES
+from exoglove.cli.typed import TYPED_FIELDS
 from exoglove.training.tasks import GloveTask, TaskName, glove_run_settings
 
 
@@ -67,7 +68,7 @@ class TrainPrior(_TrainRun):
         if self.task is not None:
             from exoglove.training.tasks import task_run_settings
 
-            tracking, training = task_run_settings(self.task, tracking, training, stage="prior")
+            tracking, training = task_run_settings(self.task, tracking, training, stage="prior", typed=TYPED_FIELDS.get())
         references = reference_files(self.references, self.out / "references")
         return STAGES["prior"].run_config(references, self.steps, training, tracking)
 
@@ -114,7 +115,7 @@ class TrainManipulation(_TrainRun):
         if self.task is not None:
             from exoglove.training.tasks import task_run_settings
 
-            tracking, training = task_run_settings(self.task, tracking, training)
+            tracking, training = task_run_settings(self.task, tracking, training, typed=TYPED_FIELDS.get())
         from exoglove.references.importing import reference_files
 
         references = reference_files(self.references, self.out / "references")
@@ -145,8 +146,10 @@ class TrainGlove(_TrainRun):
 
     def run_config(self) -> RunConfig:
         hand = RunFolder(self.hand).load_config()
+        typed = TYPED_FIELDS.get()  # the glove task's effort_weight is the command's glove_effort_weight
+        typed = typed | {"effort_weight"} if "glove_effort_weight" in typed else typed
         glove = glove_run_settings(hand.task, GloveTask(self.glove, self.glove_effort_weight, self.training,
-                                                        self.hand_cmc_strength))
+                                                        self.hand_cmc_strength), typed)
         return STAGES["glove"].run_config(hand.references, self.steps, glove.settings, glove.tracking(hand.tracking),
                                           hand_run=str(self.hand.resolve()), impairment=load_impairment(self.impairment),
                                           glove=glove.glove)

@@ -97,9 +97,10 @@ TASKS["residual-robust"] = Task(
     dataclasses.replace(TASKS["residual-perturbed"].settings, reference_variants=6), TASKS["residual"].glove)
 
 
-def overlay(base: Any, given: Any, default: Any) -> Any:
-    """``base`` with every field where ``given`` differs from ``default`` taken from ``given`` (nested
-    dataclasses field by field): the flags a person typed laid over a named task."""
+def overlay(base: Any, given: Any, default: Any, typed: frozenset[str] = frozenset()) -> Any:
+    """``base`` with every field where ``given`` differs from ``default``, or whose name is in ``typed`` (the fields
+    a person's flags name, whatever their value), taken from ``given`` (nested dataclasses field by field): the flags
+    a person typed laid over a named task."""
     if not dataclasses.is_dataclass(base):
         return given if given != default else base
     changes = {}
@@ -109,22 +110,23 @@ def overlay(base: Any, given: Any, default: Any) -> Any:
         b, g, d = (getattr(x, field.name) for x in (base, given, default))
         if dataclasses.is_dataclass(b) and dataclasses.is_dataclass(g) and dataclasses.is_dataclass(d) \
                 and type(b) is type(g) is type(d):
-            changes[field.name] = overlay(b, g, d)
-        elif g != d:
+            changes[field.name] = overlay(b, g, d, typed)
+        elif g != d or field.name in typed:
             changes[field.name] = g
     return dataclasses.replace(base, **changes)
 
 
 def task_run_settings(name: str, tracking: TrackingConfig, settings: TrainingSettings,
-                      stage: str = "manipulation") -> tuple[TrackingConfig, TrainingSettings]:
+                      stage: str = "manipulation", typed: frozenset[str] = frozenset()) -> tuple[TrackingConfig, TrainingSettings]:
     """The task ``name``'s tracking as the training stage ``stage`` makes it (the prior's: R_demo, random phases,
     observation noise; ``STAGES[stage].task``) and its learner settings, with the flags that differ from that
-    stage's command defaults laid over them."""
+    stage's command defaults, or that ``typed`` names, laid over them."""
     task, spec = TASKS[name], STAGES[stage]
-    return overlay(spec.tracking(task.tracking), tracking, spec.tracking()), overlay(task.settings, settings, spec.settings)
+    return (overlay(spec.tracking(task.tracking), tracking, spec.tracking(), typed),
+            overlay(task.settings, settings, spec.settings, typed))
 
 
-def glove_run_settings(hand_task: str | None, given: GloveTask) -> GloveTask:
+def glove_run_settings(hand_task: str | None, given: GloveTask, typed: frozenset[str] = frozenset()) -> GloveTask:
     """The glove of the hand's named task (the paper's glove when the hand run names none) with what
-    ``given`` sets apart from the glove command's defaults laid over it."""
-    return overlay(TASKS[hand_task].glove if hand_task else GloveTask(), given, GloveTask())
+    ``given`` sets apart from the glove command's defaults, or what ``typed`` names, laid over it."""
+    return overlay(TASKS[hand_task].glove if hand_task else GloveTask(), given, GloveTask(), typed)
