@@ -22,8 +22,8 @@ demo: install
 	$(BIN)/exoglove run --config demo --out runs/demo
 
 test: install
-	$(BIN)/python -m pytest -q -n auto --dist loadfile --no-loadscope-reorder
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 # The inner loop: everything but the tests marked slow (training, searches, MJX compiles, whole pipelines).
 test-quick: install
-	$(BIN)/python -m pytest -q -n auto --dist loadfile --no-loadscope-reorder -m "not slow"
+	$(BIN)/python -m pytest -q -n auto --dist loadfile -m "not slow"

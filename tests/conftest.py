@@ -18,22 +18,6 @@ from exoglove.sim.objects import PAPER_OBJECTS  # noqa: E402  (after MUJOCO_GL: 
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "dexycb-subject01"
 
 
-#: Seconds each test module took (setup, calls and teardown) on a fresh clone, session 19 (`pytest -n 2 --dist loadfile
-#: --durations=0` beside a training, so about twice the idle times; only their order matters). `make test` hands whole
-#: files to the two workers in collection order (`--no-loadscope-reorder`; xdist's own order is by number of tests),
-#: and the longest first is the schedule that ends soonest (LPT); a module not listed goes after them.
-MODULE_SECONDS = {"test_sweep.py": 900, "test_pipeline.py": 453, "test_mjx_training.py": 362, "test_training.py": 286,
-                  "test_mjx.py": 251, "test_executable.py": 235, "test_bad_input.py": 100, "test_glove.py": 83,
-                  "test_grasp_search.py": 68, "test_evaluation.py": 55, "test_tracking_env.py": 54,
-                  "test_retarget.py": 38, "test_scene.py": 34, "test_speed.py": 34, "test_cli.py": 24,
-                  "test_vector.py": 18}
-
-
-def pytest_collection_modifyitems(config, items):
-    """The longest modules first (a stable sort: each module's tests keep their order)."""
-    items.sort(key=lambda item: -MODULE_SECONDS.get(item.path.name, 0))
-
-
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
     """The DexYCB-derived subject-01 files beside the checkout (present on CI machines)."""
