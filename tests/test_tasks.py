@@ -61,8 +61,9 @@ def test_a_typed_flag_overrides_the_task_even_at_the_commands_default(tmp_path):
 
     assert STAGES["manipulation"].tracking().curriculum.object_assist == 0.0
     assert resolve().tracking.curriculum.object_assist == TASKS["residual-robust"].tracking.curriculum.object_assist == 1.0
-    typed = resolve("--object-assist", "0", "--seed", "0")
-    assert typed.tracking.curriculum.object_assist == 0.0 and typed.seed == 0
+    assert STAGES["manipulation"].tracking().scene.mount == "actuated" != TASKS["residual-robust"].tracking.scene.mount
+    typed = resolve("--object-assist", "0", "--mount", "actuated")  # both the command's defaults, neither the task's
+    assert typed.tracking.curriculum.object_assist == 0.0 and typed.tracking.scene.mount == "actuated"
     assert typed.tracking.action == TASKS["residual-robust"].tracking.action  # nothing else of the command's defaults
 
 

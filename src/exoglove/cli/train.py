@@ -8,6 +8,7 @@ from typing import Annotated, Literal, Union
 
 import tyro
 
+from exoglove.cli.typed import TYPED_FIELDS
 from exoglove.errors import UserError
 from exoglove.tasks.config import TrackingConfig
 from exoglove.files import check_writable_folder
@@ -17,7 +18,6 @@ from exoglove.sim.impairment import load_impairment
 from exoglove.training.mjx_ppo import BraxPPOConfig
 from exoglove.training.runs import RunConfig, RunFolder, TrainingSettings
 from exoglove.training.stages import STAGES
-from exoglove.cli.typed import TYPED_FIELDS
 from exoglove.training.tasks import GloveTask, TaskName, glove_run_settings
 
 
