@@ -72,26 +72,27 @@ def test_torque_pd_oracle_lifts_the_executable_grasp(retargeted):
     assert torque_pd(plain.reference, config=TASK)["lift_success_rate"] <= 0.5  # grip contacts hold part of it (34%)
 
 
-def test_cmc_oracle_runs_once_per_control_step_and_sarcopenia_or_a_penetrating_grasp_drop_the_can(retargeted):
+def test_cmc_oracle_runs_once_per_control_step_and_weakness_or_a_penetrating_grasp_drop_the_can(retargeted):
     """Computed muscle control (the residual's feed-forward) on the residual task's scene: no muscle pattern
-    carries the penetrating keypoint-IK grasp or the sarcopenic hand. (On the searched grasp the healthy hand's
-    CMC does not carry the can either, 0% lift phase on this machine: the residual policy supplies the rest;
-    the developers' session-4 grasp, on the narrower mount, had 90.7%.)"""
+    carries the penetrating keypoint-IK grasp, nor a hand at a tenth of its strength. (The searched grasp, its
+    thumb's holding torque asked of the solve, is one the healthy hand's CMC carries — 100% of the lift phase on
+    the developers' machine — and so does the sarcopenic one at half strength, 98%: the tomato can weighs 0.35 kg.
+    Sarcopenia costs the lift only where a grasp is at the edge of what the muscles make.)"""
     from exoglove.envs.oracles import cmc
-    from exoglove.sim.impairment import SARCOPENIA
+    from exoglove.sim.impairment import Impairment
 
     plain, executable = retargeted
     observed = []
     healthy = cmc(executable.reference, task=TASK, observe=lambda model, data, step, target: observed.append(step))
     assert (healthy["kp"], healthy["squeeze_rad"]) == (10.0, 0.05) and not healthy["physics_diverged"]
     assert observed == list(range(len(observed))) and len(observed) > 50  # once per control step, in order
-    assert cmc(executable.reference, SARCOPENIA, TASK)["lift_success_rate"] <= 0.1
+    assert cmc(executable.reference, Impairment("a tenth", everything=0.1), TASK)["lift_success_rate"] <= 0.1
     assert cmc(plain.reference, task=TASK)["lift_success_rate"] <= 0.1
 
 
 def test_ideal_torque_on_every_joint_group_carries_even_the_sarcopenic_hand(retargeted):
     """The levels oracle: where the muscles' torque is replaced by the torque CMC asks for, their
-    weakness no longer matters; sarcopenic muscles alone drop the can (test above)."""
+    weakness no longer matters; a hand at a tenth of its strength drops the can (test above)."""
     from exoglove.envs.oracles import cmc
     from exoglove.sim.impairment import SARCOPENIA
     from exoglove.sim.scene import HAND_JOINT_GROUPS

@@ -17,6 +17,7 @@ from exoglove.references.grasp_config import METHOD_GRASP
 from exoglove.references.importing import import_references, import_summary, settings_stage
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import MAX_PENETRATION_M
+from exoglove.references.thumb_torque import unmet_share_at_grasp
 from exoglove.tasks.schedule import schedule_reference
 
 pytestmark = pytest.mark.slow  # searches grasps (many builds and oracle runs)
@@ -137,7 +138,16 @@ def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_eve
     np.testing.assert_array_equal(result.reference.hand_qpos, executable.reference.hand_qpos)
     assert result.executable and result.chosen.accepted(search) and result.chosen.margin(search) >= 0
     record = result.reference.provenance["grasp_search"]
-    assert [c["index"] for c in record["candidates"]] == [0, 1] and record["chosen"] == result.chosen.index
+    assert [c["index"] for c in record["candidates"]] == [0, 1, 2, 3] and record["chosen"] == result.chosen.index
+    # the best of the two candidates built again with the thumb's holding torque asked of the solve, at each weight
+    first = max((c for c in result.candidates[:2] if c.accepted(search)), key=lambda c: (c.score(search), -c.index))
+    assert [c.settings for c in result.candidates[2:]] == [{**first.settings, "thumb_torque_weight": w}
+                                                           for w in search.thumb_torque_weights]
+    accepted = [c for c in result.candidates if c.accepted(search)]
+    assert all("cmc" in c.nominal for c in accepted)
+    assert result.chosen.score(search) == max(c.score(search) for c in accepted)
+    # asked of the solve, the thumb's holding torque is more of what its muscles make (tomato 142853: 0.81 -> 0.35)
+    assert unmet_share_at_grasp(result.candidates[2].nominal["reference"]) < unmet_share_at_grasp(first.nominal["reference"]) - 0.1
     assert set(result.chosen.perturbed) == {p.name for p in perturbations(search)}
     assert all(run["replay"] >= 0.9 and run["torque_pd"] >= 0.8 and run["penetration_m"] <= MAX_PENETRATION_M
                for run in [result.chosen.nominal, *result.chosen.perturbed.values()])
@@ -145,7 +155,7 @@ def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_eve
     # `reference check` prints the search (and checks on the residual task's scene by default)
     path = result.reference.save(tmp_path / "searched.npz")
     out = exoglove("reference", "check", str(path), check=True).stdout
-    assert "grasp search" in out and "accepted" in out and len(out.strip().splitlines()) == 5  # check, search, header, 2 rows
+    assert "grasp search" in out and "accepted" in out and len(out.strip().splitlines()) == 7  # check, search, header, 4 rows
     checked = json.loads(exoglove("reference", "check", str(path), "--json", check=True).stdout)
     assert checked["task"] == {"mount": "positioner", "mount_reach": "actuators", "contact": "grip", "collision": "mujoco"}
     assert checked["oracles"]["replay"]["lift_success_rate"] >= 0.9
@@ -159,12 +169,14 @@ def test_only_the_best_nominal_candidates_are_re_checked_and_the_cache_serves_an
     start = time.perf_counter()
     result = search_grasp(plain.reference, METHOD_GRASP, dataclasses.replace(search, max_checked=1), CANDIDATES[:2])
     assert time.perf_counter() - start < 10
-    passing = [c for c in result.candidates if c.passes(c.nominal, search)]
+    candidates = result.candidates[:2]  # the thumb-torque refinements of the chosen one follow them
+    passing = [c for c in candidates if c.passes(c.nominal, search)]
     nominal_margin = lambda c: CandidateScore(c.index, c.settings, c.nominal).margin(search)  # noqa: E731
-    checked = sorted((c for c in result.candidates if c.perturbed), key=lambda c: -nominal_margin(c))
+    checked = sorted((c for c in candidates if c.perturbed), key=lambda c: -nominal_margin(c))
     assert checked and all(nominal_margin(checked[0]) >= nominal_margin(c) for c in passing)
     assert [c.accepted(search) for c in checked] == [False] * (len(checked) - 1) + [True]  # stopped at the first that holds
-    assert result.executable and result.chosen is checked[-1] and "cmc" in result.chosen.nominal
+    assert result.executable and result.chosen in [checked[-1], *result.candidates[2:]] and "cmc" in result.chosen.nominal
+    assert result.candidates[2].settings == {**checked[-1].settings, "thumb_torque_weight": search.thumb_torque_weights[0]}
 
 
 def test_a_perturbation_is_named_by_what_it_changes():

@@ -18,7 +18,10 @@ setting that passes on one machine is no evidence it passes on the next. This st
 3. keeps the candidate that passes every perturbation with the largest score: its *margin* (the
    smallest slack over all its runs — lift-phase success above its bound, penetration below its bound as
    a share of it: :meth:`CandidateScore.margin`)
-   plus the healthy hand's CMC lift-phase success (postures whose holding torques the muscles make).
+   plus the healthy hand's CMC lift-phase success (postures whose holding torques the muscles make);
+4. builds the chosen candidate again with the thumb's holding torque asked of the grasp solve, at each of
+   :attr:`GraspSearchConfig.thumb_torque_weights` (:mod:`exoglove.references.thumb_torque`), checks those
+   that pass as in 2, and keeps one where it is accepted with a larger score (the CMC oracle's lift phase).
 
 Each result is cached on disk by the digest of its inputs. The chosen settings and every candidate's
 scores go into the reference's provenance (``grasp_search``), which ``exoglove reference check`` prints.
@@ -194,7 +197,8 @@ class _Cache:
 
     def key(self, settings: dict, check: Perturbation | None) -> str:
         fields = dataclasses.asdict(self.search)
-        fields.pop("workers"), fields.pop("cache"), fields.pop("max_checked")  # none changes a result
+        for name in ("workers", "cache", "max_checked", "thumb_torque_weights"):  # none changes a result
+            fields.pop(name)
         return digest(GRASP_SEARCH_VERSION, self.plain, dataclasses.asdict(self.base), settings, fields,
                       dataclasses.asdict(check) if check else None)
 
@@ -255,6 +259,36 @@ class SearchResult:
     seconds: float
 
 
+def _scored(plain: ReferenceMotion, settings: list[dict], base: GraspConfig, search: GraspSearchConfig, cache: _Cache,
+            first_index: int = 0) -> list[CandidateScore]:
+    """The nominal builds of ``settings``, scored (their indices from ``first_index``)."""
+    nominal = _run_all([(plain, s, base, search, None) for s in settings], cache, search.workers)
+    return [CandidateScore(first_index + i, s, r) for i, (s, r) in enumerate(zip(settings, nominal))]
+
+
+def _perturb(plain: ReferenceMotion, batch: list[CandidateScore], base: GraspConfig, search: GraspSearchConfig,
+             cache: _Cache) -> None:
+    """Every perturbed check of each candidate in ``batch``, in parallel."""
+    pairs = [(c, check) for c in batch for check in perturbations(search)]
+    jobs = [(plain, c.settings, base, search, check, c.nominal["reference"]) for c, check in pairs]
+    for (candidate, check), result in zip(pairs, _run_all(jobs, cache, search.workers)):
+        candidate.perturbed[check.name] = result
+
+
+def _choose(plain: ReferenceMotion, scores: list[CandidateScore], base: GraspConfig, search: GraspSearchConfig,
+            cache: _Cache) -> CandidateScore:
+    """The accepted candidate with the largest score (the muscle-level oracle run for those that lack it) or, where
+    none is accepted, the fallback: the checked candidate with the largest margin."""
+    accepted = [c for c in scores if c.accepted(search)]
+    checked = [c for c in scores if c.perturbed] or scores  # a candidate never perturbed is no fallback beside one that was
+    fallback = max(checked, key=lambda c: (c.passes(c.nominal, search), c.margin(search), -c.nominal["penetration_m"], -c.index))
+    muscle = [c for c in accepted or [fallback] if "cmc" not in c.nominal]
+    jobs = [(plain, c.settings, base, search, CMC_CHECK, c.nominal["reference"]) for c in muscle]
+    for candidate, result in zip(muscle, _run_all(jobs, cache, search.workers)):
+        candidate.nominal["cmc"] = result["cmc"]
+    return max(accepted, key=lambda c: (c.score(search), -c.index)) if accepted else fallback
+
+
 def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, search: GraspSearchConfig = GraspSearchConfig(),
                  candidates: tuple[dict, ...] = CANDIDATES) -> SearchResult:
     """Search ``plain``'s (a keypoint-IK reference's) executable grasp over ``candidates`` laid over ``base``
@@ -266,33 +300,29 @@ def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, searc
     settings = [dict(c) for c in candidates]
     # A recording that cannot be grasped is refused by the first build, before the processes start.
     grasp_frame(plain, from_dict(GraspConfig, settings[0], "candidate", base=base))
-    nominal = _run_all([(plain, s, base, search, None) for s in settings], cache, search.workers)
-    scores = [CandidateScore(i, s, r) for i, (s, r) in enumerate(zip(settings, nominal))]
+    scores = _scored(plain, settings, base, search, cache)
     passing = sorted((c for c in scores if c.passes(c.nominal, search)), key=lambda c: -c.margin(search))
-    checks = perturbations(search)
     for first in range(0, len(passing), search.max_checked):  # the best first, the next ones only if none holds
         batch = passing[first:first + search.max_checked]
-        pairs = [(c, check) for c in batch for check in checks]
-        jobs = [(plain, c.settings, base, search, check, c.nominal["reference"]) for c, check in pairs]
-        for (candidate, check), result in zip(pairs, _run_all(jobs, cache, search.workers)):
-            candidate.perturbed[check.name] = result
+        _perturb(plain, batch, base, search, cache)
         if any(c.accepted(search) for c in batch):
             break
+    chosen = _choose(plain, scores, base, search, cache)
+    # The chosen grasp again with the thumb's holding torque asked of the solve: the muscles' feed-forward (CMC)
+    # carries several grasps so that it drops as they are (tomato 142853, sugar 20200813_150024: 0 -> 88-100%).
+    refined = _scored(plain, [{**chosen.settings, "thumb_torque_weight": w} for w in search.thumb_torque_weights],
+                      base, search, cache, first_index=len(scores))
+    _perturb(plain, [c for c in refined if c.passes(c.nominal, search)], base, search, cache)
+    scores += refined
+    chosen = _choose(plain, scores, base, search, cache)
     accepted = [c for c in scores if c.accepted(search)]
-    checked = [c for c in scores if c.perturbed] or scores  # a candidate never perturbed is no fallback beside one that was
-    fallback = max(checked, key=lambda c: (c.passes(c.nominal, search), c.margin(search), -c.nominal["penetration_m"], -c.index))
-    muscle = accepted or [fallback]
-    jobs = [(plain, c.settings, base, search, CMC_CHECK, c.nominal["reference"]) for c in muscle]
-    for candidate, result in zip(muscle, _run_all(jobs, cache, search.workers)):
-        candidate.nominal["cmc"] = result["cmc"]
-    chosen = max(accepted, key=lambda c: (c.score(search), -c.index)) if accepted else fallback
     seconds = time.perf_counter() - start
     reference = chosen.nominal["reference"]
     record = {"chosen": chosen.index, "settings": chosen.settings, "executable": bool(accepted), "seconds": round(seconds, 1),
               "bounds": {"max_penetration_m": search.max_penetration_m, "min_replay_lift": search.min_replay_lift,
                          "min_torque_pd_lift": search.min_torque_pd_lift},
               "perturbations": [dataclasses.asdict(p) | {"keypoint_jitter_m": search.keypoint_jitter_m}
-                                if p.jitter_seed is not None else dataclasses.asdict(p) for p in checks],
+                                if p.jitter_seed is not None else dataclasses.asdict(p) for p in perturbations(search)],
               "candidates": [c.record(search) for c in scores]}
     reference = dataclasses.replace(reference, provenance={**reference.provenance, "grasp_search": record})
     return SearchResult(reference, scores, chosen, bool(accepted), seconds)

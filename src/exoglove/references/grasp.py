@@ -8,11 +8,12 @@ longer than the subject's and six points leave the finger posture open). This st
 2. **Grasp posture** at ``g``: least squares (scipy) over the 29 arm-mount and hand joints, within
    their ranges, with signed-distance residuals from ``mujoco.mj_geomDistance``: the phalanges of the
    thumb and the four fingers the human used (those the keypoint-IK hand has on or in the object)
-   onto the object surface at a small squeeze depth
-   (:attr:`GraspConfig.squeeze_m`), every other hand part no deeper than
-   :attr:`GraspConfig.max_other_depth_m`, all of the hand off the table, the wrist and fingertips as
-   close to the human keypoints as that allows, and a weak pull toward the IK posture. A touch
-   posture (contacts at :attr:`GraspConfig.touch_m` outside the surface) is solved the same way.
+   onto the object surface at a small squeeze depth (:attr:`GraspConfig.squeeze_m`), every other hand part
+   no deeper than :attr:`GraspConfig.max_other_depth_m`, all of the hand off the table, the wrist and
+   fingertips as close to the human keypoints as that allows, a weak pull toward the IK posture and,
+   optionally, the thumb's holding torque within what its muscles make (:attr:`GraspConfig.thumb_torque_weight`);
+   started from several postures (:attr:`GraspConfig.grasp_starts`, ``grasp_start_lifts_m``, ``grasp_start_reach``).
+   A touch posture (contacts at :attr:`GraspConfig.touch_m` outside the surface) is solved the same way.
 3. **Approach** (frames before the closing): the IK frames, corrected where a hand part comes closer
    to the object than :attr:`GraspConfig.approach_clearance_m` or to the table than
    :attr:`GraspConfig.table_clearance_m` (otherwise a finger slides under the object and tips it);
@@ -27,8 +28,6 @@ longer than the subject's and six points leave the finger posture open). This st
    posture is pulled toward its start instead of the human keypoints, so the hand does not jump where
    the MyoHand's grasp sits away from the recorded hand. With :attr:`GraspConfig.reach` ``synthesized``
    the approach is then replaced by a reach to its last posture (:mod:`exoglove.references.reach`).
-   :attr:`GraspConfig.grasp_start_lifts_m`
-   also starts the grasp solve with the arm mount raised (clipped to its range).
 5. **Carry** (after ``g``): the hand moves rigidly with the object, i.e. the wrist (``lunate``) pose
    is ``T_obj(t) · T_obj(g)⁻¹ · T_wrist(g)``, solved for the 6 arm-mount joints with the hand joints
    frozen in the grasp posture.
@@ -51,6 +50,7 @@ from exoglove.references.grasp_config import APPROACH_LIFT_STEP_M, TABLE_DISTANC
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.reach import reach_direction, synthesized_reach
 from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
+from exoglove.references.thumb_torque import ThumbTorque
 from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
 from exoglove.sim.scene import (ARM_JOINTS, DIGIT_BODIES, FINGER_FLEXION_JOINTS, HAND_QPOS_DIM, WRIST_BODY, MountReach,
                                  hand_geoms, shared_scene, squeeze_offsets)
@@ -215,6 +215,8 @@ class ExecutableGrasp:
         reach = max(self.config.human_contact_m, nearest + self.config.human_contact_m)
         used = [distance <= reach for distance in distances]
         self.contact_groups = [group for group, use in zip(scene.contact_groups, used) if use]
+        thumb = [group for group in self.contact_groups if self._body(group) in scene.thumb]
+        self.thumb_torque = ThumbTorque(scene.model, scene.data, thumb, scene.object_geoms)
         self.other_geoms = scene.other + [g for group, use in zip(scene.contact_groups, used) if not use for g in group]
 
     def _body(self, group: list[int]) -> int:
@@ -259,6 +261,8 @@ class ExecutableGrasp:
                 parts.append([config.contact_weight * (distance - contact_m) for distance, _ in nearest])
                 parts.append(self._enclosure([point for _, point in nearest]))
                 parts.append(self._clearance(self.other_geoms, scene.object_geoms, -config.max_other_depth_m))
+                if config.thumb_torque_weight > 0:
+                    parts.append([config.thumb_torque_weight * self.thumb_torque.unmet_share()])
             parts.append(self._clearance(scene.hand, [scene.table], config.table_clearance_m))
             return np.concatenate([np.ravel(p) for p in parts])
 
@@ -465,10 +469,12 @@ class ExecutableGrasp:
         grasp = self.grasp(g, approach[-1], contact_m=-config.squeeze_m)
         touch = self.posture(touch_at, grasp, contact_m=config.touch_m).x
         anchored = config.pregrasp_blend_frames > 0
-        if anchored:
-            approach = self.onto_pregrasp(approach, touch)
-        if config.reach == "synthesized":
+        if config.reach == "synthesized":  # the reach replaces every approach frame but the pre-grasp posture
+            if anchored:
+                approach[-1] = self.pregrasp(len(approach) - 1, touch)
             approach = self.reach(approach)
+        elif anchored:
+            approach = self.onto_pregrasp(approach, touch)
         ramp = _cosine_ramp(np.arange(1, config.closing_frames), config.closing_frames)
         closing = [self.posture(approach_end + 1 + i, approach[-1] + s * (touch - approach[-1]),
                                 config.approach_clearance_m + s * (config.touch_m - config.approach_clearance_m), anchored).x

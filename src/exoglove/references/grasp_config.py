@@ -124,6 +124,10 @@ class GraspConfig:
     fingertip_weight: float = 0.3
     """Weight of each of the other four fingertip keypoints (low: the recorded tips lie inside the
     object for the MyoHand; the contact and enclosure terms place the fingers)."""
+    thumb_torque_weight: float = 0.0
+    """Weight of the share of the thumb's holding torque its muscles cannot make at the grasp and touch postures
+    (:mod:`exoglove.references.thumb_torque`: 0.4–0.86 on most development grasps computed muscle control drops,
+    ~0 on the one it carries best); 0: not asked."""
     posture_weight: float = 0.01
     """Weight pulling each joint toward the IK posture (per radian)."""
     carry_rotation_scale_m: float = 0.1
@@ -194,7 +198,7 @@ METHOD_GRASP = GraspConfig(mount_reach="actuators", approach_lift_clearance_m=0.
 
 
 #: Bump when what a searched grasp is changes (candidates, oracles, the solve): cached results and stage keys hold it.
-GRASP_SEARCH_VERSION = 4
+GRASP_SEARCH_VERSION = 6
 
 
 @dataclasses.dataclass(frozen=True)
@@ -218,6 +222,9 @@ class GraspSearchConfig:
     max_checked: int = 3
     """Candidates that pass nominally re-checked under the perturbations at a time, the largest nominal margin
     first; the next ones only if none of them holds (an easy recording passes with ten candidates)."""
+    thumb_torque_weights: tuple[float, ...] = (0.3, 1.0)
+    """Each is tried as :attr:`GraspConfig.thumb_torque_weight` over the chosen candidate's settings, and kept where it
+    is accepted with a larger score (the muscle-level oracle: a thumb the muscles hold); empty: not tried."""
     workers: int = 2
     """Processes building and scoring candidates at once (1: in this process)."""
     cache: Path | None = None
@@ -229,6 +236,8 @@ class GraspSearchConfig:
                                  ("jitter-replicas", self.jitter_replicas, 0)):
             if value < low:
                 raise UserError(f"--{name} must be >= {low}, got {value}")
+        if not all(math.isfinite(w) and w >= 0 for w in self.thumb_torque_weights):
+            raise UserError(f"--thumb-torque-weights must be finite and >= 0, got {list(self.thumb_torque_weights)}")
         for name in ("mass_change", "friction_change"):
             if not 0 <= getattr(self, name) < 1:
                 raise UserError(f"--{name.replace('_', '-')} must be in [0, 1), got {getattr(self, name)}")
