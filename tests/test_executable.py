@@ -165,6 +165,7 @@ def test_reference_check_prints_penetration_and_both_oracles(retargeted):
     assert result["oracles"]["replay"]["lift_success_rate"] >= 0.9
     assert set(result["oracles"]["torque_pd"]) >= {"success_rate", "lift_success_rate", "kp", "kd"}
     assert MAX_PENETRATION_M == 0.003
+    assert 0.0 <= result["thumb_torque_unmet_share"] <= 1.0  # the thumb's holding torque the muscles cannot make
 
 
 def _free_hand_flexion(frames: int = 30):

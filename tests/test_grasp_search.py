@@ -159,6 +159,8 @@ def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_eve
     checked = json.loads(exoglove("reference", "check", str(path), "--json", check=True).stdout)
     assert checked["task"] == {"mount": "positioner", "mount_reach": "actuators", "contact": "grip", "collision": "mujoco"}
     assert checked["oracles"]["replay"]["lift_success_rate"] >= 0.9
+    assert checked["thumb_torque_unmet_share"] == pytest.approx(unmet_share_at_grasp(result.reference))
+    assert f"thumb holding torque unmet {checked['thumb_torque_unmet_share']:.2f}" in out.splitlines()[0]
 
 
 def test_only_the_best_nominal_candidates_are_re_checked_and_the_cache_serves_any_number_of_them(searched_tomato):

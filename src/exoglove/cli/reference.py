@@ -151,8 +151,9 @@ class ReferenceCheck:
             oracles = "; ".join(f"{name} {percent(o['success_rate'])} (lift-phase {percent(o['lift_success_rate'])})"
                                 for name, o in result["oracles"].items())
             print(f"{result['name']}: penetration max {result['penetration_m']['max'] * 1000:.1f} mm, p95 "
-                  f"{result['penetration_m']['p95'] * 1000:.1f} mm, {result['contacts_per_step']:.1f} contacts; {oracles}",
-                  flush=True)
+                  f"{result['penetration_m']['p95'] * 1000:.1f} mm, {result['contacts_per_step']:.1f} contacts; {oracles}"
+                  + ("" if result["thumb_torque_unmet_share"] is None
+                     else f"; thumb holding torque unmet {result['thumb_torque_unmet_share']:.2f}"), flush=True)
             if result["grasp_search"]:
                 print(search_table(result["grasp_search"]), flush=True)
 

@@ -9,6 +9,7 @@ import numpy as np
 from exoglove.envs.oracles import cmc, replay, torque_pd
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import measure_penetration
+from exoglove.references.thumb_torque import unmet_share_at_grasp
 from exoglove.sim.impairment import SARCOPENIA
 from exoglove.tasks.config import TrackingConfig
 
@@ -17,7 +18,8 @@ def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.0
                     task: TrackingConfig = TrackingConfig()) -> dict:
     """Penetration and the oracles of one reference (what ``exoglove reference check`` prints): replay,
     torque PD, and computed muscle control on the healthy and the sarcopenic hand, on ``task``'s scene
-    (its mount, contact and collision settings)."""
+    (its mount, contact and collision settings); for an executable grasp, the share of the thumb's holding torque its
+    muscles cannot make at the grasp frame (``exoglove.references.thumb_torque``; None without a grasp)."""
     penetration = measure_penetration(reference)
     return {"name": reference.name, "object": reference.object_name, "penetration_m": penetration.summary(),
             "contacts_per_step": penetration.contacts_per_step,
@@ -25,6 +27,8 @@ def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.0
                                  "p95": float(np.percentile(reference.retarget_error_m, 95))},
             "task": {name: getattr(task.scene, name) for name in ("mount", "mount_reach", "contact", "collision")},
             "grasp_search": reference.provenance.get("grasp_search"),
+            "thumb_torque_unmet_share": (unmet_share_at_grasp(reference) if "executable_grasp" in reference.provenance
+                                         else None),
             "oracles": {"replay": replay(reference, task), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad, task),
                         "cmc": cmc(reference, task=task), "cmc_sarcopenia": cmc(reference, SARCOPENIA, task=task)}}
 
