@@ -308,8 +308,8 @@ def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, searc
         if any(c.accepted(search) for c in batch):
             break
     chosen = _choose(plain, scores, base, search, cache)
-    # The chosen grasp again with the thumb's holding torque asked of the solve: the muscles' feed-forward (CMC)
-    # carries several grasps so that it drops as they are (tomato 142853, sugar 20200813_150024: 0 -> 88-100%).
+    # The chosen grasp again with the thumb's holding torque asked of the solve: built so, CMC carries grasps it drops
+    # as they are (BENCHMARKS.md, session 20: tomato 142853 0 -> 100%, sugar 20200813_150024 0 -> 88% at weight 0.3).
     refined = _scored(plain, [{**chosen.settings, "thumb_torque_weight": w} for w in search.thumb_torque_weights],
                       base, search, cache, first_index=len(scores))
     _perturb(plain, [c for c in refined if c.passes(c.nominal, search)], base, search, cache)

@@ -125,9 +125,9 @@ class GraspConfig:
     """Weight of each of the other four fingertip keypoints (low: the recorded tips lie inside the
     object for the MyoHand; the contact and enclosure terms place the fingers)."""
     thumb_torque_weight: float = 0.0
-    """Weight of the share of the thumb's holding torque its muscles cannot make at the grasp and touch postures
-    (:mod:`exoglove.references.thumb_torque`: 0.4–0.86 on most development grasps computed muscle control drops,
-    ~0 on the one it carries best); 0: not asked."""
+    """Weight of the share of the thumb's holding torque its muscles cannot make, a residual of every posture with
+    contact targets (grasp, touch, squeeze and closing; :mod:`exoglove.references.thumb_torque`: 0.4–0.86 on most
+    development grasps computed muscle control drops, ~0 on the one it carries best); 0: not asked."""
     posture_weight: float = 0.01
     """Weight pulling each joint toward the IK posture (per radian)."""
     carry_rotation_scale_m: float = 0.1
