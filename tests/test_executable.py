@@ -143,13 +143,12 @@ def test_penetration_matches_a_hand_computed_contact(retargeted):
     g = reference.provenance["executable_grasp"]["grasp_frame"]
     import mujoco
 
-    from exoglove.references.plot import scene_qpos
     from exoglove.sim.objects import object_collision_geoms
     from exoglove.sim.scene import hand_geoms, shared_scene
 
     model = shared_scene(reference.object_name)
     data = mujoco.MjData(model)
-    data.qpos[:] = scene_qpos(reference, g)
+    data.qpos[:] = reference.scene_qpos(g)
     mujoco.mj_kinematics(model, data)
     deepest = -min(mujoco.mj_geomDistance(model, data, int(h), int(o), 0.05, None)
                    for h in hand_geoms(model) for o in object_collision_geoms(model, reference.object_name))

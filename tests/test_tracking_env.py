@@ -255,7 +255,6 @@ def test_contact_measurements_and_the_contact_gated_reward_options():
     """ViViDex-style options against a hand-built state: the executable synthetic grasp touches the
     can with every digit while the can rests on the table; lifted off the table it no longer touches it."""
     from exoglove.references.grasp import make_executable
-    from exoglove.references.plot import scene_qpos
 
     reference = make_executable(synthesize(OBJECT))
     grasp = reference.provenance["executable_grasp"]["grasp_frame"]
@@ -268,7 +267,7 @@ def test_contact_measurements_and_the_contact_gated_reward_options():
     assert (resting.touching_digits, resting.object_on_table) == (0, True)  # hand still away, can down
     terms = env.reward_terms(resting, terminated=False)
     assert terms["object"] == 0.0 and terms["contact"] == 0.0  # resting untouched earns no R_obj
-    env.data.qpos[:] = scene_qpos(reference, grasp)
+    env.data.qpos[:] = reference.scene_qpos(grasp)
     env.data.qpos[env.scene_index.object_qpos[2]] -= 0.001  # settled: 1 mm into the (soft) table top
     mujoco.mj_forward(env.model, env.data)
     held = env.measure()

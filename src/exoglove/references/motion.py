@@ -18,6 +18,7 @@ from exoglove.errors import UserError
 from exoglove.files import atomic_path, read_npz
 
 from exoglove.references.keypoints import TRACKED_KEYPOINTS
+from exoglove.sim.objects import object_qpos
 from exoglove.sim.scene import HAND_QPOS_DIM
 
 FORMAT_VERSION = 1
@@ -86,6 +87,10 @@ class ReferenceMotion(Demonstration):
 
     def __post_init__(self, source: str):
         validate(self, source)
+
+    def scene_qpos(self, frame: int) -> np.ndarray:
+        """The whole scene's qpos (hand, then object: the scene's joint order) at ``frame``."""
+        return np.concatenate([self.hand_qpos[frame], object_qpos(self.object_pos_m[frame], self.object_quat_wxyz[frame])])
 
     @classmethod
     def from_demonstration(cls, demo: Demonstration, hand_qpos, retarget_error_m) -> "ReferenceMotion":

@@ -8,19 +8,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from exoglove.references.keypoints import TRACKED_KEYPOINTS  # noqa: E402
 from exoglove.references.motion import ReferenceMotion  # noqa: E402
-from exoglove.sim.objects import catalogue, object_qpos  # noqa: E402
+from exoglove.sim.objects import catalogue  # noqa: E402
 from exoglove.sim.render import render_frame  # noqa: E402
 from exoglove.sim.scene import build_scene  # noqa: E402
-
-
-def scene_qpos(reference: ReferenceMotion, frame: int) -> np.ndarray:
-    """Full scene qpos (hand + object) of ``reference`` at ``frame``."""
-    return np.concatenate([reference.hand_qpos[frame],
-                           object_qpos(reference.object_pos_m[frame], reference.object_quat_wxyz[frame])])
 
 
 def show(reference: ReferenceMotion, png: str | Path, frame: int | None = None) -> Path:
@@ -46,7 +39,7 @@ def show(reference: ReferenceMotion, png: str | Path, frame: int | None = None) 
     ax.legend(TRACKED_KEYPOINTS, fontsize=7)
     ax = figure.add_subplot(grid[:, 2])
     if reference.object_name in catalogue():
-        image = render_frame(build_scene(reference.object_name), scene_qpos(reference, frame))
+        image = render_frame(build_scene(reference.object_name), reference.scene_qpos(frame))
     else:  # MyoDex objects are not YCB: render the hand alone
         image = render_frame(build_scene(None), reference.hand_qpos[frame])
     ax.imshow(image)

@@ -20,8 +20,8 @@ import numpy as np
 
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.moments import actuator_moments, muscle_linear_forces
-from exoglove.sim.objects import OBJECT_JOINTS, object_collision_geoms, object_qpos
-from exoglove.sim.scene import DIGIT_BODIES, HAND_JOINT_GROUPS, HAND_QPOS_DIM, hand_geoms, shared_scene
+from exoglove.sim.objects import object_collision_geoms
+from exoglove.sim.scene import DIGIT_BODIES, HAND_JOINT_GROUPS, hand_geoms, shared_scene
 
 #: The normal force (newtons) each thumb contact pushes with. The share unmet is nearly the same from 2 to 10 N
 #: (the passive forces are small beside it): what binds is the torque's direction, not its size.
@@ -105,10 +105,7 @@ def unmet_share_at_grasp(reference: ReferenceMotion) -> float:
     record = reference.provenance["executable_grasp"]
     model = shared_scene(reference.object_name, mount_reach=record["mount_reach"])
     data = mujoco.MjData(model)
-    frame = record["grasp_frame"]
-    data.qpos[:HAND_QPOS_DIM] = reference.hand_qpos[frame]
-    start = model.jnt_qposadr[model.joint(OBJECT_JOINTS[0]).id]
-    data.qpos[start:start + 6] = object_qpos(reference.object_pos_m[frame:frame + 1], reference.object_quat_wxyz[frame:frame + 1])[0]
+    data.qpos[:] = reference.scene_qpos(record["grasp_frame"])
     mujoco.mj_kinematics(model, data)
     objects = object_collision_geoms(model, reference.object_name)
     thumb = {model.body(name).id for name in DIGIT_BODIES["thumb"]}
