@@ -9,7 +9,7 @@ import pytest
 
 from cli_runner import exoglove
 from exoglove.envs.grasp_search import CANDIDATES, method_task
-from exoglove.envs.oracles import oracle_task, replay, torque_pd
+from exoglove.envs.oracles import HOLD_DRIFT_M, oracle_task, replay, static_hold, torque_pd
 from exoglove.references.grasp_config import METHOD_GRASP
 from exoglove.references.grasp import GraspConfig, grasp_frame, make_executable
 from exoglove.references.importing import import_references
@@ -165,6 +165,30 @@ def test_reference_check_prints_penetration_and_both_oracles(retargeted):
     assert set(result["oracles"]["torque_pd"]) >= {"success_rate", "lift_success_rate", "kp", "kd"}
     assert MAX_PENETRATION_M == 0.003
     assert 0.0 <= result["thumb_torque_unmet_share"] <= 1.0  # the thumb's holding torque the muscles cannot make
+    assert result["static_hold"]["held"] and len(result["static_hold"]["drift_m"]) == 3
+
+
+#: A reference shipped with a committed model (its exact grasp on every machine): tomato 142853, thumb-refined.
+SHIPPED_TOMATO = ("models/manipulation-thumb-refined/005_tomato_soup_can/005_tomato_soup_can-20200709_142853/references/"
+                  "005_tomato_soup_can-20200709_142853.npz")
+
+
+def test_static_hold_keeps_a_shipped_grasp_under_changed_physics_and_drops_it_from_an_open_hand():
+    from exoglove.envs.perturbations import perturbed_model
+    from exoglove.references.motion import ReferenceMotion
+    from exoglove.sim.scene import FINGER_FLEXION_JOINTS, shared_scene
+
+    reference = ReferenceMotion.load(SHIPPED_TOMATO)
+    for mass, friction in ((1.0, 1.0), (1.2, 1.0), (1.0, 0.8)):
+        hold = static_hold(reference, TASK, perturbed_model(reference.object_name, TASK, mass, friction))
+        assert hold["held"] and max(hold["drift_m"]) < 0.5 * HOLD_DRIFT_M, (mass, friction, hold)
+        assert hold["frames"][0] == reference.provenance["executable_grasp"]["grasp_frame"]
+    model = shared_scene(None)
+    flexion = [model.jnt_qposadr[model.joint(j).id] for j in FINGER_FLEXION_JOINTS]
+    opened = reference.hand_qpos.copy()
+    opened[:, flexion] = 0.0  # fingers straight: the thumb alone against the can
+    dropped = static_hold(dataclasses.replace(reference, hand_qpos=opened), TASK)
+    assert not dropped["held"] and min(dropped["drift_m"]) > 5 * HOLD_DRIFT_M, dropped
 
 
 def _free_hand_flexion(frames: int = 30):

@@ -123,6 +123,48 @@ def test_recordings_without_a_grasp_are_refused_with_their_reason_and_the_batch_
     assert strict.returncode == 2 and "object never lifted" in strict.stderr and len(strict.stderr.strip().splitlines()) == 1
 
 
+def test_only_candidates_that_pass_nominally_fail_a_perturbation_and_tried_several_starts_are_pinned():
+    from types import SimpleNamespace
+
+    from exoglove.envs.grasp_search import _pinned
+
+    search = GraspSearchConfig(jitter_replicas=1)
+    checks = [p.name for p in perturbations(search)]
+    start = {"grasp_starts": [0.7], "grasp_start_lifts_m": [0.0], "grasp_start_reach": [1.0]}
+
+    def candidate(index, settings, nominal, perturbed):
+        nominal = {**nominal, "reference": SimpleNamespace(provenance={"executable_grasp": {"grasp_start": start}})}
+        return CandidateScore(index, settings, nominal, perturbed)
+
+    flips = {**{name: _run() for name in checks}, "jitter-0": _run(replay=0.0)}
+    scores = [candidate(0, {}, _run(), flips),  # three starts (the default), flips on a re-solve: pinned
+              candidate(1, {"grasp_starts": [0.0]}, _run(), flips),  # one start: nothing to pin
+              candidate(2, {"squeeze_m": 0.002}, _run(), {name: _run() for name in checks}),  # accepted
+              candidate(3, {"human_contact_m": 0.1}, _run(replay=0.2), {}),  # fails nominally
+              candidate(4, {"contact_weight": 40.0}, _run(), {}),  # never perturbed
+              candidate(5, {}, _run(), flips)]  # the same pinned settings as candidate 0: listed once
+    assert _pinned(scores, METHOD_GRASP, search) == [start]
+    assert _pinned([candidate(6, {"grasp_start_reach": [0.0, 1.0]}, _run(), flips)], METHOD_GRASP, search) == [
+        {"grasp_start_reach": [1.0], "grasp_starts": [0.7], "grasp_start_lifts_m": [0.0]}]
+
+
+def test_a_grasp_built_from_its_recorded_start_alone_is_the_same_grasp(searched_tomato):
+    """What pinning relies on: the start a build's grasp came from (provenance ``grasp_start``), as the only start,
+    gives the same reference on the same machine (the other starts' solves do not touch it)."""
+    from exoglove.config import from_dict
+    from exoglove.references.grasp import GraspConfig, make_executable
+
+    plain, executable, _ = searched_tomato
+    settings = executable.reference.provenance["grasp_search"]["settings"]
+    record = executable.reference.provenance["executable_grasp"]
+    assert len(record["grasp_starts"]) * len(record["grasp_start_lifts_m"]) * len(record["grasp_start_reach"]) > 1
+    start = record["grasp_start"]
+    assert start["grasp_starts"][0] in record["grasp_starts"] and len(start["grasp_starts"]) == 1
+    pinned = make_executable(plain.reference, from_dict(GraspConfig, {**settings, **start}, "pinned", base=METHOD_GRASP))
+    np.testing.assert_array_equal(pinned.hand_qpos, executable.reference.hand_qpos)
+    assert pinned.provenance["executable_grasp"]["grasp_start"] == start
+
+
 def test_the_search_keeps_a_grasp_that_passes_every_perturbation_and_records_every_candidate(searched_tomato, tmp_path):
     """Tomato 142853 with two candidates: the chosen grasp passes penetration, replay and torque PD in its
     nominal build, re-solved from keypoints jittered by 10 µm, and with the can's mass and the friction ±20%

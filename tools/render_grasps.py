@@ -17,7 +17,6 @@ import mujoco  # noqa: E402
 import tyro  # noqa: E402
 
 from exoglove.references.motion import ReferenceMotion  # noqa: E402
-from exoglove.references.plot import scene_qpos  # noqa: E402
 from exoglove.sim.render import hand_and_object_camera, render_frame  # noqa: E402
 from exoglove.sim.scene import build_scene  # noqa: E402
 
@@ -44,7 +43,7 @@ def main(args: Args) -> None:
         data = mujoco.MjData(model)
         frames = (grasp, min(grasp + args.carry_frames, reference.frames - 1))
         for i, frame in enumerate(frames):
-            qpos = scene_qpos(reference, frame)
+            qpos = reference.scene_qpos(frame)
             data.qpos[:] = qpos
             mujoco.mj_forward(model, data)
             for j, (azimuth, elevation) in enumerate(VIEWS):

@@ -5,7 +5,9 @@ it scored (the search's own record in each reference's provenance), beside `refe
 
 REFERENCES_DIR holds references written by `exoglove reference import` (searched); CHECK.jsonl is the output
 of `exoglove reference check REFERENCES_DIR/*.npz --json` (adds the sarcopenic CMC column); IMPORT.err the
-import's stderr (its refusal lines are listed under the tables). Prints Markdown.
+import's stderr (its refusal lines are listed under the tables). Prints Markdown; with CHECK.jsonl, a static-hold
+column (``reference check``'s ``static_hold``: the object's drift, mm, with the hand held still at the grasp, mid-carry
+and last frames, table gone).
 
 Found (session 11, BENCHMARKS.md "Why searched grasps fail, and the v3 search"): with the v3 search 8 of the 22
 development-set sequences are executable under every perturbation (v2: 6), 14 pass nominally, and none reaches a
@@ -53,21 +55,23 @@ def main(args: Args) -> None:
     totals = defaultdict(int)
     for subject, references in sorted(by_subject.items()):
         print(f"\n#### {subject}\n")
-        print("| sequence | chosen settings | penetration mm | replay / torque PD lift % (worst perturbed) | CMC lift % healthy / sarcopenic | margin | executable | keypoint error median cm | search s |")
-        print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+        print("| sequence | chosen settings | penetration mm | replay / torque PD lift % (worst perturbed) | CMC lift % healthy / sarcopenic | static hold drift mm | margin | executable | keypoint error median cm | search s |")
+        print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
         for reference in references:
             search = reference.provenance["grasp_search"]
             chosen = search["candidates"][search["chosen"]]
             runs = [chosen["nominal"], *chosen["perturbed"].values()]
             check = checks.get(reference.name, {}).get("oracles", {})
             sarcopenic = check.get("cmc_sarcopenia", {}).get("lift_success_rate")
+            hold = checks.get(reference.name, {}).get("static_hold")
+            hold = " / ".join(f"{1000 * d:.0f}" for d in hold["drift_m"]) if hold else "n/a"
             totals["sequences"] += 1
             totals["executable"] += bool(search["executable"])
             totals["cmc50"] += chosen["nominal"]["cmc"] >= 0.5
             print(f"| {reference.name} | {json.dumps(search['settings'])} | {1000 * max(r['penetration_m'] for r in runs):.2f} | "
                   f"{_pct(chosen['nominal']['replay'])} / {_pct(chosen['nominal']['torque_pd'])} "
                   f"({_pct(min(r['replay'] for r in runs))} / {_pct(min(r['torque_pd'] for r in runs))}) | "
-                  f"{_pct(chosen['nominal']['cmc'])} / {_pct(sarcopenic)} | {chosen['margin']:+.2f} | "
+                  f"{_pct(chosen['nominal']['cmc'])} / {_pct(sarcopenic)} | {hold} | {chosen['margin']:+.2f} | "
                   f"{'yes' if search['executable'] else '**no**'} | {100 * np.median(reference.retarget_error_m):.1f} | {search['seconds']:.0f} |")
     refused = []
     if args.refused and args.refused.is_file():

@@ -153,7 +153,9 @@ class ReferenceCheck:
             print(f"{result['name']}: penetration max {result['penetration_m']['max'] * 1000:.1f} mm, p95 "
                   f"{result['penetration_m']['p95'] * 1000:.1f} mm, {result['contacts_per_step']:.1f} contacts; {oracles}"
                   + ("" if result["thumb_torque_unmet_share"] is None
-                     else f"; thumb holding torque unmet {result['thumb_torque_unmet_share']:.2f}"), flush=True)
+                     else f"; thumb holding torque unmet {result['thumb_torque_unmet_share']:.2f}")
+                  + f"; static hold drift {' / '.join(f'{1000 * d:.0f}' for d in result['static_hold']['drift_m'])} mm "
+                    f"({'held' if result['static_hold']['held'] else 'dropped'})", flush=True)
             if result["grasp_search"]:
                 print(search_table(result["grasp_search"]), flush=True)
 

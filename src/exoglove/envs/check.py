@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 
-from exoglove.envs.oracles import cmc, replay, torque_pd
+from exoglove.envs.oracles import cmc, replay, static_hold, torque_pd
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.penetration import measure_penetration
 from exoglove.references.thumb_torque import unmet_share_at_grasp
@@ -19,7 +19,9 @@ def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.0
     """Penetration and the oracles of one reference (what ``exoglove reference check`` prints): replay,
     torque PD, and computed muscle control on the healthy and the sarcopenic hand, on ``task``'s scene
     (its mount, contact and collision settings); for an executable grasp, the share of the thumb's holding torque its
-    muscles cannot make at the grasp frame (``exoglove.references.thumb_torque``; None without a grasp)."""
+    muscles cannot make at the grasp frame (``exoglove.references.thumb_torque``; None without a grasp); and whether
+    the hand, held still at the grasp and along the carry with the table gone, holds the object (``static_hold``: a
+    reference it holds but the replay drops is lost on the way to its grasp, not by it)."""
     penetration = measure_penetration(reference)
     return {"name": reference.name, "object": reference.object_name, "penetration_m": penetration.summary(),
             "contacts_per_step": penetration.contacts_per_step,
@@ -29,6 +31,7 @@ def check_reference(reference: ReferenceMotion, kp: float = 5.0, kd: float = 0.0
             "grasp_search": reference.provenance.get("grasp_search"),
             "thumb_torque_unmet_share": (unmet_share_at_grasp(reference) if "executable_grasp" in reference.provenance
                                          else None),
+            "static_hold": static_hold(reference, task),
             "oracles": {"replay": replay(reference, task), "torque_pd": torque_pd(reference, kp, kd, squeeze_rad, task),
                         "cmc": cmc(reference, task=task), "cmc_sarcopenia": cmc(reference, SARCOPENIA, task=task)}}
 

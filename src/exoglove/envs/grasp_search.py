@@ -19,7 +19,10 @@ setting that passes on one machine is no evidence it passes on the next. This st
    smallest slack over all its runs — lift-phase success above its bound, penetration below its bound as
    a share of it: :meth:`CandidateScore.margin`)
    plus the healthy hand's CMC lift-phase success (postures whose holding torques the muscles make);
-4. builds the chosen candidate again with the thumb's holding torque asked of the grasp solve, at each of
+4. where none is accepted, builds each candidate that passed nominally but failed a perturbation again from the one
+   grasp start its nominal grasp came from (:attr:`GraspSearchConfig.pin_grasp_starts`: a jittered re-solve can
+   end in another start's minimum) and checks those as in 2;
+5. builds the chosen candidate again with the thumb's holding torque asked of the grasp solve, at each of
    :attr:`GraspSearchConfig.thumb_torque_weights` (:mod:`exoglove.references.thumb_torque`), checks those
    that pass as in 2, and keeps one where it is accepted with a larger score (the CMC oracle's lift phase).
 
@@ -197,7 +200,7 @@ class _Cache:
 
     def key(self, settings: dict, check: Perturbation | None) -> str:
         fields = dataclasses.asdict(self.search)
-        for name in ("workers", "cache", "max_checked", "thumb_torque_weights"):  # none changes a result
+        for name in ("workers", "cache", "max_checked", "thumb_torque_weights", "pin_grasp_starts"):  # none changes a result
             fields.pop(name)
         return digest(GRASP_SEARCH_VERSION, self.plain, dataclasses.asdict(self.base), settings, fields,
                       dataclasses.asdict(check) if check else None)
@@ -275,6 +278,27 @@ def _perturb(plain: ReferenceMotion, batch: list[CandidateScore], base: GraspCon
         candidate.perturbed[check.name] = result
 
 
+def _pinned(scores: list[CandidateScore], base: GraspConfig, search: GraspSearchConfig) -> list[dict]:
+    """The settings of each candidate that passed nominally but not every perturbation and tried several grasp starts,
+    with the start its nominal grasp came from as its only one (:attr:`GraspSearchConfig.pin_grasp_starts`)."""
+    out = []
+    for c in scores:
+        config = from_dict(GraspConfig, c.settings, "candidate", base=base)
+        starts = len(config.grasp_starts) * len(config.grasp_start_lifts_m) * len(config.grasp_start_reach)
+        if starts > 1 and c.perturbed and not c.accepted(search) and c.passes(c.nominal, search):
+            pinned = {**c.settings, **c.nominal["reference"].provenance["executable_grasp"]["grasp_start"]}
+            out += [pinned] if pinned not in out else []
+    return out
+
+
+def _checked(plain: ReferenceMotion, settings: list[dict], base: GraspConfig, search: GraspSearchConfig, cache: _Cache,
+             first_index: int) -> list[CandidateScore]:
+    """The nominal builds of ``settings``, scored, and the perturbed checks of those that pass nominally."""
+    scores = _scored(plain, settings, base, search, cache, first_index)
+    _perturb(plain, [c for c in scores if c.passes(c.nominal, search)], base, search, cache)
+    return scores
+
+
 def _choose(plain: ReferenceMotion, scores: list[CandidateScore], base: GraspConfig, search: GraspSearchConfig,
             cache: _Cache) -> CandidateScore:
     """The accepted candidate with the largest score (the muscle-level oracle run for those that lack it) or, where
@@ -307,13 +331,13 @@ def search_grasp(plain: ReferenceMotion, base: GraspConfig = METHOD_GRASP, searc
         _perturb(plain, batch, base, search, cache)
         if any(c.accepted(search) for c in batch):
             break
+    if search.pin_grasp_starts and not any(c.accepted(search) for c in scores):
+        scores += _checked(plain, _pinned(scores, base, search), base, search, cache, first_index=len(scores))
     chosen = _choose(plain, scores, base, search, cache)
     # The chosen grasp again with the thumb's holding torque asked of the solve: built so, CMC carries grasps it drops
     # as they are (BENCHMARKS.md, session 20: tomato 142853 0 -> 100%, sugar 20200813_150024 0 -> 88% at weight 0.3).
-    refined = _scored(plain, [{**chosen.settings, "thumb_torque_weight": w} for w in search.thumb_torque_weights],
-                      base, search, cache, first_index=len(scores))
-    _perturb(plain, [c for c in refined if c.passes(c.nominal, search)], base, search, cache)
-    scores += refined
+    scores += _checked(plain, [{**chosen.settings, "thumb_torque_weight": w} for w in search.thumb_torque_weights],
+                       base, search, cache, first_index=len(scores))
     chosen = _choose(plain, scores, base, search, cache)
     accepted = [c for c in scores if c.accepted(search)]
     seconds = time.perf_counter() - start

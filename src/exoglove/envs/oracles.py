@@ -16,6 +16,9 @@ success), so an oracle's number means what a policy's does:
   targets slightly inside the object; before the contact the offset would push the object away).
 - ``cmc``: computed muscle control (``exoglove.tasks.cmc``) drives the 39 muscles; the arm mount is the
   task's own, on its position actuators.
+- ``static_hold``: the grasp without its motion — hand and object placed as the reference has them at a few
+  frames, the table's collisions off, the hand kinematic and still, gravity on: does the object stay? It tells a grasp
+  that cannot hold the object from one the replay never reaches (the object pushed during the closing).
 
 If a hand moved exactly along a reference cannot lift the object, no policy on that reference can.
 """
@@ -35,6 +38,7 @@ from exoglove.errors import UserError
 from exoglove.references.motion import ReferenceMotion
 from exoglove.sim.impairment import Impairment, muscle_factors
 from exoglove.sim.scene import ARM_JOINTS, HAND_JOINT_GROUPS, HAND_QPOS_DIM, squeeze_offsets
+from exoglove.sim.table import TABLE_BODY
 from exoglove.tasks.cmc import ComputedMuscleControl
 from exoglove.tasks.config import TrackingConfig, task_scene
 from exoglove.tasks.schedule import reference_contact_steps
@@ -43,6 +47,9 @@ from exoglove.tasks.schedule import reference_contact_steps
 KINEMATIC_ARMATURE = 100.0
 #: Degrees of freedom of the arm mount and the wrist (pro_sup, deviation, flexion): kinematic in ``torque_pd``.
 MOUNT_AND_WRIST_DOFS = len(ARM_JOINTS) + 3
+#: ``static_hold``: how long the hand holds still (s), and the object's drift (m) under which it is held.
+HOLD_DURATION_S = 0.5
+HOLD_DRIFT_M = 0.02
 
 
 def oracle_task(config: TrackingConfig = TrackingConfig()) -> TrackingConfig:
@@ -193,6 +200,33 @@ def cmc(reference: ReferenceMotion, impairment: Impairment | None = None, task: 
             "kp": task.action.feedforward_cmc.finger_kp, "squeeze_rad": task.action.feedforward_squeeze_rad,
             "ideal_joint_groups": list(ideal_joint_groups),
             "unmet_torque_nm_median": float(np.median(unmet)) if unmet else 0.0}
+
+
+def static_hold(reference: ReferenceMotion, config: TrackingConfig = TrackingConfig(),
+                model: mujoco.MjModel | None = None) -> dict:
+    """The object's drift (m) over :data:`HOLD_DURATION_S` with the hand held still (kinematic) and the table's
+    collisions off, hand and object placed as the reference has them at the grasp frame (the executable grasp's, else
+    the pre-grasp frame), the middle of the carry and the last frame; ``held``: every drift under :data:`HOLD_DRIFT_M`."""
+    model = kinematic_model(model if model is not None else task_scene(reference.object_name, config), HAND_QPOS_DIM)
+    table = model.geom_bodyid == model.body(TABLE_BODY).id
+    model.geom_contype[table], model.geom_conaffinity[table] = 0, 0
+    data = mujoco.MjData(model)
+    grasp = int(reference.provenance.get("executable_grasp", {}).get("grasp_frame", reference.pregrasp_frame))
+    frames = sorted({grasp, (grasp + reference.frames - 1) // 2, reference.frames - 1})
+    body = model.body(reference.object_name).id
+    drifts = []
+    for frame in frames:
+        qpos = reference.scene_qpos(frame)
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = qpos
+        data.ctrl[:len(ARM_JOINTS)] = qpos[:len(ARM_JOINTS)]  # the mount's position actuators hold it where it is
+        mujoco.mj_forward(model, data)
+        start = data.xipos[body].copy()
+        for _ in range(int(round(HOLD_DURATION_S / model.opt.timestep))):
+            _set_kinematic(data, HAND_QPOS_DIM, qpos, np.zeros(HAND_QPOS_DIM))
+            mujoco.mj_step(model, data)
+        drifts.append(float(np.linalg.norm(data.xipos[body] - start)))
+    return {"frames": frames, "drift_m": drifts, "held": bool(max(drifts) < HOLD_DRIFT_M)}
 
 
 def hand_joint_dofs(model: mujoco.MjModel, groups: Sequence[str]) -> np.ndarray:

@@ -8,26 +8,20 @@ longer than the subject's and six points leave the finger posture open). This st
 2. **Grasp posture** at ``g``: least squares (scipy) over the 29 arm-mount and hand joints, within
    their ranges, with signed-distance residuals from ``mujoco.mj_geomDistance``: the phalanges of the
    thumb and the four fingers the human used (those the keypoint-IK hand has on or in the object)
-   onto the object surface at a small squeeze depth (:attr:`GraspConfig.squeeze_m`), every other hand part
-   no deeper than :attr:`GraspConfig.max_other_depth_m`, all of the hand off the table, the wrist and
-   fingertips as close to the human keypoints as that allows, a weak pull toward the IK posture and,
-   optionally, the thumb's holding torque within what its muscles make (:attr:`GraspConfig.thumb_torque_weight`);
-   started from several postures (:attr:`GraspConfig.grasp_starts`, ``grasp_start_lifts_m``, ``grasp_start_reach``).
-   A touch posture (contacts at :attr:`GraspConfig.touch_m` outside the surface) is solved the same way.
-3. **Approach** (frames before the closing): the IK frames, corrected where a hand part comes closer
-   to the object than :attr:`GraspConfig.approach_clearance_m` or to the table than
-   :attr:`GraspConfig.table_clearance_m` (otherwise a finger slides under the object and tips it);
-   optionally (:attr:`GraspConfig.approach_lift_clearance_m`) lifted by the arm mount to a larger
-   clearance from the table, frames and the control steps between them, so that the simulated hand
-   does not brush the table on its way in.
-4. **Closing**: postures solved like the grasp with the contact target moving on a cosine ramp from
-   the approach clearance to the touch posture's, then linearly to the squeeze of the grasp at ``g``
-   (each solve starts from the blend of its neighbours, so the fingers close without passing through
-   the object). With :attr:`GraspConfig.pregrasp_blend_frames`, the approach's last frames are first
-   blended onto the pre-grasp posture (the clear posture nearest the touch posture) and each closing
-   posture is pulled toward its start instead of the human keypoints, so the hand does not jump where
-   the MyoHand's grasp sits away from the recorded hand. With :attr:`GraspConfig.reach` ``synthesized``
-   the approach is then replaced by a reach to its last posture (:mod:`exoglove.references.reach`).
+   onto the object surface at a squeeze depth (:attr:`GraspConfig.squeeze_m`), every other hand part no deeper
+   than :attr:`GraspConfig.max_other_depth_m`, the hand off the table, the wrist and fingertips near the human
+   keypoints, a weak pull toward the IK posture, optionally the thumb's holding torque within what its muscles make;
+   from several starts (:attr:`GraspConfig.grasp_starts` …; the best one's kept in the provenance, ``grasp_start``).
+   A touch posture (contacts :attr:`GraspConfig.touch_m` outside the surface) is solved the same way.
+3. **Approach** (frames before the closing): the IK frames, corrected where a hand part comes closer to the object
+   than :attr:`GraspConfig.approach_clearance_m` or to the table than :attr:`GraspConfig.table_clearance_m`;
+   optionally lifted by the arm mount clear of the table (:attr:`GraspConfig.approach_lift_clearance_m`).
+4. **Closing**: postures solved like the grasp with the contact target on a cosine ramp from the approach
+   clearance to the touch posture's, then linearly to the grasp's squeeze at ``g``. With
+   :attr:`GraspConfig.pregrasp_blend_frames`, the approach's last frames are blended onto the pre-grasp posture
+   (the clear posture nearest the touch posture) and each closing posture is pulled toward its start instead of
+   the human keypoints; with :attr:`GraspConfig.reach` ``synthesized`` the approach is then replaced by a reach to
+   its last posture (:mod:`exoglove.references.reach`).
 5. **Carry** (after ``g``): the hand moves rigidly with the object, i.e. the wrist (``lunate``) pose
    is ``T_obj(t) · T_obj(g)⁻¹ · T_wrist(g)``, solved for the 6 arm-mount joints with the hand joints
    frozen in the grasp posture.
@@ -275,11 +269,16 @@ class ExecutableGrasp:
         return out
 
     def grasp(self, frame: int, start: np.ndarray, contact_m: float) -> np.ndarray:
-        """The best grasp posture from :attr:`GraspConfig.grasp_starts` × :attr:`GraspConfig.grasp_start_lifts_m`."""
+        """The best grasp posture from :attr:`GraspConfig.grasp_starts` × :attr:`GraspConfig.grasp_start_lifts_m` ×
+        :attr:`GraspConfig.grasp_start_reach`; the start it came from is kept (:attr:`grasp_start`, those fields)."""
+        config = self.config
+        starts = [(share, lift, reach) for share in config.grasp_starts for lift in config.grasp_start_lifts_m
+                  for reach in config.grasp_start_reach]
         fits = [self.posture(frame, self.reached(self.raised(self.flexed(start, share), lift), frame, reach), contact_m)
-                for share in self.config.grasp_starts for lift in self.config.grasp_start_lifts_m
-                for reach in self.config.grasp_start_reach]
-        return min(fits, key=lambda fit: fit.cost).x
+                for share, lift, reach in starts]
+        best = int(np.argmin([fit.cost for fit in fits]))
+        self.grasp_start = dict(zip(("grasp_starts", "grasp_start_lifts_m", "grasp_start_reach"), map(lambda v: [v], starts[best])))
+        return fits[best].x
 
     def reached(self, hand_qpos: np.ndarray, frame: int, share: float) -> np.ndarray:
         """``hand_qpos`` with the arm mount moved ``share`` of the way that puts the fingertips' centroid on
@@ -486,7 +485,8 @@ class ExecutableGrasp:
         hand_qpos = np.concatenate([approach, closing, squeeze, self.carry(grasp, g)])
         error = np.linalg.norm(forward_keypoints_m(hand_qpos) - self.targets, axis=2)
         bodies = [self.scene.model.body(self._body(group)).name for group in self.contact_groups]
-        record = {**dataclasses.asdict(config), "grasp_frame": g, "contact_bodies": bodies, **rest_record}
+        record = {**dataclasses.asdict(config), "grasp_frame": g, "contact_bodies": bodies, "grasp_start": self.grasp_start,
+                  **rest_record}
         changes = {}
         if config.carry_object_follows_hand:
             position, quaternion = self.carried_object(hand_qpos[g:], g)

@@ -198,7 +198,7 @@ METHOD_GRASP = GraspConfig(mount_reach="actuators", approach_lift_clearance_m=0.
 
 
 #: Bump when what a searched grasp is changes (candidates, oracles, the solve): cached results and stage keys hold it.
-GRASP_SEARCH_VERSION = 6
+GRASP_SEARCH_VERSION = 7
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,6 +225,12 @@ class GraspSearchConfig:
     thumb_torque_weights: tuple[float, ...] = (0.3, 1.0)
     """Each is tried as :attr:`GraspConfig.thumb_torque_weight` over the chosen candidate's settings, and kept where it
     is accepted with a larger score (the muscle-level oracle: a thumb the muscles hold); empty: not tried."""
+    pin_grasp_starts: bool = True
+    """Where no candidate is accepted: each one that passed nominally but not every perturbation, and tried several grasp
+    starts, is built again from the one start its nominal solve's grasp came from and checked again. A re-solve from
+    jittered inputs can end in another start's minimum — one of lower cost and a worse grasp (sugar 20200903_104228:
+    start (0.7, 0, 1) stalls nominally at cost 0.087 and reaches 0.015 when jittered, a grasp that replays 0%; the
+    nominal's start (0, 0, 1), cost 0.037 every time, replays 100%)."""
     workers: int = 2
     """Processes building and scoring candidates at once (1: in this process)."""
     cache: Path | None = None
