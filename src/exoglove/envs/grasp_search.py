@@ -283,8 +283,7 @@ def _pinned(scores: list[CandidateScore], base: GraspConfig, search: GraspSearch
     with the start its nominal grasp came from as its only one (:attr:`GraspSearchConfig.pin_grasp_starts`)."""
     out = []
     for c in scores:
-        config = from_dict(GraspConfig, c.settings, "candidate", base=base)
-        starts = len(config.grasp_starts) * len(config.grasp_start_lifts_m) * len(config.grasp_start_reach)
+        starts = len(from_dict(GraspConfig, c.settings, "candidate", base=base).grasp_start_combinations)
         if starts > 1 and c.perturbed and not c.accepted(search) and c.passes(c.nominal, search):
             pinned = {**c.settings, **c.nominal["reference"].provenance["executable_grasp"]["grasp_start"]}
             out += [pinned] if pinned not in out else []

@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 
 from exoglove.errors import UserError
 from exoglove.references.align import motion_onset_frame
-from exoglove.references.grasp_config import APPROACH_LIFT_STEP_M, TABLE_DISTANCE_RANGE_M, GraspConfig
+from exoglove.references.grasp_config import APPROACH_LIFT_STEP_M, TABLE_DISTANCE_RANGE_M, GraspConfig, pinned_start
 from exoglove.references.motion import ReferenceMotion
 from exoglove.references.reach import reach_direction, synthesized_reach
 from exoglove.references.retarget import forward_keypoints_m, tracked_points_m
@@ -271,13 +271,11 @@ class ExecutableGrasp:
     def grasp(self, frame: int, start: np.ndarray, contact_m: float) -> np.ndarray:
         """The best grasp posture from :attr:`GraspConfig.grasp_starts` × :attr:`GraspConfig.grasp_start_lifts_m` ×
         :attr:`GraspConfig.grasp_start_reach`; the start it came from is kept (:attr:`grasp_start`, those fields)."""
-        config = self.config
-        starts = [(share, lift, reach) for share in config.grasp_starts for lift in config.grasp_start_lifts_m
-                  for reach in config.grasp_start_reach]
+        starts = self.config.grasp_start_combinations
         fits = [self.posture(frame, self.reached(self.raised(self.flexed(start, share), lift), frame, reach), contact_m)
                 for share, lift, reach in starts]
         best = int(np.argmin([fit.cost for fit in fits]))
-        self.grasp_start = dict(zip(("grasp_starts", "grasp_start_lifts_m", "grasp_start_reach"), map(lambda v: [v], starts[best])))
+        self.grasp_start = pinned_start(starts[best])
         return fits[best].x
 
     def reached(self, hand_qpos: np.ndarray, frame: int, share: float) -> np.ndarray:

@@ -5,6 +5,7 @@ mink and JAX: over a second at every start)."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import math
 from collections.abc import Iterator
@@ -163,6 +164,12 @@ class GraspConfig:
     ``actuators`` is trained and checked with ``--mount-reach actuators`` (the environment refuses it
     otherwise)."""
 
+    @property
+    def grasp_start_combinations(self) -> list[tuple[float, float, float]]:
+        """Every (flexion share, mount lift, reach share) the grasp posture is solved from, in the order tried: the
+        product of :data:`GRASP_START_FIELDS`."""
+        return list(itertools.product(self.grasp_starts, self.grasp_start_lifts_m, self.grasp_start_reach))
+
     def check(self) -> None:
         """Refuse settings the stage cannot meet, one line naming the field (run when a grasp is built,
         not when a command line is parsed)."""
@@ -195,6 +202,15 @@ class GraspConfig:
 #: recorded approach; replay and torque PD unchanged or better; BENCHMARKS.md).
 METHOD_GRASP = GraspConfig(mount_reach="actuators", approach_lift_clearance_m=0.02, pregrasp_blend_frames=12,
                            carry_object_follows_hand=True, reach="synthesized")
+
+
+#: The fields whose product is the grasp solve's starts (:attr:`GraspConfig.grasp_start_combinations`).
+GRASP_START_FIELDS = ("grasp_starts", "grasp_start_lifts_m", "grasp_start_reach")
+
+
+def pinned_start(combination: tuple[float, float, float]) -> dict:
+    """The :data:`GRASP_START_FIELDS` settings that leave ``combination`` the only start."""
+    return {name: [value] for name, value in zip(GRASP_START_FIELDS, combination)}
 
 
 #: Bump when what a searched grasp is changes (candidates, oracles, the solve): cached results and stage keys hold it.
